@@ -1,0 +1,127 @@
+"""Drawing the planar world, flights and time series into a :class:`Recording`.
+
+Entity layout used by every chapter (so blueprints and tests can rely on it):
+
+* ``/world/...``: the x-z plane, z up (the recording flips rerun's y-down 2-D views).
+  ``/world/reference/<name>``: desired paths; ``/world/flights/<label>/path``: flown
+  paths; ``/world/flights/<label>/vehicle``: the animated body, rotors and thrust arrows;
+  ``/world/wind``: wind-field arrows; ``/world/fans``: the fans on the wall.
+* ``/plots/...``: time series on the ``sim_time`` timeline, logged in bulk with
+  ``send_columns`` (thousands of rows in milliseconds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from ..flight import FlightLog
+from ..params import VehicleParams
+from ..wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
+
+# One colour per controller or flight label, reused across chapters for recognition.
+_PALETTE = {
+    "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (166, 118, 29),
+    "NF-C": (117, 112, 179), "NF": (49, 130, 189), "HMAC": (27, 158, 119),
+    "oracle": (90, 90, 90),
+}
+_FALLBACK = [(231, 41, 138), (102, 166, 30), (230, 171, 2), (31, 120, 180), (251, 154, 153)]
+
+
+def flight_colors(label: str, index: int = 0) -> tuple[int, int, int]:
+    """The book's colour for a controller name, or a fallback colour by index."""
+    return _PALETTE.get(label, _FALLBACK[index % len(_FALLBACK)])
+
+
+def log_reference(rec, name: str, points: np.ndarray) -> None:
+    """A desired path (N, 2) as a static grey line at /world/reference/<name>."""
+    rec.stream.log(f"world/reference/{name}",
+                   rr.LineStrips2D([np.asarray(points)[:, :2]], colors=[_PALETTE["reference"]], radii=0.004),
+                   static=True)
+
+
+def log_flight_path(rec, label: str, log: FlightLog, color=None, index: int = 0) -> None:
+    """The flown path as one static line at /world/flights/<label>/path."""
+    color = color or flight_colors(label, index)
+    rec.stream.log(f"world/flights/{label}/path",
+                   rr.LineStrips2D([log.p], colors=[color], radii=0.003), static=True)
+
+
+def _vehicle_outline(x, z, theta, arm):
+    """Body line between the rotors and two short rotor bars, in world coordinates."""
+    c, s = np.cos(theta), np.sin(theta)
+    e = np.array([c, s])
+    b = np.array([-s, c])
+    centre = np.array([x, z])
+    left, right = centre - arm * e, centre + arm * e
+    rotor = 0.45 * arm * e
+    return [np.array([left, right]),
+            np.array([left - rotor + 0.3 * arm * b, left + rotor + 0.3 * arm * b]),
+            np.array([right - rotor + 0.3 * arm * b, right + rotor + 0.3 * arm * b])]
+
+
+def log_vehicle_animation(rec, label: str, log: FlightLog, every: int = 5,
+                          vehicle: VehicleParams = VehicleParams(), scale: float = 3.0,
+                          color=None, index: int = 0) -> None:
+    """Animate the vehicle at /world/flights/<label>/vehicle (every ``every``-th tick).
+
+    The body is drawn ``scale`` times its size so that a 6 cm vehicle stays visible in a
+    4 m room; thrust arrows (one per rotor, 0.25 m per newton) show the commands.
+    """
+    color = color or flight_colors(label, index)
+    arm = vehicle.arm * scale
+    entity = f"world/flights/{label}/vehicle"
+    thrust = log.thrust_prev
+    for k in range(0, len(log), every):
+        x, z = log.p[k]
+        theta = log.theta[k]
+        strips = _vehicle_outline(x, z, theta, arm)
+        b = np.array([-np.sin(theta), np.cos(theta)])
+        origins = [strips[1].mean(axis=0), strips[2].mean(axis=0)]
+        vectors = [0.25 * thrust[k, 0] * b, 0.25 * thrust[k, 1] * b]
+        rec.stream.set_time("sim_time", duration=float(log.t[k]))
+        rec.stream.log(entity, rr.LineStrips2D(strips, colors=[color], radii=0.006))
+        rec.stream.log(f"{entity}/thrust", rr.Arrows2D(origins=origins, vectors=vectors,
+                                                        colors=[(250, 200, 40)], radii=0.004))
+
+
+def log_series(rec, entity: str, t: np.ndarray, values: np.ndarray, names=None, colors=None) -> None:
+    """A time series (N,) or (N, k) at /plots/<entity>, with optional line names and colours."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim == 1:
+        values = values[:, None]
+    path = f"plots/{entity}"
+    rec.stream.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t, dtype=float))],
+                            columns=rr.Scalars.columns(scalars=values))
+    style = {}
+    if names is not None:
+        style["names"] = list(names)
+    if colors is not None:
+        style["colors"] = list(colors)
+    if style:
+        rec.stream.log(path, rr.SeriesLines(**style), static=True)
+
+
+def log_fans(rec, condition) -> None:
+    """The three fans on the wall, as boxes whose labels give their outlet speeds."""
+    speeds = condition.fan_speeds
+    rec.stream.log("world/fans", rr.Boxes2D(
+        centers=[(FAN_X - 0.05, h) for h in FAN_HEIGHTS], sizes=[(0.1, 2 * FAN_RADIUS)] * 3,
+        labels=[f"{u:.1f} m/s" for u in speeds], colors=[(120, 120, 200)]), static=True)
+
+
+def log_wind_field(rec, wind: FanRowWind, entity: str = "world/wind", spacing: float = 0.2,
+                   scale: float = 0.08) -> None:
+    """Mean wind arrows on a grid over the flight volume (``scale`` metres per m/s)."""
+    xs = np.arange(-1.8, 1.81, spacing)
+    zs = np.arange(0.1, 2.41, spacing)
+    origins, vectors = [], []
+    for x in xs:
+        for z in zs:
+            w = wind.mean(float(x), float(z))
+            if w > 0.05:
+                origins.append((x, z))
+                vectors.append((scale * w, 0.0))
+    if origins:
+        rec.stream.log(entity, rr.Arrows2D(origins=origins, vectors=vectors, colors=[(70, 140, 220)],
+                                           radii=0.004), static=True)

@@ -1,0 +1,41 @@
+"""Reading a saved recording back, to check what a chapter claims it drew.
+
+rerun 0.41 reads ``.rrd`` files with :class:`rerun.chunk.RrdReader`; each chunk belongs
+to one entity (its path has a leading slash) and one entity's rows may be split over
+several chunks, so values are concatenated and sorted by time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from rerun.chunk import RrdReader
+
+
+def entity_paths(path: str | Path) -> set[str]:
+    """All entity paths in the recording (with leading slash), static or not."""
+    return {chunk.entity_path for chunk in RrdReader(str(path)).stream()}
+
+
+def read_scalars(path: str | Path, entity: str, timeline: str = "sim_time") -> tuple[np.ndarray, np.ndarray]:
+    """(times [s], values (N, k)) of the Scalars logged on ``entity`` (e.g. '/plots/error')."""
+    if not entity.startswith("/"):
+        entity = "/" + entity
+    times, values = [], []
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path != entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" not in batch.schema.names:
+            continue
+        t = batch.column(timeline).to_numpy(zero_copy_only=False)
+        v = batch.column("Scalars:scalars").to_pylist()
+        times.append(np.asarray(t).astype("timedelta64[ns]").astype(np.int64) / 1e9 if t.dtype.kind == "m" else np.asarray(t, dtype=float))
+        values.extend(v)
+    if not times:
+        raise KeyError(f"no scalar series at {entity!r} in {path}")
+    t = np.concatenate(times)
+    v = np.array([np.atleast_1d(x) for x in values], dtype=float)
+    order = np.argsort(t, kind="stable")
+    return t[order], v[order]

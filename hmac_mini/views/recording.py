@@ -1,0 +1,58 @@
+"""A rerun recording saved to the output folder, optionally shown live.
+
+Every chapter writes its pictures to ``<output>/<name>.rrd`` (output: ``HMAC_OUT``,
+default ``build/``), so everything works without a screen and the book can embed the
+files. Set ``HMAC_VIEWER=1`` to also open the live viewer (needs a display).
+
+2-D views in rerun draw y downward; the world entity gets a static scale (1, -1, 1) so
+that z points up in every 2-D view of ``/world``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from ..paths import output_dir
+
+
+class Recording:
+    """A rerun RecordingStream with its file path; close it (or use ``with``) to finish the file."""
+
+    def __init__(self, name: str, app_id: str = "hmac_book"):
+        if not name or "/" in name or name.startswith("."):
+            raise ValueError(f"recording name {name!r} must be a plain file stem like '01_planar_quadrotor'")
+        self.path: Path = output_dir() / f"{name}.rrd"
+        # A fixed recording id keeps repeated runs of a chapter comparable in the viewer.
+        self.stream = rr.RecordingStream(app_id, recording_id=name)
+        if os.environ.get("HMAC_VIEWER") == "1":
+            # Start a viewer process, then send to it and to the file at the same time.
+            self.stream.spawn(connect=False)
+            self.stream.set_sinks(rr.FileSink(str(self.path)), rr.GrpcSink())
+        else:
+            self.stream.save(str(self.path))
+        self.stream.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+
+    def blueprint(self, layout: rrb.Container | rrb.View) -> None:
+        """Send the chapter's layout; the side panels start collapsed to leave room for the views."""
+        self.stream.send_blueprint(rrb.Blueprint(layout, rrb.BlueprintPanel(state="collapsed"),
+                                                 rrb.SelectionPanel(state="collapsed")))
+
+    def close(self) -> Path:
+        """Flush and write the file's footer; returns the path of the .rrd file."""
+        self.stream.disconnect()
+        return self.path
+
+    def __enter__(self) -> "Recording":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_recording(name: str) -> Recording:
+    """Open ``<output>/<name>.rrd`` for writing."""
+    return Recording(name)

@@ -1,0 +1,18 @@
+"""Shared test set-up: every test writes into its own temporary output folder."""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture
+def out_dir(tmp_path, monkeypatch):
+    """HMAC_OUT pointed at a fresh folder, so tests never touch build/."""
+    monkeypatch.setenv("HMAC_OUT", str(tmp_path))
+    return tmp_path
