@@ -138,3 +138,28 @@ def load(path: str | os.PathLike) -> list[SubDataset]:
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
         raise DatasetFileError(f"{path}: unreadable dataset file (truncated or corrupt: {exc}); "
                                f"delete it and collect the data again") from exc
+
+
+def _same(a: SubDataset, b: SubDataset) -> bool:
+    return (a.condition == b.condition and a.condition_index == b.condition_index
+            and all(np.array_equal(getattr(a, n), getattr(b, n)) for n in ("t", "x", "y")))
+
+
+def save_or_verify(path: str | os.PathLike, datasets: list[SubDataset]) -> str:
+    """Save ``datasets``, or, if the file exists, check that it holds exactly them.
+
+    Chapters are deterministic, so a re-run produces the same data: then the file is
+    kept ("verified"). If the file holds *different* data (other code, other seed), it is
+    never replaced silently: the error says which file and what to do.
+    """
+    path = Path(path)
+    if not path.exists():
+        save(path, datasets)
+        return "saved"
+    existing = load(path)
+    if len(existing) == len(datasets) and all(_same(a, b) for a, b in zip(existing, datasets)):
+        return "verified"
+    raise FileExistsError(
+        f"{path} holds different data than this run produced; move it away (or delete it) "
+        f"to save the new data, or set HMAC_OUT to another folder"
+    )

@@ -44,9 +44,10 @@ class PlanarQuadrotor:
     @property
     def state(self) -> tuple[float, float, float, float, float, float]:
         """(x, z, vx, vz, theta, omega), the true state."""
-        b = self.body
-        (x, z), (vx, vz) = b.position, b.velocity
-        return x, z, vx, vz, b.angle, b.angular_velocity
+        ptr = self.body._body  # the C getters directly: see the note in run_interval
+        position, velocity = _chipmunk.cpBodyGetPosition(ptr), _chipmunk.cpBodyGetVelocity(ptr)
+        return (position.x, position.y, velocity.x, velocity.y,
+                _chipmunk.cpBodyGetAngle(ptr), _chipmunk.cpBodyGetAngularVelocity(ptr))
 
     # --- one control interval ------------------------------------------------------
     def run_interval(self, thrust: float, theta_d: float, hold_fx: float, hold_fz: float,

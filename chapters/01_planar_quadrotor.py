@@ -1,0 +1,203 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 1. The planar quadrotor
+#
+# Before anything can be learned about wind, we need a vehicle that flies, a controller
+# that flies it, and an honest picture of where that controller falls short. This
+# chapter builds all three for a quadrotor cut down to the vertical x-z plane: two
+# rotors instead of four, one attitude angle instead of three. Everything the HMAC paper
+# does happens in the *position loop*, and the position loop looks the same in the plane.
+#
+# **You will:** meet the equations of motion and the numbers behind them, fly a PID
+# controller in still air, then fly it through the fans and see the error it cannot remove.
+
+# %%
+import numpy as np
+
+from hmac_mini.environment import Scenario
+from hmac_mini.flight import Simulator
+from hmac_mini.params import AttitudeGains, RateParams, VehicleParams
+from hmac_mini.paths import quick_mode
+from hmac_mini.pid import PID
+from hmac_mini.trajectories import make_trajectory
+from hmac_mini.wind import FanRowWind, wind_condition
+from hmac_mini import views
+from hmac_mini.views import layouts
+
+QUICK = quick_mode()
+DURATION = 8.0 if QUICK else 30.0  # seconds per flight
+SEED = 1
+print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seed {SEED}")
+
+# %% [markdown]
+# ## The equations of motion
+#
+# The paper writes the quadrotor's translational dynamics as (its eq. 10)
+#
+# $$ \dot p = v, \qquad m \dot v = m g + R f_u + f, $$
+#
+# with $g$ the gravity vector, $R f_u$ the thrust of the nominal model turned into the
+# world frame and $f$ *everything else*: the aerodynamic forces of the wind, the model's
+# mismatch, the air plate. In the x-z plane the attitude is one pitch angle $\theta$ and
+# the thrust axis is $b(\theta) = (-\sin\theta, \cos\theta)$, so with the rotor thrusts
+# $T_\ell, T_r$ at $\mp\ell$ along the body:
+#
+# $$ m \dot v = \begin{pmatrix}0\\ -mg\end{pmatrix} + (T_\ell + T_r)\, b(\theta) + f,
+#    \qquad J \dot\omega = \ell\,(T_r - T_\ell). $$
+#
+# The paper moves the first equation into the robot form $M\ddot q + C\dot q + g(q) = u + f$
+# (its eq. 1) with $M = mI$, $C = 0$ and $u = R f_u$. The simulator integrates the rigid
+# body with pymunk at 1 kHz. Here are the numbers, each with its source in
+# `hmac_mini/params.py`:
+
+# %%
+vehicle, rates, attitude = VehicleParams(), RateParams(), AttitudeGains()
+print(f"mass              {vehicle.mass * 1000:.0f} g (paper: 41 g with battery)")
+print(f"arm               {vehicle.arm * 100:.2f} cm (9 cm rotor to rotor, X layout)")
+print(f"pitch inertia     {vehicle.inertia:.1e} kg m^2")
+print(f"max thrust/rotor  {vehicle.thrust_max:.2f} N  (thrust/weight {2 * vehicle.thrust_max / vehicle.weight:.1f})")
+print(f"physics           {1 / rates.physics_dt:.0f} Hz, attitude loop {1 / rates.attitude_dt:.0f} Hz, "
+      f"position loop {1 / rates.control_dt:.0f} Hz")
+
+# %% [markdown]
+# ## From a desired force to two rotor thrusts
+#
+# Every controller in this book computes one thing: the force $u_d$ the rotors should
+# produce (paper Sec. IV-A). The thrust can only push along $b(\theta)$, so the vehicle
+# must first turn: the desired pitch points $b$ along $u_d$,
+# $\theta_d = \operatorname{atan2}(-u_{d,x}, u_{d,z})$, and the total thrust is the
+# component of $u_d$ along the *current* axis, $T = u_d \cdot b(\theta)$. A fast inner
+# PD loop at 500 Hz turns $\theta_d$ into a thrust difference. Let us check the
+# decomposition on a force that asks for a push to the right:
+
+# %%
+from hmac_mini.nominal import decompose_force
+
+u_d = np.array([0.1, vehicle.weight])  # 0.1 N to the right while holding the weight
+thrust, theta_d = decompose_force(*u_d, 0.0, vehicle, attitude)
+print(f"u_d = {u_d.round(3)} N  ->  theta_d = {np.degrees(theta_d):.1f} deg, T = {thrust:.3f} N")
+print(f"|u_d| = {np.linalg.norm(u_d):.3f} N: once tilted, T = u_d . b(theta_d) = "
+      f"{decompose_force(*u_d, theta_d, vehicle, attitude)[0]:.3f} N")
+
+# %% [markdown]
+# Tilting to the right means a *negative* pitch (counter-clockwise is positive): the
+# thrust axis leans toward +x.
+#
+# ## The PID baseline
+#
+# The position loop of the first baseline is a PID law with acceleration feed-forward,
+#
+# $$ u_d = m\,(a_d + K_p e + K_d \dot e + K_i \textstyle\int e) + m g_{\uparrow}, \qquad e = p_d - p, $$
+#
+# with the gains from a triple closed-loop pole at $-3$ rad/s (see `hmac_mini/pid.py`).
+# It knows nothing about wind: the integrator slowly removes the *constant* part of $f$.
+# First, still air. (The latent disturbances of chapter 2, a sagging battery and the air
+# plate among them, are always on, as they are in a real lab.)
+
+# %%
+figure8 = make_trajectory("figure8")
+hover = make_trajectory("hover")
+
+
+def fly(condition, trajectory, seed=SEED):
+    return Simulator(Scenario(condition, "type1")).fly(PID(), trajectory, DURATION, seed=seed)
+
+
+def rmse_cm(log, skip=3.0):
+    """Root-mean-square position error after a start-up transient, in cm."""
+    keep = log.t >= skip
+    return 100 * np.sqrt(np.mean(log.position_error()[keep] ** 2))
+
+
+flights = {
+    "hover, still air": fly("nowind", hover),
+    "figure-8, still air": fly("nowind", figure8),
+    "hover, wind3": fly("wind3", hover),
+    "figure-8, wind3": fly("wind3", figure8),
+}
+for label, log in flights.items():
+    print(f"{label:22s} {log.status!s:10s} RMSE {rmse_cm(log):5.2f} cm, "
+          f"max tilt {np.degrees(np.abs(log.theta).max()):4.1f} deg")
+
+# %% [markdown]
+# ## Where PID falls short
+#
+# In still air the PID follows the figure-8 to a few millimetres: its feed-forward knows
+# the path's acceleration. In the fans' wind the error grows several times. The wind
+# pushes with a force that changes as the vehicle crosses the jets, and a PID can only
+# react to that force *after* it has moved the vehicle: its error is, to first order, the
+# disturbance filtered by the closed loop. Let us compare the error with the force.
+
+# %%
+windy = flights["figure-8, wind3"]
+still = flights["figure-8, still air"]
+force = windy.f_true
+keep = windy.t >= 3.0
+corr = [np.corrcoef(force[keep, i], (windy.p - windy.p_d)[keep, i])[0, 1] for i in range(2)]
+print(f"disturbance force: mean {force[keep].mean(0).round(3)} N, std {force[keep].std(0).round(4)} N "
+      f"(weight {vehicle.weight:.3f} N)")
+print(f"correlation of force and position error per axis (x, z): {np.round(corr, 2)}")
+ratio = rmse_cm(windy) / rmse_cm(still)
+print(f"figure-8 RMSE in wind / in still air: {ratio:.1f}x")
+
+# %% [markdown]
+# The force and the error move together: the error *is* the unmodelled force, seen
+# through the feedback loop. Stiffer gains would shrink it but amplify the sensor noise
+# and run into the attitude loop's bandwidth. The rest of the book takes the other
+# route: **predict the force** and cancel it before it moves the vehicle.
+#
+# ## The picture
+#
+# The recording shows the room (fans on the left wall, the mean wind field as arrows),
+# the reference figure-8 and the flown paths, the animated vehicle with its thrust
+# arrows, and the position errors and forces over time.
+
+# %%
+with views.open_recording("01_planar_quadrotor") as rec:
+    wind = FanRowWind(wind_condition("wind3"), np.random.default_rng(0))
+    views.log_fans(rec, wind_condition("wind3"))
+    views.log_wind_field(rec, wind)
+    views.log_reference(rec, "figure8", figure8.sample(np.linspace(0, DURATION, 2000)))
+    for i, (label, log) in enumerate([("still", still), ("wind3", windy)]):
+        views.log_flight_path(rec, label, log, index=i)
+        views.log_vehicle_animation(rec, label, log, index=i)
+        views.log_series(rec, f"error/{label}", log.t, 100 * log.position_error(), names=[f"{label} [cm]"])
+    views.log_series(rec, "force/wind3", windy.t, windy.f_true, names=["f_x [N]", "f_z [N]"])
+    views.log_series(rec, "theta/wind3", windy.t, np.degrees(windy.theta), names=["pitch [deg]"])
+    rec.blueprint(layouts.chapter1())
+print(f"Recording saved: {rec.path}")
+
+# %% [markdown]
+# ## Summary
+#
+# * The planar quadrotor obeys $m\dot v = mg + T b(\theta) + f$; every controller here
+#   computes a desired force $u_d$, and a shared inner loop turns it into two thrusts.
+# * A PID with feed-forward tracks a figure-8 to millimetres in still air, and several
+#   times worse in the fans' wind: its error follows the unmodelled force $f$.
+# * Knowing $f$ ahead of time is the whole game. Chapter 2 measures it.
+#
+# ## Exercises
+#
+# 1. Raise the PID bandwidth from 3 to 6 rad/s (`PID(bandwidth=6)`). How much does the
+#    wind error shrink, and what happens to the thrust commands' noise? Why not 20?
+# 2. Turn on the motor lag (`VehicleParams(motor_tau=0.03)`, passed as
+#    `Simulator(..., vehicle=...)`). Which loop suffers first, and why?
+# 3. Fly the wave (`make_trajectory("wave")`) in wind3. Which axis has the larger error,
+#    and how does that relate to the fans' layout?
+
+# %%
+RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed} for label, log in flights.items()}
+RESULTS["wind_over_still"] = ratio
+RESULTS["force_error_correlation"] = corr
+RESULTS["recording"] = str(rec.path)

@@ -1,0 +1,22 @@
+"""Run a chapter in quick mode, in-process, and hand back its globals (for the tests)."""
+
+import os
+import runpy
+from pathlib import Path
+
+CHAPTERS = Path(__file__).resolve().parent.parent / "chapters"
+
+
+def run_chapter(stem: str, out_dir: Path) -> dict:
+    """Execute chapters/<stem>.py top to bottom with HMAC_QUICK=1 and HMAC_OUT=out_dir."""
+    old = {k: os.environ.get(k) for k in ("HMAC_QUICK", "HMAC_OUT")}
+    os.environ["HMAC_QUICK"] = "1"
+    os.environ["HMAC_OUT"] = str(out_dir)
+    try:
+        return runpy.run_path(str(CHAPTERS / f"{stem}.py"), run_name="__main__")
+    finally:
+        for key, value in old.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
