@@ -8,7 +8,9 @@ ROOM = rrb.VisualBounds2D(x_range=[-2.1, 1.9], y_range=[-2.5, 0.0])  # view y is
 
 
 def world_view(name: str = "room (x-z, z up)") -> rrb.Spatial2DView:
-    return rrb.Spatial2DView(origin="/world", name=name, visual_bounds=ROOM)
+    # The view's origin is the root, so that /world's flip transform applies to its contents
+    # (a view's origin defines its reference frame: its own transform would be ignored).
+    return rrb.Spatial2DView(origin="/", contents=["/world/**"], name=name, visual_bounds=ROOM)
 
 
 def chapter1() -> rrb.Container:
