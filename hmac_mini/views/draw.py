@@ -110,8 +110,8 @@ def log_fans(rec, condition) -> None:
         labels=[f"{u:.1f} m/s" for u in speeds], colors=[(120, 120, 200)]), static=True)
 
 
-def log_wind_field(rec, wind: FanRowWind, entity: str = "world/wind", spacing: float = 0.2,
-                   scale: float = 0.08) -> None:
+def log_wind_field(rec, wind: FanRowWind, entity: str = "world/wind", spacing: float = 0.3,
+                   scale: float = 0.05) -> None:
     """Mean wind arrows on a grid over the flight volume (``scale`` metres per m/s)."""
     xs = np.arange(-1.8, 1.81, spacing)
     zs = np.arange(0.1, 2.41, spacing)

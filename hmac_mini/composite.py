@@ -1,0 +1,273 @@
+"""The composite adaptation law (paper eqs. 7-8), discretised at the control period.
+
+Continuous time, with the regressor Phi (n_axes, n) and the label y (n_axes,):
+
+    a^' = -lambda a^ - P Phi^T R^-1 (Phi a^ - y) + P Phi^T s                  (eq. 7)
+    P'  = -lambda P - P lambda^T + Q - P Phi^T R^-1 Phi P                     (eq. 8)
+
+(The paper writes the decay in eqs. 7-8 as Lambda, the symbol it also uses for the gain in
+q_r' = q_d' - Lambda q~, and then lists both Lambda and lambda among the gains; they are
+different gains. Here lambda is the decay of eqs. 7-8, Lambda the feedback gain of eq. 6.)
+
+The paper prints eq. 8 as -2 Lambda P: that is the same only for a scalar lambda. With
+the block-diagonal lambda = diag(lambda_m I, lambda_r I) of Sec. III-D, differentiate
+P = E[e e^T] for an error e obeying e' = -lambda e + ...: the decay acts on both factors,
+d/dt (e e^T) = -lambda e e^T - e e^T lambda^T + ..., so the cross-covariance between the
+two blocks decays at lambda_m + lambda_r, and each block at twice its own rate. P
+couples the blocks as soon as one measurement touches both, even if P(0) is
+block-diagonal.
+
+**Block structure (eq. 14).** The same feature row phi_b(x) (dim_b,) serves every axis,
+with separate coefficients per axis, so block b contributes blockdiag(phi_b, ..., phi_b)
+(n_axes, n_axes dim_b) to the regressor, and the parameter vector is
+[a_m,x; a_m,z; a_r,x; a_r,z] for HMAC (:meth:`CompositeAdaptation.regressor`).
+
+**Without the tracking term** eqs. 7-8 are exactly the Kalman-Bucy filter for the model
+
+    a' = -lambda a + w,   w white with intensity Q;      y = Phi a + v,   v white, intensity R.
+
+This module discretises that model *exactly* over one control period dt and runs the
+discrete Kalman filter on it, "predict then correct", so that a standard Kalman filter
+(e.g. ``filterpy.kalman.KalmanFilter`` with ``F, Q, H = Phi, R`` from
+:meth:`CompositeAdaptation.discrete_model`) reproduces it step by step:
+
+    a_{k+1} = F a_k + w_k,   F = exp(-lambda dt),
+                             w_k ~ N(0, Q_d),  Q_d = diag(Q_i (1 - exp(-2 lambda_i dt)) / (2 lambda_i))
+    y_k     = Phi_k a_k + v_k,   v_k ~ N(0, R_d),  R_d = R / dt      (the per-sample variance)
+
+    predict:  a^- = F a^,   P^- = F P F^T + Q_d
+    correct:  S = Phi P^- Phi^T + R_d,   G = P^- Phi^T S^-1,
+              a^ = a^- + G (y - Phi a^-),
+              P  = P^- - sym(G (P^- Phi^T)^T),    sym(M) = (M + M^T) / 2
+    track:    a^ += dt P Phi_s^T s          (eq. 7's last term, explicit Euler; optional)
+
+(Q_d -> Q dt as lambda dt -> 0, and Q_d = Q dt exactly for lambda = 0.) As dt -> 0 these
+steps tend to eqs. 7-8: P^- - P = dt(-lambda P - P lambda^T + Q) + O(dt^2), and the
+correction subtracts P Phi^T R_d^-1 Phi P + O(dt^2) = dt P Phi^T R^-1 Phi P + O(dt^2).
+With the tracking term off, one step is exactly ``filterpy.kalman.KalmanFilter``'s
+``predict()`` then ``update(y)`` with ``F, Q, R`` from :meth:`CompositeAdaptation.discrete_model`
+and ``H = Phi``; filterpy writes its covariance update in the Joseph form
+(I - G Phi) P^- (I - G Phi)^T + G R_d G^T, the same matrix in exact arithmetic, so the two
+agree to rounding (about 1e-16 relative).
+
+**Why P stays symmetric positive definite.** Symmetric: F P F^T is an element-wise product
+with the symmetric outer(f, f), Q_d is diagonal and the subtracted sym(...) is symmetric
+bit for bit, so P stays *exactly* symmetric, never just nearly. Positive definite: in exact
+arithmetic P = (P^-^-1 + Phi^T R_d^-1 Phi)^-1, the inverse of a positive definite matrix.
+In floating point the subtraction can only go wrong when it cancels P^- down to about
+1e-16 ||P^-|| in some direction; the correction leaves at least about R_d / ||Phi||^2 in
+every measured direction and the prediction adds Q_d every step, both many orders above
+that (here R_d = 3.6e-5 N^2 against ||P|| <= 2.5e-3). The Joseph form would guarantee it
+for any data at the price of four more 10x10 products per step, a sixth of the 30 us
+budget of the control step; the tests check positive definiteness over long random runs.
+One limit holds for every covariance form, the Joseph form included: with Q = 0 (pure
+least squares) P shrinks like 1/N in the excited directions only, and a long, very
+informative run can push its condition number past 1e16, where no float64 matrix is
+reliably positive definite; keep Q > 0 in every block (as eq. 8 does), or use a
+square-root filter.
+
+**The tracking term** P Phi^T s comes from the Lyapunov function s^T M s + a~^T P^-1 a~:
+it cancels the cross term -2 s^T Phi a~ of the closed loop m s' + K s = -Phi a~
+(a~ = a^ - a). Switch it off (``tracking=False``) to get the plain Kalman filter. (Its
+weight is fixed by that cancellation; in SI units, with P of order 1e-5 to 1e-3 and s of
+order 0.01 m/s, it moves Phi a^ by about 1e-9 to 1e-8 N per step in the book's flights,
+far less than the correction does.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+
+import numpy as np
+
+
+def _positive_list(name: str, values, count: int, allow_zero: bool = False) -> list[float]:
+    values = [float(v) for v in (values if np.ndim(values) else [values] * count)]
+    if len(values) != count:
+        raise ValueError(f"{name} needs one value per block ({count}), got {len(values)}")
+    for v in values:
+        if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+            bound = ">= 0" if allow_zero else "> 0"
+            raise ValueError(f"every {name} must be finite and {bound}; got {values}")
+    return values
+
+
+class CompositeAdaptation:
+    """State a^ (n,) and P (n, n) of eqs. 7-8, with n = n_axes * sum(block_dims).
+
+    Args:
+        block_dims: the feature dimension of each block, e.g. (3, 2) for HMAC's phi_m, phi_r.
+        forgetting: lambda of each block [1/s] (>= 0).
+        process_noise: Q of each block [coefficient^2 / s] (>= 0).
+        prior_variance: the initial P of each block's diagonal (> 0).
+        label_variance: R_d, the per-sample label variance per axis [N^2] (> 0); a
+            scalar serves every axis. The continuous-time R of eqs. 7-8 is R_d * dt.
+        dt: the integration step, equal to the control period [s].
+        n_axes: number of force axes (2 for the planar vehicle).
+        tracking: keep eq. 7's tracking term P Phi^T s (False: a pure Kalman filter).
+    """
+
+    def __init__(self, block_dims: Sequence[int], forgetting, process_noise, prior_variance,
+                 label_variance, dt: float, n_axes: int = 2, tracking: bool = True):
+        dims = [int(d) for d in block_dims]
+        if not dims or any(d < 1 for d in dims) or list(block_dims) != dims:
+            raise ValueError(f"block_dims must be positive integers, one per feature block; got {block_dims}")
+        if not (isinstance(n_axes, int) and n_axes >= 1):
+            raise ValueError(f"n_axes must be a positive integer, got {n_axes}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be the (positive) control period, got {dt}")
+        lam = _positive_list("forgetting", forgetting, len(dims), allow_zero=True)
+        q = _positive_list("process_noise", process_noise, len(dims), allow_zero=True)
+        p0 = _positive_list("prior_variance", prior_variance, len(dims))
+        r = np.asarray(label_variance, dtype=float)
+        r = np.full(n_axes, float(r)) if r.ndim == 0 else r
+        if r.shape != (n_axes,) or not np.all(np.isfinite(r) & (r > 0)):
+            raise ValueError(f"label_variance must be positive, a scalar or one per axis ({n_axes}); "
+                             f"got {label_variance}")
+        self.block_dims, self.n_axes, self.dt, self.tracking = tuple(dims), n_axes, float(dt), bool(tracking)
+        self.offsets = tuple(int(o) for o in np.cumsum([0] + [n_axes * d for d in dims])[:-1])
+        n = n_axes * sum(dims)
+        self.n = n
+
+        # Per-parameter lambda, Q and P0 (each block's value repeated over its n_axes * dim).
+        def per_parameter(values):
+            return np.concatenate([np.full(n_axes * d, v) for d, v in zip(dims, values)])
+
+        self.forgetting, self.process_noise = per_parameter(lam), per_parameter(q)
+        self.prior_variance = per_parameter(p0)
+        self.label_variance = r
+        self._r = r.tolist()  # plain floats for the closed-form inverse
+        # Exact discretisation of a' = -lambda a + w over dt (see the module docstring).
+        self._decay = np.exp(-self.forgetting * dt)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            qd = self.process_noise * -np.expm1(-2.0 * self.forgetting * dt) / (2.0 * self.forgetting)
+        self._qd = np.where(self.forgetting > 0, qd, self.process_noise * dt)
+
+        # Preallocated work arrays: the step allocates nothing.
+        self.a = np.zeros(n)
+        self.P = np.zeros((n, n))
+        self._decay_outer = np.outer(self._decay, self._decay)
+        self._Qd = np.diag(self._qd)
+        self._Rd = np.diag(r)
+        self._PHt = np.empty((n, n_axes))
+        self._S = np.empty((n_axes, n_axes))
+        self._Sinv = np.empty((n_axes, n_axes))
+        self._Sinv_flat = self._Sinv.reshape(-1)  # a view, for writing the closed-form inverse
+        self._G = np.empty((n, n_axes))
+        self._T1 = np.empty((n, n))
+        self._T2 = np.empty((n, n))
+        self._pred = np.empty(n_axes)
+        self._innov = np.empty(n_axes)
+        self._da = np.empty(n)
+        self._Hts = np.empty(n)
+        self.reset()
+
+    # --- state -------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """a^ = 0 and P = P0 (the prior: the coefficients are unknown, of their stated size)."""
+        self.a[:] = 0.0
+        self.P[:] = np.diag(self.prior_variance)
+
+    def discrete_model(self) -> dict[str, np.ndarray]:
+        """F, Q_d and R_d of the exact discrete model this filter is optimal for (module docstring)."""
+        return {"F": np.diag(self._decay), "Q": self._Qd.copy(), "R": self._Rd.copy()}
+
+    def blocks(self) -> list[np.ndarray]:
+        """a^ per block as (n_axes, dim_b) arrays (row j: the coefficients of axis j)."""
+        return [self.a[o:o + self.n_axes * d].reshape(self.n_axes, d).copy()
+                for o, d in zip(self.offsets, self.block_dims)]
+
+    # --- the regressor of eq. 14 ------------------------------------------------------------------
+    def new_regressor(self) -> np.ndarray:
+        """A zero (n_axes, n) regressor to fill with :meth:`fill_regressor`."""
+        return np.zeros((self.n_axes, self.n))
+
+    def regressor_slots(self, out: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """(block, view) pairs: the places in ``out`` (n_axes, n) where block b's feature row
+        goes, one per axis. Filling them gives [blockdiag(phi_1) ... blockdiag(phi_B)]; the
+        rest of ``out`` must stay zero. Made once, so the control step only copies rows."""
+        slots = []
+        for b, (offset, d) in enumerate(zip(self.offsets, self.block_dims)):
+            for j in range(self.n_axes):
+                start = offset + j * d
+                slots.append((b, out[j, start:start + d]))
+        return slots
+
+    def fill_regressor(self, rows: Sequence[np.ndarray], out: np.ndarray) -> np.ndarray:
+        """Write [blockdiag(phi_1) ... blockdiag(phi_B)] into ``out`` (zero elsewhere already)."""
+        for b, view in self.regressor_slots(out):
+            view[:] = rows[b]
+        return out
+
+    def regressor(self, rows: Sequence[np.ndarray]) -> np.ndarray:
+        """The eq.-14 regressor (n_axes, n) from one feature row per block."""
+        rows = [np.asarray(r, dtype=float).reshape(-1) for r in rows]
+        if [len(r) for r in rows] != list(self.block_dims):
+            raise ValueError(f"expected feature rows of sizes {self.block_dims}, got {[len(r) for r in rows]}")
+        return self.fill_regressor(rows, self.new_regressor())
+
+    def force(self, phi: np.ndarray) -> np.ndarray:
+        """The predicted disturbance Phi a^ (n_axes,) [N]."""
+        return phi @ self.a
+
+    # --- one step -----------------------------------------------------------------------------
+    def predict(self) -> None:
+        """a^- = F a^, P^- = F P F^T + Q_d (F diagonal: an element-wise product)."""
+        self.a *= self._decay
+        self.P *= self._decay_outer
+        self.P += self._Qd
+
+    def correct(self, phi: np.ndarray, y: np.ndarray) -> None:
+        """The Kalman correction with label y (n_axes,) and regressor phi (n_axes, n)."""
+        P, PHt, G = self.P, self._PHt, self._G
+        np.dot(P, phi.T, out=PHt)
+        np.dot(phi, PHt, out=self._S)  # S = phi P phi^T; R_d is added inside the inverse
+        _invert_plus_diagonal(self._S, self._r, self._Sinv, self._Sinv_flat)
+        np.dot(PHt, self._Sinv, out=G)
+        np.dot(phi, self.a, out=self._pred)
+        np.subtract(y, self._pred, out=self._innov)
+        np.dot(G, self._innov, out=self._da)
+        self.a += self._da
+        # P = P^- - G S G^T = P^- - G (P^- phi^T)^T, with the subtracted matrix symmetrised so
+        # that P stays exactly symmetric (see the module docstring).
+        np.dot(G, PHt.T, out=self._T1)
+        np.add(self._T1, self._T1.T, out=self._T2)
+        self._T2 *= 0.5
+        P -= self._T2
+
+    def track(self, phi: np.ndarray, s: np.ndarray) -> None:
+        """Eq. 7's tracking term, explicit Euler: a^ += dt P phi^T s (skipped if tracking is off)."""
+        if self.tracking:
+            np.dot(s, phi, out=self._Hts)
+            np.dot(self.P, self._Hts, out=self._da)
+            self._da *= self.dt
+            self.a += self._da
+
+    def step(self, phi: np.ndarray, y: np.ndarray, phi_s: np.ndarray | None = None,
+             s: np.ndarray | None = None) -> None:
+        """One control period: predict, correct with (phi, y), then track with (phi_s, s).
+
+        ``phi`` must be the regressor that belongs to the label ``y`` (the same samples,
+        equally filtered); ``phi_s`` the one of the current state, which multiplies a^ in
+        the control law (defaults to ``phi``). Without ``s`` the tracking term is skipped.
+        """
+        self.predict()
+        self.correct(phi, y)
+        if s is not None:
+            self.track(phi if phi_s is None else phi_s, s)
+
+
+def _invert_plus_diagonal(S: np.ndarray, r: np.ndarray, out: np.ndarray, out_flat: np.ndarray) -> None:
+    """out = (S + diag(r))^-1 for the small innovation covariance: closed form for 1x1 and
+    2x2 (np.linalg.inv costs more than the whole rest of the correction at this size)."""
+    n = S.shape[0]
+    if n == 1:
+        out_flat[0] = 1.0 / (S[0, 0] + r[0])
+    elif n == 2:
+        (a, b), (c, d) = S.tolist()
+        a, d = a + r[0], d + r[1]
+        det = a * d - b * c
+        out_flat[:] = (d / det, -b / det, -c / det, a / det)
+    else:
+        out[:] = np.linalg.inv(S + np.diag(r))
