@@ -5,7 +5,10 @@ a baseline measured in the same run, and no test asserts a time. Sections:
 
 * simulation: the closed loop (PID, wind3, plate type 1, all latent effects) as a
   multiple of real time, next to bare pymunk stepping at the same 1 kHz;
-* learning and control: added by the learning and adaptation modules when present.
+* learning: DAIML and SSML training time, the feature networks' forward pass (numpy
+  against torch), from :mod:`hmac_mini.bench_learning`;
+* control: the HMAC control step against the PID step, from :mod:`hmac_mini.bench_control`;
+* experiment: the wall time of the Table I experiment, from :mod:`hmac_mini.bench_experiment`.
 
 ``--json FILE`` also writes the figures; ``--quick`` shortens every measurement.
 """
@@ -72,6 +75,7 @@ def bench_simulation(duration: float = 20.0, repeats: int = 3) -> dict:
 _SECTIONS = {
     "learning": ("hmac_mini.bench_learning", "run"),
     "control": ("hmac_mini.bench_control", "run"),
+    "experiment": ("hmac_mini.bench_experiment", "run"),
 }
 
 

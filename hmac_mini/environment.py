@@ -71,7 +71,11 @@ class Environment:
 
         Args:
             x, z, vx, vz, theta: the true state.
-            thrust: the total commanded rotor thrust [N].
+            thrust: the total rotor thrust command in force now [N]. The truth is the
+                force at the start of the interval: the thrust-proportional parts (battery
+                sag, plate download, rotor drag) use this command, while the interval
+                itself flies the controller's next command, so they are one tick behind by
+                (along - 1) times the change of thrust, a fraction of a millinewton.
 
         Returns:
             (hold_fx, hold_fz, along, side): a world force [N] to apply for the whole
