@@ -23,13 +23,7 @@ from hmac_mini.ssml import SSMLConfig, train_ssml
 from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small networks run fastest on one thread; restore the caller's setting afterwards."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
+pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
 
 
 def test_paper_sizes():

@@ -11,12 +11,7 @@ from hmac_mini.ssml import SSMLConfig
 from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
+pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
 
 
 def test_hierarchical_beats_daiml_alone_on_held_out_flights():

@@ -13,12 +13,7 @@ from hmac_mini.subdataset import SubDataset
 from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
+pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
 
 
 @pytest.fixture(scope="module")
