@@ -36,3 +36,127 @@ def chapter2() -> rrb.Container:
         ),
         column_shares=[2, 3],
     )
+
+
+def chapter5() -> rrb.Container:
+    """Online adaptation: a^_m and a^_r in time and their spectra, the gain P, the forces."""
+    return rrb.Horizontal(
+        rrb.Vertical(
+            world_view("HMAC on the figure-8"),
+            rrb.TimeSeriesView(origin="/plots/force", name="force: true vs Phi a^ and its two blocks [N]"),
+            row_shares=[3, 2],
+        ),
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin="/plots/a_m", name="a^_m: manageable coefficients"),
+            rrb.TimeSeriesView(origin="/plots/a_r", name="a^_r: latent coefficients"),
+            rrb.TimeSeriesView(origin="/plots/psd", name="power spectral density (x: frequency [Hz], log10)"),
+            rrb.TimeSeriesView(origin="/plots/gain", name="P: adaptation gain over time"),
+        ),
+        column_shares=[2, 3],
+    )
+
+
+def experiment() -> rrb.Container:
+    """One Table I scenario: every controller's flight of one seed, side by side."""
+    return rrb.Horizontal(
+        world_view("paths of every controller (one seed)"),
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]"),
+            rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm]"),
+            rrb.TimeSeriesView(origin="/plots/error_z", name="error z [mm]"),
+            rrb.TimeSeriesView(origin="/plots/force_x", name="force x: true vs estimates [N]"),
+            rrb.TimeSeriesView(origin="/plots/force_z", name="force z: true vs estimates [N]"),
+        ),
+        column_shares=[2, 3],
+    )
+
+
+def chapter7() -> rrb.Container:
+    """Table I over seeds: each flight's MSE per controller (the time axis carries the seed
+    index), the paired HMAC/NF ratio per seed, and the sensor-noise study (time axis: noise factor)."""
+    return rrb.Horizontal(
+        rrb.Grid(
+            rrb.TimeSeriesView(origin="/plots/mse/figure8", name="Figure 8: MSE [mm^2] per seed (time axis = seed)"),
+            rrb.TimeSeriesView(origin="/plots/mse/wave", name="Wave: MSE [mm^2] per seed"),
+            rrb.TimeSeriesView(origin="/plots/mse/figure8-transfer", name="Figure8-transfer: MSE [mm^2] per seed"),
+            rrb.TimeSeriesView(origin="/plots/mse/wave-transfer", name="Wave-transfer: MSE [mm^2] per seed"),
+        ),
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin="/plots/ratio", name="HMAC / NF MSE per seed (time axis = seed)"),
+            rrb.TimeSeriesView(origin="/plots/noise", name="MSE [mm^2] vs velocity-noise factor (time axis = factor)"),
+        ),
+        column_shares=[3, 2],
+    )
+
+
+def chapter6() -> rrb.Container:
+    """The stability argument: V and its envelopes per plate, rates, bad gains, Kalman, linear part.
+
+    The log10 views get fixed y ranges, so that V, its envelope (6.14) and the a priori bound
+    (6.12), orders of magnitude apart, are all in sight."""
+    def log_view(origin: str, name: str, y_range: tuple[float, float]) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name, axis_y=rrb.ScalarAxis(range=y_range))
+
+    return rrb.Horizontal(
+        rrb.Vertical(
+            world_view("HMAC flights and the two bad-gain flights"),
+            rrb.TimeSeriesView(origin="/plots/closed_loop", name="what eq. 6.3 leaves over, x [N]"),
+            row_shares=[3, 2],
+        ),
+        rrb.Tabs(
+            rrb.Vertical(
+                log_view("/plots/V/type1", "HMAC, plate type 1: log10 V, E^2 (6.14), a priori (6.12)", (-1.0, 16.0)),
+                log_view("/plots/V/type2", "HMAC, plate type 2: log10 V, E^2 (6.14), a priori (6.12)", (-1.0, 16.0)),
+                log_view("/plots/V_nfc", "NF-C: log10 V and its envelope E^2", (-3.0, 3.0)),
+                log_view("/plots/parts", "the two parts of V (log10)", (-8.0, 3.0)),
+                name="V along flights",
+            ),
+            rrb.Vertical(
+                log_view("/plots/start", "from a confident wrong estimate: log10 V, E^2", (-1.0, 5.0)),
+                log_view("/plots/rate", "log10 realized rate vs log10 alpha from the gains [1/s]", (-3.0, 1.0)),
+                log_view("/plots/bad", "bad gains: log10 s^T M s [J] and log10 |q~| [m]", (-8.0, 2.0)),
+                name="rates and broken conditions",
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/kalman", name="filterpy vs hmac_mini; the tracking term [N]"),
+                rrb.TimeSeriesView(origin="/plots/linear/step", name="linear part: step response [mm]"),
+                rrb.TimeSeriesView(origin="/plots/linear/free", name="linear part: |x(t)| and the certificate"),
+                rrb.TimeSeriesView(origin="/plots/linear/frozen", name="frozen a^: flown vs predicted [mm]"),
+                name="Kalman filter and linear part",
+            ),
+        ),
+        column_shares=[2, 3],
+    )
+
+
+def chapter3() -> rrb.Container:
+    # Time series here run on the "epoch" timeline (training curves); bar charts are static.
+    return rrb.Vertical(
+        rrb.Horizontal(
+            rrb.TimeSeriesView(origin="/plots/synthetic", name="synthetic: discriminator accuracy per epoch"),
+            rrb.TimeSeriesView(origin="/plots/daiml", name="book data: DAIML loss and discriminator"),
+        ),
+        rrb.Horizontal(
+            rrb.BarChartView(origin="/plots/probe", name="condition read from the features: probe accuracy"),
+            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
+            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+        ),
+    )
+
+
+def chapter4() -> rrb.Container:
+    # Time series here run on the "ssml_step" timeline (SSML training); bar charts are static.
+    return rrb.Vertical(
+        rrb.Horizontal(
+            rrb.BarChartView(origin="/plots/residual/x", name="residual x: log10(1 + count) per bin [N]"),
+            rrb.BarChartView(origin="/plots/residual/z", name="residual z: log10(1 + count) per bin [N]"),
+        ),
+        rrb.Horizontal(
+            rrb.TimeSeriesView(origin="/plots/ssml", name="SSML data loss per step: W = 0 vs schedule"),
+            rrb.BarChartView(origin="/plots/forgetting", name="windowed loss after training, by flight segment"),
+        ),
+        rrb.Horizontal(
+            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
+            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+        ),
+    )
