@@ -1,0 +1,495 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 3. Learning the manageable part: DAIML
+#
+# Chapter 2 ended with hand-made features and one set of coefficients per wind condition.
+# Neural-Fly, and the first half of HMAC, *learn* the features instead: a network
+# $\phi_m(x)$ shared by every condition, and a few linear coefficients $a_m$ per condition
+# that the controller can re-estimate in flight from a handful of samples. This chapter
+# shows why that split is the right one, what goes wrong when a network is left to its own
+# devices (it memorises the condition), what Domain Adversarial Invariant Meta-Learning
+# (DAIML, the paper's eq. 3) does about it, and how well the learned features predict
+# forces on flights they never saw.
+#
+# **You will:** see the domain-shift problem on a synthetic problem where it is obvious,
+# then on the book's own flights; train DAIML with and without its discriminator; measure
+# how much of the wind condition a trained $\phi_m$ still carries; and score adapt-then-predict
+# errors on held-out flights, including the unseen condition wind3.
+
+# %%
+from dataclasses import replace
+
+import numpy as np
+import rerun as rr
+import torch
+
+from hmac_mini import book_data, views
+from hmac_mini import book_models as bm
+from hmac_mini.daiml import DAIMLConfig, train_daiml
+from hmac_mini.evaluation import FeatureModel, evaluate
+from hmac_mini.features import FeatureNet, NumpyFeatures
+from hmac_mini.lstsq import fit_coefficients
+from hmac_mini.paths import quick_mode
+from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.views import layouts
+from hmac_mini.wind import TEST_CONDITION, TRAINING_CONDITIONS
+
+QUICK = quick_mode()
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
+# The networks are tiny: on two cores one torch thread is about three times faster than two
+# (measured in hmac_mini/book_models.py), and a fixed thread count keeps runs bit-identical.
+torch.set_num_threads(1)
+print(f"{'quick' if QUICK else 'full'} mode")
+
+# %% [markdown]
+# ## One representation, coefficients per condition
+#
+# A wind condition changes the *size* of the aerodynamic forces far more than their
+# *shape*: drag grows with the air-relative speed, along the same directions, in every
+# wind. Neural-Fly writes the residual as a shared shape times per-condition coefficients
+# (the paper's eq. 2 with only the manageable part, and eq. 14 for the axes):
+#
+# $$ y \approx \phi_m(x)\, a_{m,k}, \qquad \phi_m(x) \in \mathbb{R}^{1\times 3},\;
+#    a_{m,k} \in \mathbb{R}^{3\times 2} \text{ (one column per axis)}, $$
+#
+# with $k$ the condition. Everything that is common to all conditions goes into the
+# network; everything that is specific to one condition goes into six numbers. Six numbers
+# can be re-estimated online, from a second of flight, by a controller; a network cannot.
+# Given $\phi_m$, the coefficients of a condition are a least-squares fit, shrunk back onto a
+# ball if they leave it (Alg. 1 lines 11-13, used by DAIML and SSML alike):
+#
+# $$ a^*(\phi) = \arg\min_a \sum_i \lVert y_i - \phi(x_i)\, a \rVert^2, \qquad
+#    a^* \leftarrow \gamma\, a^* / \lVert a^* \rVert_F \ \text{ if } \lVert a^* \rVert_F > \gamma. $$
+#
+# The danger is in training. A network that fits $y$ well on every training condition can
+# do so by *recognising the condition from $x$* and storing each condition's force in its
+# weights, instead of leaving it to $a$. It then looks perfect on the training conditions and
+# is lost on a new one: the paper's "domain shift" (Sec. III-B). Whether that can happen
+# depends on the data: the condition must be readable from $x$.
+#
+# A synthetic problem makes that obvious (`hmac_mini/synthetic.py`): a true
+# $\phi^*_m(x)$, a coefficient matrix $a_m(k)$ drawn per condition, label noise, and inputs
+# shifted by a condition-specific offset, so that $x$ alone tells the conditions apart. We
+# train on conditions 0-2 and keep condition 3 for testing.
+
+# %%
+SYNTH_SPEC = TwoSourceSpec(duration_s=10.0 if QUICK else 20.0, flights_per_condition=1 if QUICK else 2,
+                           condition_input_shift=3.0, latent_scale=0.0)
+synth_train = two_source_flights(SYNTH_SPEC, seed=0, conditions=[0, 1, 2])
+synth_test = two_source_flights(SYNTH_SPEC, seed=0, flight_seed=1, conditions=[0, 1, 2, 3])
+print(f"synthetic: {len(synth_train)} training flights of {len(synth_train[0])} samples, "
+      f"{len(synth_test)} test flights (conditions {sorted({d.condition_index for d in synth_test})})")
+
+# %% [markdown]
+# ### How much of the condition does a representation carry?
+#
+# We need a measuring instrument. A *probe* is a fresh classifier, the same size as DAIML's
+# discriminator (features → 20 → conditions), trained after the fact on frozen features to
+# tell the condition, and scored on *other* flights of the same conditions. Its accuracy is
+# how much condition information the features still hold; chance is 1/3. The probe on the raw
+# input $x$ is the ceiling: a representation cannot know more about the condition than its
+# input.
+
+# %%
+def probe_accuracy(phi, train_flights, test_flights, steps=600 if QUICK else 1500, seed=0):
+    """Accuracy, on test_flights, of a classifier trained to read the condition from phi(x).
+
+    phi is a FeatureNet, a NumpyFeatures, or None for the raw input x. The features are
+    standardised first, so a network's output scale does not matter.
+    """
+    def features(flights):
+        x = np.concatenate([d.x for d in flights])
+        if phi is None:
+            return x
+        return phi.batch(x) if isinstance(phi, NumpyFeatures) else phi.features(x)
+
+    labels = sorted({d.condition_index for d in train_flights})
+    f_train, f_test = features(train_flights), features(test_flights)
+    k_train = np.concatenate([np.full(len(d), labels.index(d.condition_index)) for d in train_flights])
+    k_test = np.concatenate([np.full(len(d), labels.index(d.condition_index)) for d in test_flights])
+    mean, std = f_train.mean(0), f_train.std(0) + 1e-12
+    f_train = torch.as_tensor((f_train - mean) / std)
+    f_test = torch.as_tensor((f_test - mean) / std)
+    probe = FeatureNet(f_train.shape[1], (20,), len(labels), seed=seed)
+    optimizer = torch.optim.Adam(probe.parameters(), lr=1e-2)
+    generator = torch.Generator().manual_seed(seed)
+    target = torch.as_tensor(k_train)
+    for _ in range(steps):
+        batch = torch.randint(len(f_train), (512,), generator=generator)
+        loss = torch.nn.functional.cross_entropy(probe(f_train[batch]), target[batch])
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        return float((probe(f_test).argmax(1) == torch.as_tensor(k_test)).double().mean())
+
+
+def pooled(flights):
+    """The same flights with one condition label for all: one a for everything."""
+    return [replace(d, condition_index=0) for d in flights]
+
+# %% [markdown]
+# ### Three ways to train a representation
+#
+# 1. **Pooled**: one coefficient matrix for all conditions, i.e. plain regression
+#    $y \approx \phi(x)\, a$. Nothing stops $\phi$ from reading the condition out of $x$.
+# 2. **Meta-learning, $\alpha = 0$**: for every step, one condition $k$; $a_k$ is the clipped
+#    least-squares fit on a small *adaptation* batch of $k$, and $\phi$ is trained so that
+#    this $a_k$ predicts a separate *training* batch of $k$. The condition-specific part now
+#    has a better place to go than the weights: $a_k$.
+# 3. **DAIML, $\alpha > 0$** (eq. 3): the same, plus a discriminator $h$ that tries to tell
+#    $k$ from $\phi(x)$, and a reward for $\phi$ when it fails:
+#
+# $$ \max_h \min_{\phi_m, a_{m,1..K}} \sum_{k=1}^K \sum_{i=1}^{N_k}
+#    \Big( \lVert y^{(i)}_{m,k} - \phi_m(x^{(i)}_k)\, a_{m,k} \rVert^2
+#    - \alpha\, \mathrm{CE}\big(h(\phi_m(x^{(i)}_k)), k\big) \Big). \qquad (3) $$
+#
+# `hmac_mini.daiml.train_daiml` is that loop, as Neural-Fly runs it (its docstring walks
+# through it line by line); $\alpha = 0$ switches the discriminator's influence off. For the
+# synthetic problem the discriminator learns ten times faster than Neural-Fly's (Adam 5e-3
+# instead of 5e-4), so that there is something for the adversary to oppose; the pooled
+# network gets as many updates of $\phi$ as the others (one condition, three times the epochs).
+
+# %%
+SYNTH_DAIML = DAIMLConfig(epochs=300, lr_h=5e-3)
+synth_runs = {
+    "pooled": train_daiml(pooled(synth_train), replace(SYNTH_DAIML, alpha=0.0, epochs=3 * SYNTH_DAIML.epochs),
+                          seed=0, progress=False),
+    "alpha=0": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.0), seed=0, progress=False),
+    "alpha=0.1": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.1), seed=0, progress=False),
+}
+synth_seen = [d for d in synth_test if d.condition_index < 3]
+synth_report = evaluate(synth_test, {name: FeatureModel(run.phi) for name, run in synth_runs.items()}, window=64)
+synth_probe = {"input x": probe_accuracy(None, synth_train, synth_seen)}
+synth_table = {}
+print(f"{'':10s} {'disc. acc.':>10s} {'probe acc.':>10s} {'RMSE seen':>10s} {'RMSE cond3':>10s}  (fixed a, held-out flights)")
+for name, run in synth_runs.items():
+    synth_probe[name] = probe_accuracy(run.phi, synth_train, synth_seen)
+    synth_table[name] = {
+        "discriminator_accuracy": float(np.mean(run.history.discriminator_accuracy[-50:])),
+        "probe_accuracy": synth_probe[name],
+        "rmse_seen": bm.pooled_rmse(synth_report, f"{name}, fixed", ["cond0", "cond1", "cond2"]),
+        "rmse_unseen": synth_report.rmse(f"{name}, fixed", "cond3"),
+    }
+    row = synth_table[name]
+    disc = "-" if name == "pooled" else f"{row['discriminator_accuracy']:.2f}"
+    print(f"{name:10s} {disc:>10s} {row['probe_accuracy']:10.2f} {row['rmse_seen']:10.3f} {row['rmse_unseen']:10.3f}")
+print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; label noise {SYNTH_SPEC.noise_std})")
+
+# %% [markdown]
+# Read the table by columns.
+#
+# * The **pooled** network carries nearly as much of the condition as its input does (the
+#   probe), and its force predictions are poor even on the training conditions: one $a$ for
+#   three conditions whose coefficients really differ. Adapting $a$ on a new flight cannot
+#   repair a representation that baked three conditions' forces into its weights.
+# * **Meta-learning** alone ($\alpha = 0$) is what fixes the errors, on the seen conditions
+#   and on the unseen condition 3: the per-condition $a$ gives the condition a place to go.
+#   Its features still hold some of the condition (probe well above chance): nothing forbids it.
+# * The **discriminator** ($\alpha = 0.1$) does what eq. (3) asks: the accuracy of $h$ during
+#   training falls to chance (in quick mode below it: $\phi$ learns to mislead $h$), and the
+#   probe finds less of the condition. But here it does
+#   *not* lower the error on the unseen condition; it raises it a little. Invariance is a
+#   means, not the goal: a feature that happens to correlate with the condition can still be
+#   a useful feature.
+#
+# ## The book's flights
+#
+# Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2). The book's
+# $\phi_m$ is trained once, in `hmac_mini/book_models.py`, with Neural-Fly's settings:
+# $\alpha = 0.01$, adaptation batch 32, training batch 256, Adam 5e-4, $h$ updated on half of
+# the steps, $\gamma = 10$, spectral norm ≤ 2, and 350 epochs (3 conditions × 350 = 1,050
+# updates of $\phi$, Neural-Fly's 1,200 with six conditions). Chapters 5-7 fly this very model
+# (the "NF" controller).
+
+# %%
+training = book_data.book_dataset("training")
+heldout = book_data.book_dataset("heldout")
+models = bm.book_models(progress=not QUICK)
+nf = models["NF"]
+daiml_history = nf.history["daiml"]
+print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples; "
+      f"{len(heldout)} held-out flights in {sorted({d.condition for d in heldout})}")
+print(f"NF model: {len(daiml_history['loss_f'])} epochs, final training loss "
+      f"{np.mean(daiml_history['loss_f'][-20:]):.3f} (relative to the labels' mean square)")
+label_noise_share = np.mean(np.concatenate([(d.y - d.truth_m - d.truth_r) ** 2 for d in training])) / np.mean(
+    np.concatenate([d.y**2 for d in training]))
+print(f"share of the labels' mean square that is label noise: {label_noise_share:.3f} (a floor for that loss)")
+ce = np.asarray(daiml_history["discriminator_ce"])
+print(f"discriminator cross-entropy: first 10 epochs {ce[:10].mean():.4f}, last 50 {ce[-50:].mean():.4f}; "
+      f"ln 3 = {np.log(3):.4f} (a uniform guess)")
+print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accuracy']):.3f} over all epochs")
+
+# %% [markdown]
+# The force loss settles within a few epochs at a level well above the noise floor it could
+# reach in principle, because three features per axis cannot follow everything (chapter 4
+# is about what is left). The discriminator tells a story the paper does not: **its accuracy
+# never leaves 1/3 and its cross-entropy stays at ln 3**, a uniform guess, from the first
+# epoch to the last. It is not that DAIML drove it down to chance; it never got off chance.
+# Two things in Neural-Fly's loop cause that here: every update of $h$ sees a batch of *one*
+# condition only (so its bias chases the last condition it saw), and with Adam at 5e-4 on
+# half of about a thousand steps it has little time to find the weaker differences between
+# our conditions in $\phi(x)$. With $\alpha = 0.01$ and a cross-entropy of about 1.1, the
+# adversarial term is also a hundred times smaller than the force loss.
+#
+# So does $\alpha$ matter at all on our data? Train the same DAIML with $\alpha = 0$ and with
+# $\alpha = 0.1$, and a pooled network, and let the probe decide.
+
+# %%
+alpha_runs = {
+    "alpha=0": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.0), seed=BOOK.seed, progress=False),
+    "alpha=0.1": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.1), seed=BOOK.seed, progress=False),
+}
+pooled_run = train_daiml(pooled(training), replace(BOOK.daiml_alone, alpha=0.0, epochs=3 * BOOK.daiml_epochs),
+                         seed=BOOK.seed, progress=False)
+seen_heldout = [d for d in heldout if d.condition in TRAINING_CONDITIONS]
+probe = {
+    "input x": probe_accuracy(None, training, seen_heldout),
+    "pooled": probe_accuracy(pooled_run.phi, training, seen_heldout),
+    "alpha=0": probe_accuracy(alpha_runs["alpha=0"].phi, training, seen_heldout),
+    "NF (alpha=0.01)": probe_accuracy(nf.networks["phi_m"], training, seen_heldout),
+    "alpha=0.1": probe_accuracy(alpha_runs["alpha=0.1"].phi, training, seen_heldout),
+}
+for name, accuracy in probe.items():
+    print(f"probe accuracy from {name:16s}: {accuracy:.2f}")
+for name, run in alpha_runs.items():
+    print(f"{name}: discriminator accuracy during training {np.mean(run.history.discriminator_accuracy):.3f}, "
+          f"final force loss {np.mean(run.history.loss_f[-20:]):.3f}")
+
+# %% [markdown]
+# On the book's data the condition *is* readable from $x$: the vehicle leans into the wind
+# and its rotors work differently, and the probe on $x$ finds the condition far above
+# chance. The **pooled** network keeps most of that: this is the domain-shift problem,
+# concretely, on our own flights. Meta-learning removes most of it. The discriminator's
+# weight does not move the probe measurably (the differences between $\alpha$ = 0, 0.01 and
+# 0.1 are the probe's own noise): with a discriminator stuck at chance, the adversarial
+# gradient carries no information. On this data, as on the synthetic one, the invariance
+# comes from the per-condition least squares, not from the adversary.
+#
+# ## Adapt, then predict
+#
+# What matters for control is whether the features let a few coefficients, fitted on the
+# recent past, predict the near future. `hmac_mini.evaluation` does exactly that on held-out
+# flights (new paths, new latent realisations, and the unseen wind3): fit on the first 40 %
+# of each flight, predict the rest, and never score a fit on its own samples.
+#
+# * *fixed*: $a$ fitted once on the adaptation part (the clip is a training device and is
+#   not used here);
+# * *streaming*: before each sample, $a$ is refitted on a trailing window of labels that ends
+#   two samples back (the stencil needs two samples ahead). The window is SSML's $b$ = 2 s,
+#   the time over which chapter 4's latent coefficients are assumed constant;
+# * baselines: no model (zero), a constant force (fixed and streaming), and least squares on
+#   the raw inputs with a constant ("linear x", fixed; "raw x", the same regressor streaming).
+#
+# Here is the fixed fit written out for one wind3 flight, which is all `evaluate` does per
+# flight and method:
+
+# %%
+EVAL_WINDOW = BOOK.hierarchical.ssml.window  # b = 200 samples = 2 s at 100 Hz
+flight = next(d for d in heldout if d.condition == TEST_CONDITION)
+n_adapt = int(round(0.4 * len(flight)))
+phi = nf.features()["phi_m"].batch(flight.x)
+a = fit_coefficients(phi[:n_adapt], flight.y[:n_adapt])  # Alg. 1 line 11 (the clip of lines 12-13 unused)
+prediction = phi[n_adapt:] @ a  # eq. (14): f = blockdiag(phi_m) [a_x; a_z] = phi_m a
+truth = (flight.truth_m + flight.truth_r)[n_adapt:]
+print(f"a (features x axes):\n{a.round(4)}   ||a||_F = {np.linalg.norm(a):.3f} N per unit feature")
+print(f"one wind3 flight ({flight.meta['trajectory']}): RMSE of the prediction against the label "
+      f"{1000 * np.sqrt(np.mean((prediction - flight.y[n_adapt:]) ** 2)):.1f} mN, against the true force "
+      f"{1000 * np.sqrt(np.mean((prediction - truth) ** 2)):.1f} mN")
+
+# %% [markdown]
+# Two numbers for one prediction. The label carries the stencil's 19.5 mN of noise per axis
+# (chapter 2), which no model can predict; against the label every method scores about
+# $\sqrt{\text{error}^2 + 19.5^2}$ mN, and the differences between methods shrink to a few tenths.
+# Worse, the inputs are not independent of that noise (they hold the *measured* attitude
+# that the label's rotor-force term uses, and the PID's previous command, which reacted to
+# the measured velocity), so a model can predict a little of the noise and look better than
+# it is. A simulator knows the true force, so we score the same predictions, fitted on the
+# same labels, against it (`book_models.evaluate_against_truth`). On real flights only the
+# first kind of score exists; here we show both.
+
+# %%
+def raw_inputs(d_in=6):
+    """The features [x, 1] as a network without hidden layers: least squares on the raw inputs."""
+    net = FeatureNet(d_in, (), d_in + 1)
+    with torch.no_grad():
+        net.layers[0].weight.copy_(torch.vstack([torch.eye(d_in), torch.zeros(1, d_in)]))
+        net.layers[0].bias.zero_()
+        net.layers[0].bias[d_in] = 1.0
+    return net
+
+
+eval_models = {"NF": nf.feature_model(), "pooled": FeatureModel(pooled_run.phi), "raw x": FeatureModel(raw_inputs())}
+by_label = evaluate(heldout, eval_models, window=EVAL_WINDOW)
+by_truth = bm.evaluate_against_truth(heldout, eval_models, window=EVAL_WINDOW)
+METHODS = ["zero", "constant, fixed", "constant, streaming", "linear x, fixed", "raw x, streaming",
+           "pooled, fixed", "pooled, streaming", "NF, fixed", "NF, streaming"]
+groups = {"train": TRAINING_CONDITIONS, "test": (TEST_CONDITION,)}
+# The labels' own noise on the scored samples (the last 60 % of each flight), per group.
+label_noise = {g: float(np.sqrt(np.mean(np.concatenate(
+    [(d.y - d.truth_m - d.truth_r)[int(round(0.4 * len(d))):] ** 2 for d in heldout if d.condition in conds]))))
+    for g, conds in groups.items()}
+heldout_errors = {}
+print(f"label noise on the scored samples: {1000 * label_noise['train']:.1f} mN (train conditions), "
+      f"{1000 * label_noise['test']:.1f} mN (wind3)")
+print(f"streaming window {EVAL_WINDOW} samples ({EVAL_WINDOW / bm.SAMPLE_RATE_HZ:.0f} s); errors in mN")
+print(f"{'method':22s} {'train conditions':>28s} {'wind3 (unseen)':>28s}")
+print(f"{'':22s} {'vs label':>13s} {'vs true f':>14s} {'vs label':>13s} {'vs true f':>14s}")
+for method in METHODS:
+    heldout_errors[method] = {
+        "train_label": bm.pooled_rmse(by_label, method, TRAINING_CONDITIONS),
+        "train_truth": bm.pooled_rmse(by_truth, method, TRAINING_CONDITIONS),
+        "test_label": by_label.rmse(method, TEST_CONDITION),
+        "test_truth": by_truth.rmse(method, TEST_CONDITION),
+    }
+    for g in groups:  # label score minus what it would be if the errors ignored the noise
+        errors = heldout_errors[method]
+        errors[f"{g}_leak"] = errors[f"{g}_label"] - float(np.hypot(errors[f"{g}_truth"], label_noise[g]))
+    e = {k: 1000 * v for k, v in heldout_errors[method].items()}
+    print(f"{method:22s} {e['train_label']:13.1f} {e['train_truth']:14.1f} {e['test_label']:13.1f} {e['test_truth']:14.1f}"
+          f"   gap {e['train_leak']:+5.1f} {e['test_leak']:+5.1f}")
+
+# %% [markdown]
+# The streaming window is a choice, and it matters: too short and the fit follows the label
+# noise, too long and it cannot follow the force. We fixed it at SSML's 2 s before scoring,
+# but rather than trust one value, here is every streaming method over a range of windows
+# (against the true force; quick mode's shorter flights stop at 2 s).
+
+# %%
+WINDOWS = (50, 100, 200) if QUICK else (50, 100, 200, 400)
+STREAMING = ["constant, streaming", "raw x, streaming", "pooled, streaming", "NF, streaming"]
+window_sweep = {method: {"train": [], "test": []} for method in STREAMING}
+for window in WINDOWS:
+    report = by_truth if window == EVAL_WINDOW else bm.evaluate_against_truth(heldout, eval_models, window=window)
+    for method in STREAMING:
+        window_sweep[method]["train"].append(bm.pooled_rmse(report, method, TRAINING_CONDITIONS))
+        window_sweep[method]["test"].append(report.rmse(method, TEST_CONDITION))
+print(f"{'window [s]':22s}" + "".join(f"{w / bm.SAMPLE_RATE_HZ:>13.1f}" for w in WINDOWS) + "   (train / wind3, mN)")
+for method in STREAMING:
+    cells = "".join(f"{1000 * a:6.1f} /{1000 * b:5.1f}" for a, b in zip(window_sweep[method]["train"], window_sweep[method]["test"]))
+    print(f"{method:22s}{cells}")
+
+# %% [markdown]
+# What the tables say (the numbers quoted are full mode's; quick mode's flights are a
+# quarter as long and its numbers noisier):
+#
+# * Against the labels, every method from a constant to the network sits within a few mN of
+#   the 19.5 mN noise floor; against the true force the differences are large. From here on
+#   we quote errors against the true force.
+# * Streaming beats fixed for every representation: the force's coefficients change within
+#   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
+#   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
+# * Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
+#   inputs: about 12 mN on the training conditions and 11 mN on wind3 for both.
+# * Streaming, $\phi_m$ is where the learning pays: at its best window (1 s) it predicts the
+#   force to about 5 mN on the training conditions and 6 mN on wind3, below the best a
+#   streaming constant or streaming raw inputs reach at any window. At 2 s the raw inputs
+#   overtake it on wind3: the wind met by the vehicle changes within a second (chapter 2),
+#   and three coefficients refitted over 2 s lag behind it.
+# * The pooled network, whose features carry the condition, predicts almost as well as
+#   DAIML's on our flights (0.5-1 mN worse at the best window): here the domain shift is
+#   plain in the representation (the probe) but costs little in prediction, unlike on the
+#   synthetic problem, where the conditions differ much more in their coefficients.
+# * The noise leak, measured. If a method's errors had nothing to do with the label noise,
+#   its score against the labels would be $\sqrt{\text{truth score}^2 + \text{noise}^2}$; the
+#   "gap" column is the label score minus that. It is near zero or positive for the learned
+#   features and constants and clearly negative for the raw inputs (about -1 mN, fixed or
+#   streaming): least squares on $x$ predicts part of the label *noise*, and against the
+#   labels alone it would look better than it is.
+#
+# ## The picture
+#
+# The recording shows the discriminator's accuracy per epoch on the synthetic problem (with
+# and without the adversary), the book's DAIML loss and discriminator cross-entropy next to
+# ln 3, the probe accuracies, and the held-out errors against the true force for the
+# training conditions and for wind3. Time series run on the `epoch` timeline.
+
+# %%
+def log_curve(rec, entity, values, name):
+    """A training curve at /plots/<entity> on the 'epoch' timeline."""
+    values = np.asarray(values, dtype=float)
+    rec.stream.send_columns(f"plots/{entity}", indexes=[rr.TimeColumn("epoch", sequence=np.arange(len(values)))],
+                            columns=rr.Scalars.columns(scalars=values))
+    rec.stream.log(f"plots/{entity}", rr.SeriesLines(names=[name]), static=True)
+
+
+def log_bars(rec, entity, values):
+    """A static bar chart at /plots/<entity>, one bar per value (the order printed above)."""
+    rec.stream.log(f"plots/{entity}", rr.BarChart(np.asarray(values, dtype=float)), static=True)
+
+
+BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "raw x, streaming", "pooled, streaming",
+               "NF, fixed", "NF, streaming"]
+with views.open_recording("03_daiml") as rec:
+    for name, entity in (("alpha=0", "alpha_0"), ("alpha=0.1", "alpha_0_1")):
+        log_curve(rec, f"synthetic/{entity}", synth_runs[name].history.discriminator_accuracy, f"h accuracy, {name}")
+    log_curve(rec, "synthetic/chance", np.full(SYNTH_DAIML.epochs, 1 / 3), "chance")
+    log_curve(rec, "daiml/loss_f", daiml_history["loss_f"], "force loss (relative)")
+    log_curve(rec, "daiml/discriminator_ce", daiml_history["discriminator_ce"], "h cross-entropy")
+    log_curve(rec, "daiml/ln3", np.full(len(ce), np.log(3)), "ln 3 (uniform guess)")
+    log_bars(rec, "probe", list(probe.values()))
+    log_bars(rec, "errors/train", [1000 * heldout_errors[m]["train_truth"] for m in BAR_METHODS])
+    log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS])
+    rec.blueprint(layouts.chapter3())
+print("probe bars:", ", ".join(probe))
+print("error bars:", ", ".join(BAR_METHODS))
+print(f"Recording saved: {rec.path}")
+
+# %% [markdown]
+# ## Summary
+#
+# * A shared $\phi_m$ with a few coefficients per condition puts the condition where a
+#   controller can re-estimate it: in $a$. The coefficients are a (clipped) least-squares fit.
+# * Left alone (pooled), a network memorises the condition from $x$; on the book's flights
+#   the probe reads the condition from the pooled features almost as well as from $x$.
+# * The per-condition least squares of meta-learning removes most of that. The discriminator
+#   of eq. (3) lowers the condition content further where it can learn (synthetic problem),
+#   without lowering the error on a new condition there; on the book's flights, with
+#   Neural-Fly's settings, it never leaves chance and $\alpha$ makes no measurable difference.
+# * Scored honestly (adapt on the past, predict the future, against the true force),
+#   adapting online beats adapting once for every representation; adapted once, $\phi_m$ is
+#   no better than the raw inputs; refitted online over about a second, it predicts the force
+#   better than a constant or the raw inputs can at any window, on the training conditions
+#   and on the unseen wind3.
+# * Against the noisy labels all of this is nearly invisible, and partly inverted: a
+#   simulator's true force is worth using while we have it.
+#
+# ## Exercises
+#
+# 1. Give the book's discriminator Adam 5e-3 and update it on every step
+#    (`DAIMLConfig(lr_h=5e-3, h_update_probability=1.0)`). Does its accuracy leave 1/3 now?
+#    Does the probe change?
+# 2. Set `condition_input_shift=0` in the synthetic problem. Which column of the first table
+#    changes most, and why?
+# 3. Score the NF model with streaming windows of 0.5 s, 1 s and 5 s. Which axis prefers a
+#    short window, which a long one? Connect the answer to chapter 2's time scales.
+
+# %%
+RESULTS = {
+    "synthetic": synth_table,
+    "synthetic_probe_x": synth_probe["input x"],
+    "probe": probe,
+    "discriminator_ce": {"first10": float(ce[:10].mean()), "last50": float(ce[-50:].mean()), "ln3": float(np.log(3))},
+    "discriminator_accuracy_mean": float(np.mean(daiml_history["discriminator_accuracy"])),
+    "alpha_runs_accuracy": {k: float(np.mean(r.history.discriminator_accuracy)) for k, r in alpha_runs.items()},
+    "heldout_errors": heldout_errors,
+    "label_noise": label_noise,
+    "eval_window": EVAL_WINDOW,
+    "windows": list(WINDOWS),
+    "window_sweep": window_sweep,
+    "nf_epochs": len(daiml_history["loss_f"]),
+    "probe_names": list(probe),
+    "bar_methods": BAR_METHODS,
+    "recording": str(rec.path),
+}

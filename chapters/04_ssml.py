@@ -1,0 +1,445 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 4. Learning the latent part: SSML and hierarchical learning
+#
+# DAIML's $\phi_m$ is built for disturbances that come with a label: a wind condition the
+# experimenter sets, one coefficient matrix per condition. Chapter 2 showed that the book's
+# residual has a second part nobody labels (battery sag, the air plate, a background draft),
+# which on the vertical axis is most of the force, differs from flight to flight and drifts
+# within a flight. HMAC gives it its own representation: $\phi_r$, learned by Smoothed
+# Streaming Meta-Learning (SSML, the paper's Alg. 1), with coefficients $a_r$ that are
+# assumed constant only over a short window. The two networks are trained in turn
+# (hierarchical iterative learning, Fig. 3).
+#
+# **You will:** look at what DAIML's features leave in the residual (the paper's Fig. 5),
+# run one SSML step by hand, measure what the movement cost of eqs. (4)-(5) does, follow
+# the hierarchical rounds, and compare the final $\phi_m + \phi_r$ with DAIML alone on
+# held-out flights: with all coefficients refitted, with $a_m$ held, and against a DAIML
+# with as many features.
+
+# %%
+from dataclasses import replace
+
+import numpy as np
+import rerun as rr
+import torch
+
+from hmac_mini import book_data, views
+from hmac_mini import book_models as bm
+from hmac_mini.features import FeatureNet
+from hmac_mini.hierarchical import manageable_coefficients
+from hmac_mini.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
+from hmac_mini.paths import quick_mode
+from hmac_mini.ssml import train_ssml
+from hmac_mini.views import layouts
+from hmac_mini.wind import TEST_CONDITION, TRAINING_CONDITIONS
+
+QUICK = quick_mode()
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
+SSML = BOOK.hierarchical.ssml
+B, C = SSML.window, SSML.adapt_points  # Alg. 1's b and c
+torch.set_num_threads(1)  # tiny networks: one thread is faster on two cores (book_models.py)
+print(f"{'quick' if QUICK else 'full'} mode; SSML window b = {B} samples ({B / bm.SAMPLE_RATE_HZ:.0f} s), "
+      f"c = {C} adaptation points")
+
+training = book_data.book_dataset("training")
+heldout = book_data.book_dataset("heldout")
+models = bm.book_models(progress=not QUICK)  # the very models chapters 5-7 fly
+nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
+print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
+
+# %% [markdown]
+# ## What DAIML leaves behind
+#
+# Take HMAC's $\phi_m$ and one held-out flight. Fit $a_m$ once, on the first 40 % of the
+# flight (as chapter 3's "fixed"), and look at what the manageable model misses on the rest
+# of the flight, against the true force:
+#
+# $$ r_m = f - \phi_m(x)\, a_m. $$
+#
+# Then add the latent model, with $a_r$ refitted before every sample on the trailing window
+# of $b$ labels of what $\phi_m a_m$ leaves, $y - \phi_m a_m$ (ending two samples back, as
+# online):
+#
+# $$ r = f - \phi_m(x)\, a_m - \phi_r(x)\, a_r(t). $$
+#
+# A window can follow a lot on its own, so we also refit a plain constant on the same window
+# instead of $\phi_r a_r$: the difference between the two is what $\phi_r$'s *shape* adds.
+# The paper's Fig. 5 shows the distribution of the residual before and after $\phi_r$, per
+# axis; so do we, on all held-out flights, with the counts on a log scale so that the tails
+# show.
+
+# %%
+def split_residuals(model, flight, window=B, adapt_fraction=0.4, delay=2):
+    """(r_m, r, r with a windowed constant instead of phi_r a_r) on the prediction part."""
+    n = int(round(adapt_fraction * len(flight)))
+    phi_m = model.networks["phi_m"].features(flight.x)
+    phi_r = model.networks["phi_r"].features(flight.x)
+    truth = flight.truth_m + flight.truth_r
+    a_m = fit_coefficients(phi_m[:n], flight.y[:n])  # Alg. 1 line 11's least squares, then held
+    left = flight.y - phi_m @ a_m  # y - phi_m a_m: what the manageable block of eq. (14) leaves
+
+    def windowed(features):
+        """features @ a(t), a(t) fitted on labels [t - delay - window + 1, t - delay]."""
+        a = rolling_fits(features, left, window, "trailing")[n - delay + 1: len(flight) - delay + 1]
+        return np.einsum("nd,nda->na", features[n:], a)  # phi_r a_r(t): eq. (14)'s latent block
+
+    r_m = truth[n:] - (phi_m @ a_m)[n:]
+    return r_m, r_m - windowed(phi_r), r_m - windowed(np.ones((len(flight), 1)))
+
+
+parts = [split_residuals(hmac, d) for d in heldout]
+before, after, after_constant = (np.concatenate([p[j] for p in parts]) for j in range(3))
+fig5 = {}
+for i, axis in enumerate("xz"):
+    fig5[axis] = {"before_rms": float(np.sqrt(np.mean(before[:, i] ** 2))),
+                  "after_rms": float(np.sqrt(np.mean(after[:, i] ** 2))),
+                  "constant_rms": float(np.sqrt(np.mean(after_constant[:, i] ** 2))),
+                  "before_p99": float(np.percentile(np.abs(before[:, i]), 99)),
+                  "after_p99": float(np.percentile(np.abs(after[:, i]), 99))}
+    f = fig5[axis]
+    print(f"axis {axis}: RMS {1000 * f['before_rms']:5.1f} -> {1000 * f['after_rms']:5.1f} mN with phi_r a_r "
+          f"({1000 * f['constant_rms']:5.1f} mN with a windowed constant); 99th percentile of |r| "
+          f"{1000 * f['before_p99']:5.1f} -> {1000 * f['after_p99']:5.1f} mN")
+
+# %% [markdown]
+# Read the two axes separately (full-mode numbers; quick mode's shorter flights drift less).
+# On **z**, $\phi_m$ with $a_m$ held leaves about 12 mN RMS and a 28 mN tail; with $\phi_r a_r$
+# it is about 4.6 mN and half the tail: the vertical residual is mostly latent (chapter 2:
+# 86 % of the force's variance) and slow, and a windowed $a_r$ follows it. Be careful with the
+# credit, though: a plain constant refitted on the same window gets 5.1 mN. Most of the gain
+# is the window; $\phi_r$'s shape adds the last half millinewton. On **x**, much of what $\phi_m$
+# misses is the wind the vehicle flies through, which changes within a second and is not
+# latent at all: the fans' jets are not uniform and a held $a_m$ cannot follow them. $\phi_r$
+# helps there more than a constant does (9.3 against 10.7 mN), but the fix for x is fast
+# adaptation of $a_m$, which we come back to at the end.
+#
+# ## SSML, one step by hand
+#
+# SSML (Alg. 1) trains $\phi_r$ on the residual the manageable model leaves on the
+# training flights, $y_r = y - \phi_m a_{m,k}$ with one $a_{m,k}$ per condition (the first
+# step of a hierarchical round, `hierarchical.manageable_coefficients`). A window of $b$
+# samples slides over **all flights at once** (line 6). In each flight's window, $c$ random
+# points are the adaptation set and the other $b - c$ the training set (line 10); $a^*_k$ is
+# the clipped least squares on the adaptation points (lines 11-13); the loss is the error of
+# $\phi_r a^*_k$ on the training points, averaged over the flights (lines 14-15), plus the
+# movement cost (eq. 5):
+#
+# $$ L_t = \frac{1}{K}\sum_{k=1}^K \sum_{i \in b^a_k} \lVert y^{(i)}_{r,k} - \phi_r(x^{(i)}_k)\, a^*_k \rVert^2
+#    + (\theta - \theta_{\text{prev}})^\top W (\theta - \theta_{\text{prev}}). $$
+#
+# Here is one window, written out with a fresh $\phi_r$ (what `train_ssml` does at every
+# window position, batched over flights):
+
+# %%
+# DAIML clips a at gamma = 10 on targets divided by their RMS: the same clip in newtons (as hierarchical.py).
+gamma_m = BOOK.hierarchical.daiml.gamma * float(np.sqrt(np.mean(np.concatenate([d.y for d in training]) ** 2)))
+# Fig. 3, step (a) of a round: a_m,k per condition (clipped least squares), then y_r = y - phi_m a_m,k.
+a_m_train = manageable_coefficients(nf.networks["phi_m"], training, [d.y for d in training], gamma_m)
+y_r = [d.y - nf.networks["phi_m"].features(d.x) @ a_m_train[d.condition_index] for d in training]
+scale = float(np.sqrt(np.mean(np.concatenate(y_r) ** 2)))  # the data term is relative (ssml.py)
+print(f"y_r = y - phi_m a_m on the training flights: RMS {1000 * scale:.1f} mN "
+      f"(of which label noise 19.5 mN per axis)")
+
+phi_r = FeatureNet(6, SSML.phi_hidden, SSML.dim_a, seed=1)
+t = 1000  # one window position: samples t .. t + b - 1 of every flight
+x_win = torch.as_tensor(np.stack([d.x[t:t + B] for d in training]))  # Alg. 1 line 6: B_t, (K, b, 6)
+y_win = torch.as_tensor(np.stack([yr[t:t + B] for yr in y_r]) / scale)
+order = torch.rand(len(training), B, generator=torch.Generator().manual_seed(0)).argsort(dim=1)
+adapt, train = order[:, :C], order[:, C:]  # line 10: c adaptation points, b - c training points
+rows = lambda batch, idx: torch.take_along_dim(batch, idx[..., None], dim=1)  # noqa: E731
+features = phi_r(x_win)
+a_star = fit_coefficients_torch(rows(features, adapt), rows(y_win, adapt), gamma=SSML.gamma)  # lines 11-13
+data_term = torch.mean((rows(features, train) @ a_star - rows(y_win, train)) ** 2)  # lines 14-15
+print(f"one window: {len(training)} flights, a* of shape {tuple(a_star.shape)} (flight, feature, axis), "
+      f"largest ||a*||_F {a_star.norm(dim=(1, 2)).max():.2f} (clip at {SSML.gamma}); data term {data_term.item():.3f}")
+
+# %% [markdown]
+# The data term is relative to the targets' mean square: a $\phi_r$ that explains nothing
+# scores about 1, and the label noise alone puts a floor near $(19.5 / \text{RMS}(y_r))^2$,
+# about 0.7 here: most of $y_r$ is noise, which is why SSML needs every window of every flight.
+# The fresh network's least squares is wild enough for the clip of lines 12-13 to bind.
+# Line 16 takes one SGD step on $L_t$ and projects every weight matrix back to spectral norm
+# ≤ 2; then the window slides by one sample.
+#
+# ## The movement cost
+#
+# Sliding one sample at a time, SSML sees the flights in order: early windows first, late
+# windows last. Without a brake, $\phi_r$ drifts towards whatever the latest windows
+# need, and may forget the earlier ones. Eq. (5) charges each pass for moving the
+# parameters away from where the previous pass ended, with a weight $W = wI$ that grows
+# from pass to pass (`SSMLConfig.weight_at`: 0, then half, three quarters... of $w_{max}$ =
+# 0.1). We measure it: the same SSML on the same $y_r$, with $W = 0$ and with the book's
+# schedule, and after every pass the loss of the *fixed* windows of each third of the flights
+# (early, middle, late), with a fixed random split, so that the numbers compare.
+
+# %%
+PASSES = 3 if QUICK else 4
+STRIDE = 4  # every 4th window: four times faster, and every sample still lies in some window
+
+
+def windowed_loss(phi, flights, targets, segment, seed=0):
+    """Relative loss of Alg. 1 lines 10-15 on the non-overlapping windows of one third of
+    every flight (segment 0, 1, 2), with a fixed random split: a fixed yardstick."""
+    rng = np.random.default_rng(seed)
+    errors, total = [], []
+    for d, y in zip(flights, targets):
+        third = len(d) // 3
+        lo = segment * third
+        starts = np.arange(lo, lo + third - B + 1, B)
+        features = phi.features(d.x)
+        for s in starts:
+            order = rng.permutation(B) + s
+            fa, fb = order[:C], order[C:]
+            a = fit_coefficients(features[fa], y[fa], gamma=SSML.gamma * scale)
+            errors.append(np.mean((features[fb] @ a - y[fb]) ** 2))
+            total.append(np.mean(y[fb] ** 2))
+    return float(np.sum(errors) / np.sum(total))
+
+
+movement_runs = {}
+for label, weight in (("W = 0", 0.0), ("schedule", SSML.movement_weight)):
+    config = replace(SSML, passes=1, stride=STRIDE, movement_weight=weight)
+    phi = FeatureNet(6, SSML.phi_hidden, SSML.dim_a, seed=BOOK.seed + 1)
+    record = {"step_loss": [], "pass_movement": [], "pass_weight": [], "segments": []}
+    iteration = 0
+    for p in range(PASSES):
+        run = train_ssml(training, config, targets=y_r, phi=phi, seed=BOOK.seed + p, first_iteration=iteration,
+                         progress=False)
+        phi, iteration = run.phi, run.iterations
+        record["step_loss"] += run.history.step_loss
+        record["pass_movement"] += run.history.pass_movement
+        record["pass_weight"] += run.history.pass_weight
+        record["segments"].append([windowed_loss(phi, training, y_r, s) for s in range(3)])
+    movement_runs[label] = record
+
+print(f"{PASSES} passes at stride {STRIDE}; w per pass: {movement_runs['schedule']['pass_weight']}")
+for label, record in movement_runs.items():
+    steps = np.asarray(record["step_loss"])
+    jitter = np.std(np.diff(steps[len(steps) // PASSES:]))  # after the first pass
+    print(f"{label:9s}: movement per pass {np.round(record['pass_movement'], 3)}, "
+          f"step-to-step change of the loss (passes 2+) {jitter:.4f}")
+    for p, seg in enumerate(record["segments"]):
+        print(f"           after pass {p + 1}: windowed loss early/middle/late {np.round(seg, 4)}")
+
+# %% [markdown]
+# What the measurement shows:
+#
+# * On the **parameters** the cost does what it is built for: from the second pass on, the
+#   network moves about a fifth to a tenth as far per pass as without it in full mode (about
+#   half as far in quick mode's short runs).
+# * On the **training curve** it changes nothing visible: the step loss jumps from window to
+#   window because the windows hold different data, not because the parameters jump, and
+#   that jitter is the same with and without the cost.
+# * On **forgetting** it changes nothing measurable either: after every pass the loss on the
+#   early, middle and late thirds of the flights is the same with and without the cost to
+#   within about 1 %. SSML does not forget much on our flights to begin with: the latent
+#   shapes (thrust along the body axis, drag in the draft) are the same early and late in a
+#   flight; only their coefficients drift, and those are refitted in every window. The
+#   paper's second purpose of the cost is not visible here, and its price is as small.
+#
+# ## Hierarchical iterative learning
+#
+# HMAC trains the two networks in turn (Fig. 3, `hmac_mini/hierarchical.py`): DAIML first
+# (200 epochs in full mode), then rounds of (a) $a_{m,k}$ per condition and $y_r = y - \phi_m
+# a_{m,k}$; (b) one SSML pass on $y_r$; (c) $a_r$ per sample from the centred window of $b$
+# samples and $y_m = y - \phi_r a_r$; (d) DAIML on $y_m$. The book's HMAC model kept its
+# record of every round:
+
+# %%
+rounds = hmac.history["rounds"]
+noise_floor = 0.0195  # chapter 2: label noise per axis [N]
+for r, record in enumerate(rounds):
+    ssml = record["ssml"]
+    print(f"round {r + 1}: RMS of y_r {1000 * record['residual_rms_before']:5.1f} mN -> after phi_r a_r "
+          f"{1000 * record['residual_rms_after']:5.1f} mN (label noise {1000 * noise_floor:.1f}); "
+          f"SSML loss {ssml['pass_loss'][0]:.3f}, movement {ssml['pass_movement'][0]:.3f} at w = {ssml['pass_weight'][0]:.3f}; "
+          f"DAIML loss {np.mean(record['daiml']['loss_f'][-10:]):.3f}")
+excess = [np.sqrt(max(r[k] ** 2 - noise_floor**2, 0.0)) for r in rounds for k in ("residual_rms_before", "residual_rms_after")]
+print(f"above the noise (sqrt(RMS^2 - 19.5^2)): y_r {1000 * excess[0]:.1f} mN -> {1000 * excess[1]:.1f} mN in round 1, "
+      f"{1000 * excess[-2]:.1f} -> {1000 * excess[-1]:.1f} mN in the last")
+
+# %% [markdown]
+# The first round does nearly all the work: $\phi_r$ with a windowed $a_r$ explains most of
+# what $\phi_m$ with per-condition coefficients leaves above the noise, and later rounds
+# change little (the movement cost keeps $\phi_r$ close, and DAIML's loss on $y_m$ barely
+# moves). Three rounds are more than this data needs; they do no harm.
+#
+# ## DAIML alone against $\phi_m + \phi_r$, on held-out flights
+#
+# The decisive question: do HMAC's two representations predict the force on new flights
+# better than DAIML's one? The same adapt-then-predict protocol as chapter 3, against the
+# true force, with these variants:
+#
+# * **NF, streaming**: DAIML alone, its 3 coefficients per axis refitted on the window;
+# * **HMAC, streaming a_m+a_r**: both networks, all 5 coefficients refitted on the window;
+# * **HMAC, streaming**: $a_m$ fitted once on the adaptation part and **held**, only $a_r$
+#   refitted (HMAC's slow-$a_r$/fast-$a_m$ split taken to its extreme: here it is $a_m$ that
+#   is slow);
+# * **NF5, streaming**: DAIML alone with 5 features, all refitted: is any gain HMAC's
+#   structure, or just five features instead of three?
+#
+# One window decides a lot (chapter 3), so again every window from 0.5 s on.
+
+# %%
+final_models = {name: m.feature_model() for name, m in models.items()}
+VARIANTS = ["NF, fixed", "HMAC, fixed", "NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
+WINDOWS = (50, 100, 200) if QUICK else (50, 100, 200, 400)
+final = {}
+for window in WINDOWS:
+    report = bm.evaluate_against_truth(heldout, final_models, window=window)
+    for method in VARIANTS:
+        for group, conditions in (("train", TRAINING_CONDITIONS), ("wind3", (TEST_CONDITION,))):
+            rows = [r for r in report.rows if r.method == method and r.condition in conditions]
+            n = sum(r.n_samples for r in rows)
+            per_axis = np.sqrt(sum(r.n_samples * np.square(r.rmse_axes) for r in rows) / n)
+            final.setdefault(method, {}).setdefault(group, []).append(
+                {"window": window, "x": float(per_axis[0]), "z": float(per_axis[1]),
+                 "total": bm.pooled_rmse(report, method, conditions)})
+for group in ("train", "wind3"):
+    print(f"\n{group}: RMSE against the true force [mN], total (x, z), per streaming window")
+    print(f"{'window [s]':26s}" + "".join(f"{w / bm.SAMPLE_RATE_HZ:>17.1f}" for w in WINDOWS))
+    for method in VARIANTS:
+        cells = "".join(f"{1000 * e['total']:6.1f} ({1000 * e['x']:4.1f},{1000 * e['z']:4.1f})" for e in final[method][group])
+        print(f"{method:26s}{cells}")
+
+
+def best(method, group, key="total"):
+    """The method's lowest error over the windows, and that window [samples]."""
+    entry = min(final[method][group], key=lambda e: e[key])
+    return entry[key], entry["window"]
+
+
+for group in ("train", "wind3"):
+    line = ", ".join(f"{m} {1000 * best(m, group)[0]:.1f} mN at {best(m, group)[1] / bm.SAMPLE_RATE_HZ:.1f} s"
+                     for m in ("NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"))
+    print(f"best window, {group}: {line}")
+
+# %%
+z_axis = {group: [w for j, w in enumerate(WINDOWS)
+                  if final["HMAC, streaming a_m+a_r"][group][j]["z"] < final["NF, streaming"][group][j]["z"]]
+          for group in ("train", "wind3")}
+for group, windows in z_axis.items():
+    print(f"z axis, {group}: HMAC (all refitted) beats NF at windows {[w / bm.SAMPLE_RATE_HZ for w in windows]} s "
+          f"of {[w / bm.SAMPLE_RATE_HZ for w in WINDOWS]}")
+
+# %% [markdown]
+# The book's data gives a mixed answer, worth reading slowly (full-mode numbers):
+#
+# * **At each model's best window, DAIML alone is as good as HMAC, or better, in total.**
+#   NF refitted over 1 s predicts the held-out force to 4.9 mN on the training conditions
+#   and 5.8 mN on wind3; HMAC with all five coefficients refitted reaches 5.1 and 5.9 at its
+#   best window (also 1 s). HMAC's representation does not beat DAIML's here.
+# * **At SSML's own window, 2 s, both five-feature models beat NF** (training conditions:
+#   NF 5.9, NF5 5.7, HMAC 5.4 mN; wind3: 8.2, 6.4, 7.4 mN): a longer window averages the
+#   noise of more coefficients, and with three coefficients NF can no longer follow the wind.
+#   DAIML with five features does as much for wind3 as HMAC's two networks: that part of the
+#   gain is five features instead of three, not HMAC's structure. This is what the learning
+#   engineer found on the synthetic problem too.
+# * **On the z axis HMAC's features are better than NF's** at every window we tried, on the
+#   training conditions and on wind3 (at 1 s: 4.2 against 4.7 mN and 4.7 against 5.1 mN),
+#   the paper's Fig. 5 claim,
+#   "particularly along the z-axis", in numbers. The vertical residual is latent and slow and
+#   $\phi_r$ has its shape. (Quick mode's models, trained on two 12-second flights per
+#   condition, do not show this: the line printed above says which windows it holds for in
+#   the mode you ran.)
+# * **Holding $a_m$ and refitting only $a_r$** is good on z at short windows and the worst
+#   variant on x everywhere: the wind the vehicle meets changes within a second and a held
+#   $a_m$ cannot follow it. Its total is worse than NF's.
+# * On wind3, the unseen condition, the picture is the same as on the training conditions.
+#
+# The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
+# *both*, at different speeds (`hmac_mini/gains.py`: $a_m$ forgets in about 6 s, $a_r$ in
+# about 5 minutes). Whether that beats NF's single block in closed loop is chapter 6's
+# question; this chapter says what to expect: a gain on z, where the latent force lives, and
+# on x only as far as $a_m$ stays free to follow the wind.
+#
+# ## The picture
+#
+# The recording shows the residual histograms before and after $\phi_r$ per axis
+# (log counts, the paper's Fig. 5), the SSML step loss with $W = 0$ and with the schedule
+# (timeline `ssml_step`), the windowed loss per flight segment after training, and the
+# held-out errors at SSML's window for the training conditions and wind3.
+
+# %%
+def log_histogram(rec, entity, values, edges, color):
+    """log10(1 + count) per bin as a bar chart with the bins' centres and widths."""
+    counts, _ = np.histogram(values, bins=edges)
+    rec.stream.log(f"plots/{entity}", rr.BarChart(np.log10(1 + counts), abscissa=(edges[:-1] + edges[1:]) / 2,
+                                                  widths=np.diff(edges), color=color), static=True)
+
+
+with views.open_recording("04_ssml") as rec:
+    for i, axis in enumerate("xz"):
+        limit = float(np.percentile(np.abs(before[:, i]), 99.9))
+        edges = np.linspace(-limit, limit, 61)
+        log_histogram(rec, f"residual/{axis}/before", before[:, i], edges, (230, 85, 13))
+        log_histogram(rec, f"residual/{axis}/after", after[:, i], edges, (27, 158, 119))
+    for label, key in (("W = 0", "W0"), ("schedule", "schedule")):
+        steps = np.asarray(movement_runs[label]["step_loss"])
+        rec.stream.send_columns(f"plots/ssml/{key}", indexes=[rr.TimeColumn("ssml_step", sequence=np.arange(len(steps)))],
+                                columns=rr.Scalars.columns(scalars=steps))
+        rec.stream.log(f"plots/ssml/{key}", rr.SeriesLines(names=[f"data loss, {label}"]), static=True)
+        rec.stream.log(f"plots/forgetting/{key}", rr.BarChart(np.asarray(movement_runs[label]["segments"][-1])),
+                       static=True)
+    at_b = WINDOWS.index(B)
+    bars = ["NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
+    for group in ("train", "wind3"):
+        rec.stream.log(f"plots/errors/{group}", rr.BarChart([1000 * final[m][group][at_b]["total"] for m in bars]),
+                       static=True)
+    rec.blueprint(layouts.chapter4())
+print("error bars:", ", ".join(bars))
+print(f"Recording saved: {rec.path}")
+
+# %% [markdown]
+# ## Summary
+#
+# * DAIML's $\phi_m$ with coefficients held for a flight leaves a residual that is wide on
+#   z (latent: battery, plate, draft) and on x (the wind met, which changes fast); $\phi_r$
+#   with a windowed $a_r$ removes most of it on z, though a windowed constant does nearly as well.
+# * SSML learns $\phi_r$ from windows of all flights at once: a clipped least squares on $c$
+#   random points of each window, a loss on the others, a movement cost against the previous
+#   pass. The cost shrinks how far each pass moves $\phi_r$; on our data it changes neither
+#   the training curve nor forgetting measurably.
+# * Hierarchical learning converges in one round here: $\phi_r$ explains most of what $\phi_m$
+#   leaves above the noise.
+# * On held-out flights, HMAC's representation is not better than DAIML's in total at their
+#   best windows; at a 2 s window both five-feature models beat NF, and five DAIML features do
+#   as much as HMAC's two networks on wind3; HMAC's structural gain is on the latent-dominated
+#   z axis (full mode).
+#
+# ## Exercises
+#
+# 1. Train SSML with `movement_anchor="step"` (the literal per-window reading of Alg. 1) and
+#    compare the movement per pass and the step-to-step jitter of the loss with the table above.
+# 2. Make $b$ ten times shorter (20 samples, c = 10). Which residual does $\phi_r$ learn now,
+#    and what happens to the z-axis gain of "HMAC, streaming"?
+# 3. Predict, before running it: would holding $a_m$ help on x in the `nowind` flights? Check
+#    it in the per-condition table of `bm.evaluate_against_truth(...).table()`.
+
+# %%
+RESULTS = {
+    "fig5": fig5,
+    "movement": {label: {"pass_movement": r["pass_movement"], "pass_weight": r["pass_weight"],
+                         "segments": r["segments"], "n_steps": len(r["step_loss"])}
+                 for label, r in movement_runs.items()},
+    "rounds": [{k: r[k] for k in ("residual_rms_before", "residual_rms_after")} for r in rounds],
+    "final": final,
+    "z_axis_hmac_better_windows": z_axis,
+    "windows": list(WINDOWS),
+    "window_b": B,
+    "bar_methods": bars,
+    "model_paths": {k: str(m.path) for k, m in models.items()},
+    "recording": str(rec.path),
+}
