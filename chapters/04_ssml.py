@@ -361,7 +361,7 @@ for group, windows in z_axis.items():
 #
 # The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
 # *both*, at different speeds (`hmac_mini/gains.py`: $a_m$ forgets in about 6 s, $a_r$ in
-# about 5 minutes). Whether that beats NF's single block in closed loop is chapter 6's
+# about 5 minutes). Whether that beats NF's single block in closed loop is chapter 7's
 # question; this chapter says what to expect: a gain on z, where the latent force lives, and
 # on x only as far as $a_m$ stays free to follow the wind.
 #

@@ -13,7 +13,9 @@ is never done here. For every held-out flight:
   (default 2: the five-point stencil that makes the labels needs two samples ahead). For the
   two-network model a_m is fitted once on the adaptation part (with a_r free in every block of
   ``window`` samples, :func:`fit_manageable_with_blockwise_latent`) and held, and only a_r is
-  refitted on the residual y - phi_m a_m: HMAC's slow a_m / fast a_r split of the controller.
+  refitted on the residual y - phi_m a_m: the 'a_m held, a_r refit' variant, the offline
+  picture of the paper's wording (a_m per condition, a_r per window). Online the controller
+  adapts both (hmac_mini/gains.py), a_m the faster.
 
 Methods (rows of the report):
 

@@ -1,0 +1,547 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 5. Online adaptation: the coefficients, learned in flight
+#
+# Chapters 3 and 4 learned two representations offline: $\phi_m$, shared by every wind
+# condition, and $\phi_r$, for the latent effects. Offline, their coefficients came from
+# least squares: one $a_m$ per labelled condition, one $a_r$ per sliding window. In
+# flight there are no labels and no windows. The controller must find
+# $\hat a = [\hat a_m;\ \hat a_r]$ from the noisy force measurements as they arrive, 100
+# times a second, while it is already using $\hat a$ to fly. That is the paper's
+# Sec. III-D: a control law (eq. 6), an adaptation law (eq. 7) and an update of the
+# matrix $P$ (eq. 8).
+#
+# **You will:** derive the reference velocity of the control law, and see that the
+# paper's printed sign would make it unstable; derive the $P$ update for two blocks with
+# different forgetting rates; watch $P$ set the adaptation gain by itself; then fly HMAC
+# with the trained features and look at $\hat a_m$ and $\hat a_r$ over time and in
+# frequency (the paper's Fig. 8). Last, you will ask whether that figure shows something
+# about the data or only about the gains.
+
+# %%
+import dataclasses
+
+import numpy as np
+from scipy import signal
+
+from hmac_mini import views
+from hmac_mini.book_models import book_features
+from hmac_mini.composite import CompositeAdaptation
+from hmac_mini.controllers import make_controller
+from hmac_mini.environment import Scenario
+from hmac_mini.flight import Simulator
+from hmac_mini.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
+from hmac_mini.params import RateParams, SensorParams, VehicleParams
+from hmac_mini.paths import quick_mode
+from hmac_mini.residual import network_input
+from hmac_mini.trajectories import make_trajectory
+from hmac_mini.views import layouts
+
+QUICK = quick_mode()
+DURATION = 60.0 if QUICK else 180.0  # [s] of the figure-8 flight whose a^ we analyse
+TRANSIENT = 5.0  # [s] skipped: the path ramps in over 2 s and a^ starts from zero
+SEED = 0
+PAIRED_SEEDS = range(3) if QUICK else range(10)  # for the gain comparison at the end
+vehicle, dt = VehicleParams(), RateParams().control_dt
+m = vehicle.mass
+print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s figure-8 in wind3, seed {SEED}")
+
+# %% [markdown]
+# ## The control law (eq. 6), and the sign of the reference velocity
+#
+# With the nominal structure of Sec. IV-A ($M = mI$, $C = 0$, $g(q) = (0, mg)$) the law is
+#
+# $$ u = m\,\ddot q_r + g - K s - \phi(x)\,\hat a, \qquad s = \dot q - \dot q_r . $$
+#
+# The paper calls $s = \dot{\tilde q} + \Lambda \tilde q$ the composite tracking error, with
+# $\tilde q = q - q_d$. Both definitions of $s$ agree only if
+#
+# $$ \dot q_r = \dot q_d - \Lambda \tilde q = \dot q_d - \Lambda (q - q_d), \qquad
+#    \ddot q_r = \ddot q_d - \Lambda \dot{\tilde q} . $$
+#
+# The paper prints $\dot q_r = \dot q_d - \Lambda(q_d - q)$: the opposite sign. Does it
+# matter? Put the law into $m\ddot q + g = u + f$ with a perfect estimate $\phi\hat a = f$:
+# everything cancels but $m(\ddot q - \ddot q_r) = -K s$, i.e. $m\dot s + K s = 0$. Write
+# $s = \dot{\tilde q} + \sigma\Lambda\tilde q$ with $\sigma = +1$ (derived) or $-1$
+# (printed); then $\ddot{\tilde q} = -\sigma\Lambda\dot{\tilde q} - \tfrac{K}{m}(\dot{\tilde q}
+# + \sigma\Lambda\tilde q)$, a linear system in $(\tilde q, \dot{\tilde q})$:
+
+# %%
+Lambda, K = ADAPTIVE_GAINS.feedback.Lambda, ADAPTIVE_GAINS.feedback.K(m)
+
+
+def error_dynamics(sigma):
+    """d/dt [q~, q~'] = A [q~, q~'] for eq. 6 with a perfect estimate and s = q~' + sigma Lambda q~."""
+    return np.array([[0.0, 1.0],
+                     [-sigma * Lambda * K / m, -sigma * Lambda - K / m]])
+
+
+poles = {}
+for sigma, label in ((+1, "derived: q_r' = q_d' - Lambda (q - q_d)"), (-1, "printed: q_r' = q_d' - Lambda (q_d - q)")):
+    poles[label] = np.sort(np.linalg.eigvals(error_dynamics(sigma)).real)
+    print(f"{label:42s} poles {poles[label].round(3)} rad/s")
+print(f"(Lambda = {Lambda} rad/s, K/m = {K / m} rad/s: hmac_mini/gains.py)")
+
+# %% [markdown]
+# With the derived sign the poles are $-\Lambda$ and $-K/m$: the error decays. With the
+# printed sign one pole sits at $+\Lambda$: driving $s$ to zero would make the error grow
+# like $e^{4.5 t}$. It is a typo (the paper's own definition of $s$ fixes it), and the
+# library uses the derived sign (`hmac_mini/adaptive_controller.py`). With an imperfect
+# estimate, $\tilde a = \hat a - a$, the same algebra gives the closed loop
+#
+# $$ m\dot s + K s = -\phi\,\tilde a , $$
+#
+# so the estimate's error is the only thing that drives $s$: the whole chapter is about
+# making $\phi\hat a$ follow $f$.
+#
+# ## The adaptation law (eq. 7) and the update of $P$ (eq. 8)
+#
+# $$ \dot{\hat a} = -\lambda\hat a - P\phi^\top R^{-1}(\phi\hat a - y) + P\phi^\top s, \qquad
+#    \dot P = -\lambda P - P\lambda^\top + Q - P\phi^\top R^{-1}\phi P . $$
+#
+# Read the terms of eq. 7 one at a time: $-\lambda\hat a$ forgets, slowly pulling $\hat a$
+# back to zero; $-P\phi^\top R^{-1}(\phi\hat a - y)$ corrects the prediction error against
+# the measured residual $y$ (chapter 2's label, here from the controller's own filtered
+# acceleration, never the simulator's force); $P\phi^\top s$ is the tracking term that
+# chapter 6's Lyapunov function needs. Without the tracking term these two equations are
+# exactly a Kalman-Bucy filter for the model $\dot a = -\lambda a + w$ (process noise of
+# intensity $Q$) measured as $y = \phi a + v$ (noise of intensity $R$).
+#
+# **Why $-\lambda P - P\lambda^\top$.** The paper prints $-2\Lambda P$ (it also reuses
+# $\Lambda$ for the forgetting rate). For HMAC the forgetting rate is block diagonal,
+# $\lambda = \mathrm{diag}(\lambda_m I, \lambda_r I)$. $P$ is the covariance of the
+# estimate's error $e$, and $\dot e = -\lambda e + \dots$ gives
+# $\tfrac{d}{dt}(e e^\top) = -\lambda e e^\top - e e^\top \lambda^\top + \dots$: the decay
+# acts on both factors. Entry $(i,j)$ of $P$ decays at $\lambda_i + \lambda_j$, so the
+# block that couples $a_m$ and $a_r$ decays at $\lambda_m + \lambda_r$. The printed form
+# makes it decay at $2\lambda_i$: a different rate above and below the diagonal, so $P$
+# would not even stay symmetric. Check both on a random covariance, with the book's gains:
+
+# %%
+blocks = (MANAGEABLE, LATENT)
+hmac_filter = CompositeAdaptation((3, 2), [b.forgetting for b in blocks], [b.process_noise for b in blocks],
+                                  [b.prior_variance for b in blocks], ADAPTIVE_GAINS.label_variance(), dt)
+lam = np.diag(hmac_filter.forgetting)  # per parameter: [a_m,x (3), a_m,z (3), a_r,x (2), a_r,z (2)]
+rng = np.random.default_rng(1)
+root = rng.standard_normal((10, 10))
+P = root @ root.T / 10  # some symmetric positive definite P
+
+derived = -lam @ P - P @ lam.T
+printed = -2.0 * lam @ P
+cross = slice(0, 6), slice(6, 10)  # the a_m-a_r block
+print(f"asymmetry of the derived rate: {np.abs(derived - derived.T).max():.1e}; "
+      f"of the printed one: {np.abs(printed - printed.T).max():.1e}")
+print(f"decay rate of the a_m-a_r block, derived: {np.unique((-derived[cross] / P[cross]).round(6))} 1/s "
+      f"(lambda_m + lambda_r = {MANAGEABLE.forgetting + LATENT.forgetting:.6f})")
+print(f"                                 printed: {np.unique((-printed[cross] / P[cross]).round(6))} 1/s above, "
+      f"{np.unique((-printed[cross[::-1]] / P[cross[::-1]]).round(6))} 1/s below the diagonal")
+
+# %% [markdown]
+# **The discrete update.** The controller runs every $\Delta t = 10$ ms. The library
+# (`hmac_mini/composite.py`) discretises the Kalman part *exactly*: over one period the
+# model $\dot a = -\lambda a + w$ has $F = e^{-\lambda\Delta t}$ and process noise
+# $Q_d = Q(1 - e^{-2\lambda\Delta t})/(2\lambda)$, and then it runs the discrete Kalman
+# filter, predict then correct:
+#
+# $$ P^- = F P F^\top + Q_d, \qquad G = P^-\phi^\top(\phi P^-\phi^\top + R_d)^{-1}, \qquad
+#    \hat a \leftarrow F\hat a + G\,(y - \phi F\hat a), \qquad P = P^- - \mathrm{sym}(G\phi P^-), $$
+#
+# with $R_d = R/\Delta t$ the per-sample label variance and $\mathrm{sym}(M) = (M +
+# M^\top)/2$, which keeps $P$ exactly symmetric; the tracking term is added after, by
+# explicit Euler. The prediction step is the exact solution of the derived $\dot P$
+# without the measurement term, entry by entry $P_{ij} e^{-(\lambda_i+\lambda_j)\Delta t}$
+# plus $Q_d$ on the diagonal:
+
+# %%
+hmac_filter.P[:] = P
+hmac_filter.predict()
+decay = np.exp(-np.add.outer(hmac_filter.forgetting, hmac_filter.forgetting) * dt)
+exact = P * decay + hmac_filter.discrete_model()["Q"]
+print(f"library prediction vs the exact solution: max difference {np.abs(hmac_filter.P - exact).max():.1e}")
+prediction_error = float(np.abs(hmac_filter.P - exact).max())
+
+# %% [markdown]
+# ## $P$ tunes the gain by itself
+#
+# The correction in eq. 7 moves $\hat a$ by $P\phi^\top R^{-1}$ times the prediction
+# error: nobody chooses that gain, $P$ sets it. Take the simplest case, NF-C's constant
+# feature $\phi = 1$ on each axis. Eq. 8 becomes the scalar Riccati equation
+# $\dot p = -2\lambda p + Q - p^2/R$, whose steady state is
+#
+# $$ p_\infty = R\left(-\lambda + \sqrt{\lambda^2 + Q/R}\right), \qquad
+#    \omega_a = \lambda + \frac{p_\infty}{R} = \sqrt{\lambda^2 + Q/R} , $$
+#
+# where $\omega_a$ is the bandwidth of the estimate: linearise eq. 7 without the
+# tracking term, $\dot{\hat a} = -\lambda\hat a - (p/R)(\hat a - y)$, a first-order
+# low-pass from $y$ to $\hat a$ with pole $-\omega_a$. So the gain ends where process noise
+# $Q$ (how fast the truth may change) and label noise $R$ balance. It *starts* much
+# higher: $p(0) = P_0$ is the prior variance, large, so the first labels move $\hat a$
+# fast, and $p$ shrinks as evidence accumulates. Fly NF-C and record $P$ at every tick:
+
+# %%
+class RecordP:
+    """An adaptive controller that also keeps a copy of its P after every control step."""
+
+    def __init__(self, inner):
+        self.inner, self.name, self.P = inner, inner.name, []
+
+    def reset(self):
+        self.inner.reset()
+        self.P = []
+
+    def force(self, meas, ref):
+        u = self.inner.force(meas, ref)
+        self.P.append(self.inner.adaptation.P.copy())
+        return u
+
+
+nfc = RecordP(make_controller("NF-C"))
+nfc_log = Simulator(Scenario("wind3", "type1")).fly(nfc, make_trajectory("figure8"), 10.0, seed=SEED)
+p_nfc = np.array(nfc.P)[:, 0, 0]  # the x axis' variance (the axes are independent for NF-C)
+
+R_d = ADAPTIVE_GAINS.label_variance()[0]  # per-sample label variance [N^2] (hmac_mini.gains)
+R = R_d * dt  # the continuous-time intensity of eqs. 7-8 [N^2 s]
+lam_m, Q_m = MANAGEABLE.forgetting, MANAGEABLE.process_noise
+p_inf = R * (-lam_m + np.sqrt(lam_m**2 + Q_m / R))
+omega_a = np.sqrt(lam_m**2 + Q_m / R)
+# The discrete filter: its steady gain g moves a^ by a fraction g of the innovation each
+# tick, i.e. a first-order filter with pole -ln(1 - g) / dt.
+model = make_controller("NF-C").adaptation.discrete_model()
+p_prior = model["F"][0, 0] ** 2 * p_nfc[-1] + model["Q"][0, 0]
+g = p_prior / (p_prior + R_d)
+omega_discrete = -np.log(1.0 - g) / dt
+settle = nfc_log.t[np.argmax(np.abs(p_nfc / p_nfc[-1] - 1.0) < 0.01)]
+print(f"P starts at P0 = {MANAGEABLE.prior_variance:.2e} N^2 and settles (within 1 %) after {settle:.2f} s "
+      f"at {p_nfc[-1]:.3e} N^2")
+print(f"continuous steady state: p_inf = {p_inf:.3e} N^2, bandwidth sqrt(lambda^2 + Q/R) = {omega_a:.1f} rad/s")
+print(f"the discrete filter flown: gain {g:.3f} per tick, i.e. a pole at {omega_discrete:.1f} rad/s "
+      f"({omega_discrete / (2 * np.pi):.1f} Hz)")
+
+# %% [markdown]
+# $P$ falls from its prior to its steady state within a fraction of a second, and the
+# steady state sets an estimate bandwidth of about 50 rad/s, 8 Hz. (The continuous $p_\infty$
+# and the flown $P$ differ by about 30 %, because $\omega_a\Delta t \approx 0.5$ is
+# not small and the flown $P$ is the one *after* each correction; the bandwidths, the
+# quantity that matters, agree.) For NF-C this is fast: faster than the 5 Hz filter that
+# makes the label $y$, so NF-C's estimate is close to "the filtered label, a little
+# later". INDI (`hmac_mini/indi.py`) cancels the filtered label itself, without the extra
+# lag. In this simulator, where the label's noise is small, that makes INDI the better of
+# the two; chapter 7 measures it.
+#
+# "Automatic" means this: if the sensors were noisier, $R$ would grow and the gain would
+# fall, without anyone retuning it. $R$ is computed from the sensor noise
+# (`hmac_mini/gains.py`), so four times the velocity noise gives:
+
+# %%
+noisy = SensorParams(velocity_noise=4 * SensorParams().velocity_noise)
+R_noisy = label_noise_std(sensors=noisy)[0] ** 2 * dt
+omega_noisy = np.sqrt(lam_m**2 + Q_m / R_noisy)
+print(f"label noise {1e3 * label_noise_std()[0]:.1f} mN -> {1e3 * label_noise_std(sensors=noisy)[0]:.1f} mN: "
+      f"bandwidth {omega_a:.1f} -> {omega_noisy:.1f} rad/s")
+
+# %% [markdown]
+# ## The two blocks
+#
+# HMAC's $\hat a$ has two blocks with their own $\lambda$ and $Q$ (Sec. III-D:
+# $\Lambda = \mathrm{diag}(\lambda_m, \lambda_r)$, $Q = \mathrm{diag}(Q_m, Q_r)$). The paper
+# gives only the reason for their ratio: "$w_m$ exerts a more substantial influence and more
+# frequent changes". The book's gains (`hmac_mini/gains.py`, fixed from the simulator's
+# physics before any flight) turn that into three physical numbers per block: the size of
+# the coefficient (its prior standard deviation), how much it changes, and over what time.
+# Then $Q = \text{change}^2/\text{time}$ and $\lambda = Q/(2\,\text{size}^2)$, so that the
+# filter's stationary variance $Q/(2\lambda)$ is the size squared.
+
+# %%
+for label, b in (("manageable (phi_m)", MANAGEABLE), ("latent (phi_r)", LATENT)):
+    bandwidth = np.sqrt(b.forgetting**2 + b.process_noise / R)
+    print(f"{label:19s} size {1e3 * b.level:4.0f} mN, changes {1e3 * b.change:4.0f} mN in {b.time_scale:4.0f} s: "
+          f"Q = {b.process_noise:.1e} N^2/s, lambda = {b.forgetting:.4f} 1/s, "
+          f"bandwidth for a unit feature {bandwidth:5.1f} rad/s")
+print(f"ratios: Q_m/Q_r = {MANAGEABLE.process_noise / LATENT.process_noise:.0f}, "
+      f"lambda_m/lambda_r = {MANAGEABLE.forgetting / LATENT.forgetting:.0f}")
+
+# %% [markdown]
+# Note a tension the paper leaves open. *Offline*, $a_m$ is one constant per wind
+# condition and $a_r$ is refitted in every 2 s window (chapter 4): there the latent
+# coefficient is the one that moves. *Online*, the paper gives the manageable block the
+# faster gains. The reason is the features' input: $x$ holds velocity, attitude and
+# thrust but not position, so as the vehicle crosses the fans' jets the wind it meets
+# changes and only $\hat a_m$ can follow that. Whether the latent block then does
+# anything is an empirical question; the rest of this chapter and chapter 7 ask it.
+#
+# ## HMAC in flight
+#
+# Now the real thing: HMAC with the trained features of chapter 4 (`book_features("HMAC")`,
+# trained on the three training winds with air plate type 1) on the figure-8 in the
+# unseen wind3. We keep $\hat a$ at every tick and $P$ too.
+
+# %%
+features = book_features("HMAC")
+hmac = RecordP(make_controller("HMAC", features=features, record=True))
+sim = Simulator(Scenario("wind3", "type1"))
+log = sim.fly(hmac, make_trajectory("figure8"), DURATION, seed=SEED)
+history = hmac.inner.history()
+a_hat = history["a"]  # (N, 10): [a_m,x (3), a_m,z (3), a_r,x (2), a_r,z (2)]
+a_m, a_r = a_hat[:, :6], a_hat[:, 6:]
+keep = log.t >= TRANSIENT
+
+# The two blocks' contributions phi_m a^_m and phi_r a^_r to the cancelled force, per axis.
+x_in = network_input(log.v_meas, log.theta_meas, log.thrust_prev)  # what the features saw
+phi_m, phi_r = features["phi_m"].batch(x_in), features["phi_r"].batch(x_in)
+force_m = np.stack([(phi_m * a_hat[:, 0:3]).sum(1), (phi_m * a_hat[:, 3:6]).sum(1)], axis=1)
+force_r = np.stack([(phi_r * a_hat[:, 6:8]).sum(1), (phi_r * a_hat[:, 8:10]).sum(1)], axis=1)
+assert np.allclose(force_m + force_r, history["force"], atol=1e-12), "the split must add up to Phi a^"
+
+
+def rms(v, axis=0):
+    return np.sqrt(np.mean(np.asarray(v) ** 2, axis=axis))
+
+
+tracking_rmse_mm = 1e3 * float(rms(log.position_error()[keep]))
+estimate_error = rms((history["force"] - log.f_true)[keep])
+print(f"{log.status}; tracking RMSE {tracking_rmse_mm:.2f} mm")
+print(f"true force: std {1e3 * log.f_true[keep].std(0).round(4)} mN (x, z); "
+      f"estimate error RMS {1e3 * estimate_error.round(4)} mN")
+split_corr = {part: [float(np.corrcoef(est[keep, i], true[keep, i])[0, 1]) for i in range(2)]
+              for part, est, true in (("manageable", force_m, log.f_m), ("latent", force_r, log.f_r))}
+for part, c in split_corr.items():
+    print(f"correlation of the {part:10s} part of the estimate with the simulator's {part} force (x, z): "
+          f"{np.round(c, 2)}")
+P_end = np.array(hmac.P[-1])
+coupling = P_end / np.sqrt(np.outer(np.diag(P_end), np.diag(P_end)))
+print(f"largest |correlation| between an a_m and an a_r coefficient in P at the end: "
+      f"{np.abs(coupling[:6, 6:]).max():.2f}")
+P_eigenvalues = np.linalg.eigvalsh(P_end)
+print(f"eigenvalues of P at the end [N^2]: {np.array2string(P_eigenvalues, precision=1)} "
+      f"(priors: {MANAGEABLE.prior_variance:.1e} for a_m, {LATENT.prior_variance:.1e} for a_r)")
+
+# %% [markdown]
+# The estimate $\phi\hat a$ follows the force to a few millinewtons. How the estimate
+# splits between the blocks is another matter: the correlations above say how much of the
+# simulator's manageable (latent) force the manageable (latent) block carries. The two
+# blocks are fitted to *one* measured force, so only their sum is pinned down by the data.
+# $P$ says so itself. Its off-diagonal block, zero at the start, couples $a_m$ and $a_r$
+# strongly; and of its ten directions, two (one per axis) are known far better than the
+# rest: the direction of the force the flight keeps measuring. Along the others $P$ stays
+# within an order of magnitude of its prior, so there the gain stays high and the
+# coefficients move freely with little effect on $\phi\hat a$. For learned features,
+# "$P$ tunes the gain" happens direction by direction.
+#
+# ## $\hat a_m$ and $\hat a_r$ in frequency (the paper's Fig. 8)
+#
+# The paper's Fig. 8 shows $\hat a$ over time and its power spectral density, and reads it
+# as support for the SSML assumption: "$\hat a_r$ has a lower frequency compared to
+# $\hat a_m$". We measure the same thing. For each coefficient: Welch's PSD estimate (Hann
+# windows of 20.48 s in quick mode, 40.96 s in full mode, half overlapping, linear trend
+# removed) after the transient; each coefficient's PSD is normalised to unit total power
+# (the features have arbitrary scale, so only the *shape* of a spectrum is comparable),
+# averaged over the block's coefficients, and summarised by its **median frequency**
+# $f_{50}$, below which half the power lies.
+
+# %%
+NPERSEG = 2048 if QUICK else 4096
+
+
+def block_spectrum(coefficients):
+    """(frequencies [Hz], mean normalised PSD) of a block of coefficient series (N, k)."""
+    f, psd = signal.welch(coefficients, fs=1.0 / dt, nperseg=NPERSEG, detrend="linear", axis=0)
+    psd = psd / psd.sum(axis=0, keepdims=True)
+    return f, psd.mean(axis=1)
+
+
+def median_frequency(f, psd):
+    cumulative = np.cumsum(psd)
+    return float(f[np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+
+
+f, psd_m = block_spectrum(a_m[keep])
+_, psd_r = block_spectrum(a_r[keep])
+f50 = {"a_m": median_frequency(f, psd_m), "a_r": median_frequency(f, psd_r)}
+size = {"a_m": float(a_m[keep].std(0).mean()), "a_r": float(a_r[keep].std(0).mean())}
+print(f"frequency resolution {f[1]:.3f} Hz; the figure-8 repeats at {1 / 6:.3f} Hz")
+for block in ("a_m", "a_r"):
+    print(f"{block}: median frequency {f50[block]:.3f} Hz, mean standard deviation {1e3 * size[block]:.2f} mN")
+
+# %% [markdown]
+# With the book's gains, $\hat a_r$ is the slower of the two, as in the paper's Fig. 8.
+# (Their sizes are not comparable the way the paper's figure suggests: each coefficient is
+# in newtons per unit of its own feature.) $\hat a_m$ carries power at the path's own frequency and its harmonic
+# (1/6 and 1/3 Hz): the wind the vehicle meets repeats with every loop, and only the
+# manageable block is allowed to follow it that fast.
+#
+# But we *set* $Q_r$ 360 times smaller than $Q_m$. A slow $\hat a_r$ may say nothing about
+# the data; it may only repeat the gains. Two checks tell them apart.
+#
+# First, the ground truth, which only a simulator has: how fast do the hidden states
+# behind each part of the force change? The wind the vehicle meets stands for $w_m$; the
+# draft and the battery efficiency for $w_r$.
+
+# %%
+truth_f50 = {}
+for label, series in (("wind met (x)", log.wind[:, 0]), ("draft (x)", log.draft[:, 0]), ("battery kappa", log.kappa)):
+    fq, p = signal.welch(series[keep], fs=1.0 / dt, nperseg=NPERSEG, detrend="linear")
+    truth_f50[label] = median_frequency(fq, p)
+    print(f"{label:14s}: median frequency {truth_f50[label]:.3f} Hz")
+
+# %% [markdown]
+# The simulator's latent states do change more slowly than the wind met, so the paper's
+# assumption holds in this world. (After removing its linear trend the battery has almost
+# no power left; its median frequency is that of what remains.)
+#
+# Second, the decisive check: fly the *same* flight (same seed: same wind, same latent
+# realisation, same noise) with the latent block given the manageable block's gains,
+# $Q_r = Q_m$ and $\lambda_r = \lambda_m$. If $\hat a_r$ stays slow, its slowness comes from
+# the data; if it speeds up to $\hat a_m$'s pace, Fig. 8 only shows the gains.
+
+# %%
+equal_gains = dataclasses.replace(ADAPTIVE_GAINS, latent=MANAGEABLE)
+equal = make_controller("HMAC", features=features, gains=equal_gains, record=True)
+equal_log = Simulator(Scenario("wind3", "type1")).fly(equal, make_trajectory("figure8"), DURATION, seed=SEED)
+a_equal = equal.history()["a"]
+_, psd_m_equal = block_spectrum(a_equal[keep, :6])
+_, psd_r_equal = block_spectrum(a_equal[keep, 6:])
+f50_equal = {"a_m": median_frequency(f, psd_m_equal), "a_r": median_frequency(f, psd_r_equal)}
+print(f"equal gains: a_m median frequency {f50_equal['a_m']:.3f} Hz, a_r {f50_equal['a_r']:.3f} Hz")
+print(f"book gains:  a_m median frequency {f50['a_m']:.3f} Hz, a_r {f50['a_r']:.3f} Hz")
+slow_because_of_gains = f50_equal["a_r"] >= 0.8 * f50_equal["a_m"]
+print("verdict: a_r's slowness " + ("disappears with equal gains: Fig. 8 shows the gains, not the data"
+                                    if slow_because_of_gains else "survives equal gains: it comes from the data"))
+x_equal = network_input(equal_log.v_meas, equal_log.theta_meas, equal_log.thrust_prev)
+phi_r_equal = features["phi_r"].batch(x_equal)
+force_r_equal = np.stack([(phi_r_equal * a_equal[:, 6:8]).sum(1), (phi_r_equal * a_equal[:, 8:10]).sum(1)], axis=1)
+latent_corr_equal = [float(np.corrcoef(force_r_equal[keep, i], equal_log.f_r[keep, i])[0, 1]) for i in range(2)]
+print(f"correlation of the latent part with the simulator's latent force (x, z): book gains "
+      f"{np.round(split_corr['latent'], 2)}, equal gains {np.round(latent_corr_equal, 2)}")
+
+# %% [markdown]
+# With equal gains $\hat a_r$ moves as fast as $\hat a_m$. So the slow $\hat a_r$ of Fig. 8
+# is what the gains were told to produce, and the figure cannot serve as evidence for the
+# SSML assumption; the simulator's ground truth above is the evidence, and no real flight
+# has that. (The figure does show that the filter obeys its gains.)
+#
+# Does the latent block's prior of slowness pay off in tracking, then? Compare the two
+# gain choices on paired seeds: each seed gives both the same wind, latent realisation
+# and noise.
+
+# %%
+paired = []
+for seed in PAIRED_SEEDS:
+    errors = []
+    for gains in (ADAPTIVE_GAINS, equal_gains):
+        flight = Simulator(Scenario("wind3", "type1")).fly(make_controller("HMAC", features=features, gains=gains),
+                                                           make_trajectory("figure8"), 60.0, seed=seed)
+        errors.append(np.mean(flight.position_error()[flight.t >= TRANSIENT] ** 2))
+    paired.append(errors[1] / errors[0])
+paired = np.array(paired)
+equal_over_book = float(np.exp(np.log(paired).mean()))
+print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s: per seed {paired.round(3)}, "
+      f"geometric mean {equal_over_book:.3f}")
+
+# %% [markdown]
+# Read the ratio: below one, the equal gains track better. They do, on every seed, by
+# 5 to 10 per cent on this path (in quick and in full mode). Why is less clear than
+# that. With equal gains both blocks follow the force quickly, but more fast coefficients
+# are not better by themselves (chapter 7's NF5, five DAIML features in one fast block, is
+# not better than NF's three); and whether the latent block then carries the *latent*
+# force is not consistent either: the correlations printed above move differently in
+# quick and in full mode (in the full-mode run the vertical one rises from about 0.3 to
+# about 0.9). What is measured is the effect on tracking. The book does **not** adopt
+# the equal gains. Its gains were fixed from the physics before any flight; switching after seeing
+# the result would be tuning to the test. Chapter 7 flies the book's gains in Table I and
+# comes back to this.
+#
+# ## The picture
+#
+# The recording shows the HMAC flight in the room; the true force, the estimate and its
+# two parts; $\hat a_m$ and $\hat a_r$ over time for the book's gains and for equal gains;
+# their block spectra (on a log scale, with *frequency in hertz on the time axis*: rerun's
+# plots have only time axes); and the trace of each block of $P$ over time, the gain
+# tuning itself.
+
+# %%
+with views.open_recording("05_online_adaptation") as rec:
+    trajectory = make_trajectory("figure8")
+    views.log_reference(rec, "figure8", trajectory.sample(np.linspace(0.0, DURATION, 3000)))
+    views.log_flight_path(rec, "HMAC", log)
+    views.log_vehicle_animation(rec, "HMAC", log, every=10)
+    views.log_series(rec, "force/true", log.t, log.f_true, names=["true f_x", "true f_z"])
+    views.log_series(rec, "force/estimate", log.t, history["force"], names=["Phi a^ x", "Phi a^ z"])
+    views.log_series(rec, "force/manageable_part", log.t, force_m, names=["phi_m a^_m x", "phi_m a^_m z"])
+    views.log_series(rec, "force/latent_part", log.t, force_r, names=["phi_r a^_r x", "phi_r a^_r z"])
+    views.log_series(rec, "a_m/book_gains", log.t, a_m, names=[f"a_m,{ax}{i}" for ax in "xz" for i in range(1, 4)])
+    views.log_series(rec, "a_r/book_gains", log.t, a_r, names=[f"a_r,{ax}{i}" for ax in "xz" for i in range(1, 3)])
+    views.log_series(rec, "a_m/equal_gains", equal_log.t, a_equal[:, :6],
+                     names=[f"a_m,{ax}{i} (equal gains)" for ax in "xz" for i in range(1, 4)])
+    views.log_series(rec, "a_r/equal_gains", equal_log.t, a_equal[:, 6:],
+                     names=[f"a_r,{ax}{i} (equal gains)" for ax in "xz" for i in range(1, 3)])
+    band = f > 0  # log10 of the zero-frequency bin is meaningless after detrending
+    for name, psd in (("a_m_book", psd_m), ("a_r_book", psd_r), ("a_m_equal", psd_m_equal),
+                      ("a_r_equal", psd_r_equal)):
+        views.log_series(rec, f"psd/{name}", f[band], np.log10(psd[band]), names=[f"log10 PSD {name}"])
+    P_all = np.array(hmac.P)
+    views.log_series(rec, "gain/trace_P_m", log.t, np.trace(P_all[:, :6, :6], axis1=1, axis2=2),
+                     names=["trace P_mm [N^2]"])
+    views.log_series(rec, "gain/trace_P_r", log.t, np.trace(P_all[:, 6:, 6:], axis1=1, axis2=2),
+                     names=["trace P_rr [N^2]"])
+    views.log_series(rec, "gain/nfc_p", nfc_log.t, p_nfc, names=["NF-C p (x) [N^2]"])
+    rec.blueprint(layouts.chapter5())
+print(f"Recording saved: {rec.path}")
+
+# %% [markdown]
+# ## Summary
+#
+# * Eq. 6 needs $\dot q_r = \dot q_d - \Lambda(q - q_d)$; the printed sign puts a pole at
+#   $+\Lambda$. With it, the closed loop is $m\dot s + Ks = -\phi\tilde a$.
+# * For block-diagonal forgetting, eq. 8 is $\dot P = -\lambda P - P\lambda^\top + Q -
+#   P\phi^\top R^{-1}\phi P$; the coupling block decays at $\lambda_m + \lambda_r$. The
+#   library discretises it exactly, as a Kalman filter, and keeps $P$ symmetric.
+# * $P$ is the gain: large at first, then settled where $Q$ and $R$ balance, and lower by
+#   itself when the sensors get noisier. NF-C's estimate runs at about 8 Hz.
+# * In flight, $\phi\hat a$ tracks the force to a few millinewtons; how it splits between
+#   the blocks is only loosely tied to the simulator's own split.
+# * $\hat a_r$ is slower than $\hat a_m$, as in the paper's Fig. 8, but only because the
+#   gains say so: with equal gains it is as fast. The simulator's hidden states confirm the
+#   assumption behind the gains; the figure does not.
+#
+# ## Exercises
+#
+# 1. Fly the latent block with `tracking=False` (build `CompositeAdaptiveController`
+#    yourself, see `hmac_mini/controllers.py`). How much does the tracking term change
+#    $\hat a$? Compare with the size chapter 6's stability argument gives it.
+# 2. Quadruple the velocity noise (`Simulator(..., sensors=noisy)` and
+#    `make_controller(..., sensors=noisy)`). Predict NF-C's new bandwidth from the formula,
+#    then measure it from the recorded $P$.
+# 3. Give the latent block a *faster* change than the manageable one (swap the two
+#    `BlockGains`). What happens to the spectra, and to the split correlations?
+
+# %%
+RESULTS = {
+    "poles": {label: p.tolist() for label, p in poles.items()},
+    "printed_rate_asymmetry": float(np.abs(printed - printed.T).max()),
+    "derived_rate_asymmetry": float(np.abs(derived - derived.T).max()),
+    "cross_block_rate": float(np.unique((-derived[cross] / P[cross]).round(9))[0]),
+    "prediction_error": prediction_error,
+    "nfc": {"p_end": float(p_nfc[-1]), "p_inf_continuous": float(p_inf), "settle_s": float(settle),
+            "bandwidth_continuous": float(omega_a), "bandwidth_discrete": float(omega_discrete),
+            "bandwidth_noisy": float(omega_noisy), "p0": MANAGEABLE.prior_variance},
+    "hmac_flight": {"crashed": log.status.crashed, "tracking_rmse_mm": tracking_rmse_mm,
+                    "estimate_error_rms_N": estimate_error.tolist(),
+                    "force_std_N": log.f_true[keep].std(0).tolist(), "split_corr": split_corr,
+                    "max_block_coupling": float(np.abs(coupling[:6, 6:]).max()),
+                    "P_end_eigenvalues": P_eigenvalues.tolist()},
+    "f50": f50, "f50_equal_gains": f50_equal, "coefficient_std": size, "truth_f50": truth_f50,
+    "slow_because_of_gains": bool(slow_because_of_gains), "latent_corr_equal_gains": latent_corr_equal,
+    "equal_over_book_mse": equal_over_book, "equal_over_book_per_seed": paired.tolist(),
+    "recording": str(rec.path),
+}

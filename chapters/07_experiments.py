@@ -1,0 +1,373 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 7. Experiments: Table I in simulation
+#
+# The paper's claim rests on one table (Table I) and one figure (Fig. 7): the tracking
+# errors of PID, INDI, Neural-Fly (NF) and HMAC in four scenarios, with HMAC best
+# everywhere, 26 % below NF on average and 21 % in the transfer. This chapter repeats that
+# experiment in the simulator, with everything a single real flight cannot give: many
+# seeds, the same wind and latent realisation for every controller (common random
+# numbers), an oracle that knows the true force, and intervals on every number. Then it
+# compares, honestly, what agrees with the paper and what does not, and why.
+#
+# **You will:** run the protocol (`hmac_mini/experiment.py`), read our Table I beside the
+# paper's, look at the flights (the paper's Fig. 7) in rerun, and take apart the result:
+# the absolute scale, INDI, NF-C, the learned features, HMAC against NF, the transfer.
+
+# %%
+import dataclasses
+import os
+
+import numpy as np
+
+from hmac_mini import experiment, views
+from hmac_mini.controllers import CONTROLLER_NAMES
+from hmac_mini.params import SensorParams
+from hmac_mini.paths import output_dir, quick_mode
+from hmac_mini.views import layouts
+
+QUICK = quick_mode()
+# Flights run in parallel; the numbers do not depend on it. Parallel workers are forked copies
+# of this process on Linux; where processes are spawned instead (macOS, Windows) a script or
+# notebook would be re-imported by every worker, so the chapter flies in one process there.
+JOBS = (os.cpu_count() or 1) if experiment.workers_are_forked() else 1
+config = experiment.default_config()
+print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.duration:g} s flights, "
+      f"the first {config.transient:g} s skipped; {JOBS} worker process(es)")
+
+# %% [markdown]
+# ## The protocol
+#
+# As in the paper (Sec. IV-C/D): the features were trained by chapters 3 and 4 on PID
+# flights in *no wind*, *wind 1* and *wind 2* with air plate type 1; they are not retrained
+# here. Every controller flies in the unseen *wind 3*:
+#
+# | scenario | path | air plate | new to the models |
+# |---|---|---|---|
+# | Figure 8 | figure-8, 1.0 m x 0.5 m | type 1 | the wind |
+# | Wave | wave, 0.8 m x 0.8 m | type 1 | the wind, the path |
+# | Figure8-transfer | figure-8 | type 2 | the wind, the plate |
+# | Wave-transfer | wave | type 2 | the wind, the path, the plate |
+#
+# The controllers are chapter 5's (`hmac_mini/controllers.py`), on one harness with one
+# set of gains fixed from physics before any flight: **PID**; **INDI**, which cancels the
+# filtered measured residual directly; **NF-C**, eqs. 6-8 with a constant feature
+# (adaptation without learning); **NF**, eqs. 6-8 with DAIML's $\phi_m$; **HMAC**, with
+# $\phi_m$ and $\phi_r$; and the **oracle**, eq. 6 handed the simulator's true force, the
+# limit of this controller structure. Two *diagnostic* controllers, not in Table I, help
+# take the HMAC-NF comparison apart later: **NF5** (one block of five DAIML features, as
+# many as HMAC's 3 + 2) and **HMAC-phi_m** (HMAC's own $\phi_m$ without its $\phi_r$).
+#
+# The measure is Table I's mean-square error of the position, $\text{MSE} =
+# \overline{\|p - p_d\|^2}$, over each flight after the start-up transient, and its root
+# (RMSE). Each cell is a mean over seeds with a 95 % Student-t interval. Because a seed
+# gives every controller the same wind gusts, battery, draft and sensor noise, two
+# controllers are compared *per seed*: the ratio of their MSEs, summarised by its
+# geometric mean with a t-interval on the logarithms.
+
+# %%
+CONTROLLERS = CONTROLLER_NAMES + tuple(experiment.DIAGNOSTIC_CONTROLLERS)
+result = experiment.run_experiment(
+    config, controllers=CONTROLLERS, jobs=JOBS,
+    out_dir=output_dir("07_experiments"), overwrite=True,  # the chapter's own folder, rewritten on every run
+    recording_prefix="07_experiments", recording_dir=output_dir())
+print(result.table)
+print(f"wall time {result.wall_s:.0f} s for {len(result.records)} flights")
+
+# %% [markdown]
+# ## What agrees with the paper
+#
+# Collect the facts the discussion needs: the mean MSE of every cell, the crashes, and the
+# paired ratios.
+
+# %%
+summary = result.summary
+scenarios = list(experiment.SCENARIO_NAMES)
+mse = {c: {s: summary["cells"][c][s]["mse_m2"]["mean"] for s in scenarios} for c in CONTROLLERS}
+crashes = sum(summary["cells"][c][s]["crashes"] for c in CONTROLLERS for s in scenarios)
+ratio = {pair: {s: summary["ratios"][pair][s]["geometric_mean"] for s in scenarios} for pair in summary["ratios"]}
+table_rows = [c for c in CONTROLLERS if c not in experiment.DIAGNOSTIC_CONTROLLERS]
+oracle_best = all(mse["oracle"][s] == min(mse[c][s] for c in table_rows) for s in scenarios)
+pid_worst = all(mse["PID"][s] == max(mse[c][s] for c in table_rows) for s in scenarios)
+pid_factor = min(mse["PID"][s] / max(mse[c][s] for c in table_rows if c != "PID") for s in scenarios)
+learned_beat_nfc = all(mse[c][s] < mse["NF-C"][s] for c in ("NF", "HMAC") for s in scenarios)
+print(f"crashes: {crashes} of {len(result.records)} flights")
+print(f"the oracle is best in every scenario: {oracle_best}; PID is worst in every scenario: {pid_worst}, "
+      f"by a factor of at least {pid_factor:.0f} over the next worst")
+print(f"NF and HMAC both beat NF-C (adaptation without learning) in every scenario: {learned_beat_nfc}")
+for s in scenarios:
+    print(f"  {s:17s} NF / NF-C = {mse['NF'][s] / mse['NF-C'][s]:.2f}, HMAC / NF-C = {mse['HMAC'][s] / mse['NF-C'][s]:.2f}")
+
+# %% [markdown]
+# Three things agree with the paper. **Learning pays**: NF and HMAC, which adapt the
+# coefficients of learned features, beat NF-C, which adapts a constant force, in every
+# scenario. **PID is far behind** everything that models the disturbance. And the
+# simulator adds what the paper cannot have, the **oracle**: best everywhere, and by a
+# clear margin, so there is room left between the learned controllers and what this
+# controller structure could do with a perfect force estimate.
+#
+# ## Where we differ, and why
+#
+# **The absolute scale.** Our errors are millimetres; the paper's numbers are 0.027 to
+# 0.312 "mean-square error" without a unit. In m$^2$ they would be RMS errors of 16 to
+# 56 cm, far larger than the few centimetres Neural-Fly reports for the same kind of
+# vehicle, so they are more likely errors in metres. Then our simulated quadrotor tracks
+# about ten times better than the real one: its state estimate is perfect but for white
+# noise, its rotors have no dynamics unless asked for, there is no vibration, no radio
+# latency, no flexible frame. Only orderings and ratios can be compared, and even those
+# with care. For the same reason **nothing crashes** here, while on the real vehicle PID and
+# INDI crashed on the wave: the simulated wind's force (a few tens of millinewtons on a
+# 0.4 N vehicle) never comes near the thrust margin.
+#
+# **INDI.** In the paper INDI is the worst controller on the figure-8 (0.312, worse than
+# PID's 0.251) and crashes on the wave, which the paper puts down to the IMU's noisy
+# acceleration and the low-pass filter it forces. Here INDI beats NF-C in every scenario
+# and comes within about 20 % of NF on the figure-8s:
+
+# %%
+indi_beats_nfc = all(mse["INDI"][s] < mse["NF-C"][s] for s in scenarios)
+for s in scenarios:
+    r = summary["ratios"]["INDI/NF-C"][s]
+    print(f"  {s:17s} INDI / NF-C = {r['geometric_mean']:.2f} [{r['low']:.2f}, {r['high']:.2f}], "
+          f"INDI / NF = {mse['INDI'][s] / mse['NF'][s]:.2f}")
+print(f"INDI beats NF-C in every scenario: {indi_beats_nfc}")
+
+# %% [markdown]
+# The simulator has no accelerometer and so no IMU vibration: the acceleration comes from
+# differencing the motion-capture velocity, whose 5 mm/s white noise leaves the filtered
+# label with 6 mN of noise. With so clean a label, cancelling it directly (INDI) is hard to
+# beat, and NF-C is INDI with one more lag: chapter 5 showed that its estimate is a
+# first-order filter of the same label at about 50 rad/s. The paper's explanation may well
+# be right for its vehicle; this simulator cannot test it, because it does not model the
+# noise that hurts INDI alone. What it *can* vary is the noise that reaches every
+# controller: the velocity noise, which enters both the feedback and the label. The
+# adaptive controllers are told the noise (their $R$ is computed from it, chapter 5), INDI
+# keeps its 5 Hz filter:
+
+# %%
+NOISE_FACTORS = (1, 3, 10)
+base = SensorParams()
+noise_specs = [experiment.ExperimentScenario(f"velocity-noise-x{k}", "figure8", "type1", label=f"noise x{k}",
+                                             sensors=dataclasses.replace(base, velocity_noise=k * base.velocity_noise))
+               for k in NOISE_FACTORS]
+noise_config = experiment.default_config(n_seeds=3 if QUICK else 10, duration=12.0 if QUICK else 30.0)
+noise_controllers = ("INDI", "NF-C", "NF", "HMAC", "oracle")
+noise = experiment.run_experiment(noise_config, controllers=noise_controllers, scenarios=noise_specs, jobs=JOBS,
+                                  out_dir=output_dir("07_experiments_noise"), overwrite=True, recordings=False)
+noise_mse = {c: [noise.summary["cells"][c][spec.name]["mse_m2"]["mean"] for spec in noise_specs]
+             for c in noise_controllers}
+print(f"figure-8 MSE [mm^2], mean over {len(noise_config.seeds)} seeds of {noise_config.duration:g} s:")
+print("           " + "".join(f"{'x' + str(k):>10s}" for k in NOISE_FACTORS))
+for c, values in noise_mse.items():
+    print(f"  {c:8s} " + "".join(f"{1e6 * v:10.2f}" for v in values))
+indi_best_at_high_noise = noise_mse["INDI"][-1] < min(noise_mse[c][-1] for c in ("NF-C", "NF", "HMAC"))
+
+# %% [markdown]
+# More velocity noise does *not* make INDI fall behind; it falls behind less than the
+# adaptive controllers. Their gain tuning does what chapter 5 said: a larger $R$ lowers
+# their adaptation bandwidth, their estimates lag the changing force, and the lag costs
+# more tracking than INDI's noise does. So in this simulator the paper's INDI result is not
+# reproduced, in either direction of the noise. That is a limit of the simulator (no IMU),
+# and a warning about reading Table I's INDI row as a property of the method.
+#
+# **NF in the non-uniform wind.** The paper finds NF struggling on the wave along the axis
+# across the fans, "because in DAIML the wind condition remains constant" while the fans'
+# wind is not. Our planar analogue is the vertical axis, across the three jets. Per axis:
+
+# %%
+axis_rmse = {c: {s: (1e3 * summary["cells"][c][s]["rmse_x_m"]["mean"], 1e3 * summary["cells"][c][s]["rmse_z_m"]["mean"])
+                 for s in scenarios} for c in ("NF-C", "NF", "HMAC", "oracle")}  # [mm], (x, z)
+for c, per in axis_rmse.items():
+    print(f"  {c:7s} " + "  ".join(f"{s}: x {x:.2f} / z {z:.2f} mm" for s, (x, z) in per.items() if "wave" in s))
+nf_z_over_hmac_z = {s: axis_rmse["NF"][s][1] / axis_rmse["HMAC"][s][1] for s in scenarios}
+
+# %% [markdown]
+# Online, the constant-condition assumption is not binding: $\hat a_m$ is adapted in
+# flight at a bandwidth near 8 Hz for a unit feature (chapter 5), fast enough to follow
+# the wind the vehicle meets as it crosses the jets. So NF shows no particular trouble on
+# the vertical axis here: its vertical errors are at most about half its errors along the
+# wind, and so are HMAC's. The controller with relatively the most vertical error on the
+# waves is NF-C, which has no features at all. Against HMAC, in the book's full-mode run, NF's
+# vertical error is the smaller one on the waves (1.17 against 1.32 mm) and the larger one
+# on the figure-8s (0.96 against 0.80 mm), where HMAC loses along the wind instead. The
+# figure-8s match chapter 4's offline finding: HMAC's features predict the vertical force
+# better than NF's, and the total force not better.
+#
+# **HMAC against NF.** The paper's headline. The current run:
+
+# %%
+hmac_nf = summary["ratios"]["HMAC/NF"]
+for s in scenarios:
+    r, p = hmac_nf[s], experiment.paper_ratio(s)
+    paper = "NF crashed" if p is None else f"{p:.3f}"
+    print(f"  {s:17s} HMAC / NF MSE = {r['geometric_mean']:.3f} [{r['low']:.3f}, {r['high']:.3f}] "
+          f"({r['wins']}/{r['n']} seeds better), paper {paper}")
+hmac_wins = [s for s in scenarios if hmac_nf[s]["high"] < 1.0]
+nf_wins = [s for s in scenarios if hmac_nf[s]["low"] > 1.0]
+print(f"HMAC better than NF (interval below 1) in: {hmac_wins or 'none'}; "
+      f"NF better (interval above 1) in: {nf_wins or 'none'}")
+
+# %% [markdown]
+# In the book's full-mode run (20 seeds, 60 s flights, models trained in full) HMAC is
+# **worse** than NF in all four scenarios: by about 8 % in MSE on the figure-8s and by
+# 22 to 24 % on the waves, with intervals well clear of 1 and NF better on nearly every
+# seed. The paper's -25 % (figure-8), -29 % (wave) and -21 % (transfer) are not
+# reproduced. (Quick mode, with models trained in seconds on short flights and 3 short
+# test flights, can come out the other way: its ratios are printed above, and they are
+# not the book's numbers.)
+#
+# Why? The diagnostic controllers split the ratio HMAC/NF into two factors, seed by seed:
+# HMAC-phi_m/NF (HMAC's manageable network against NF's, both flown alone) and
+# HMAC/HMAC-phi_m (what adding HMAC's latent block does to HMAC's own $\phi_m$); and NF5/NF
+# asks whether five features in one block would have done better than three.
+
+# %%
+for pair in ("HMAC-phi_m/NF", "HMAC/HMAC-phi_m", "NF5/NF"):
+    print(f"{pair:16s} " + "  ".join(
+        f"{s}: {summary['ratios'][pair][s]['geometric_mean']:.3f}" for s in scenarios))
+effect = {c: {s: 1e3 * summary["cells"][c][s]["estimate_error_effect_m"]["mean"] for s in scenarios}
+          for c in ("NF-C", "NF", "HMAC", "NF5", "HMAC-phi_m")}
+print("position error caused by the force-estimate error alone [mm] (experiment.estimate_error_effect):")
+for c, per in effect.items():
+    print(f"  {c:10s} " + "  ".join(f"{s}: {v:.2f}" for s, v in per.items()))
+
+# %% [markdown]
+# In the book's full-mode run the two factors divide the blame by path. On the waves most
+# of HMAC's deficit is already in its $\phi_m$: flown alone, HMAC's manageable network is
+# about 20 % worse than NF's, on both axes. On the figure-8s HMAC's $\phi_m$ alone is
+# within a few per cent of NF's, and the latent block itself costs most of the 8 %.
+# Caution with the first factor: each method was trained once, from one seed, so a
+# difference between two networks is the method *or* the draw of one training run. NF5,
+# DAIML again with five features, is about as much worse than NF on the waves as HMAC's
+# $\phi_m$ is: NF's network may simply generalise unusually well to the wave. (Chapter 4
+# compares the networks offline, on held-out flights.) What the diagnostics do show is that
+# "more features" is no remedy, and that the latent block does not make up the gap. The experiment's table of force
+# estimates shows the mechanism: the position error that each controller's
+# force-estimate error alone causes through the feedback
+# (`experiment.estimate_error_effect`) orders NF-C, NF and HMAC as their tracking errors
+# do, though it does not resolve every difference of a few per cent between the
+# diagnostics (the attitude loop's lag and the noise add their own share).
+#
+# Why does the latent block not help? One explanation fits the numbers: it has no
+# *information* that the manageable block lacks. The latent force drifts over tens of
+# seconds, and $\hat a_m$, adapted within about a second, already follows such slow
+# changes; the extra block adds coefficients, and coefficients cost variance. Chapter 5
+# found a second cost: with the latent block given the manageable block's gains, HMAC
+# tracks the figure-8 5 to 10 % better, so the slow prior the paper prescribes for
+# $\hat a_r$ is itself a handicap here. In the paper's real flights the balance may differ
+# (their latent effects, their noise, their networks); in this simulator, with the book's
+# fixed gains, the second network does not pay for itself, and the book reports that as
+# it is.
+#
+# **The transfer.** Air plate type 2 (more download, a tilted mount that pushes sideways)
+# was never seen in training. How much does each controller lose? Per seed, the MSE on the
+# type-2 plate over the MSE on the type-1 plate, same path:
+
+# %%
+by_key = {(r["controller"], r["scenario"], r["seed"]): r["mse_m2"] for r in result.records}
+transfer_loss = {}
+for c in CONTROLLERS:
+    losses = [by_key[(c, f"{path}-transfer", seed)] / by_key[(c, path, seed)]
+              for path in ("figure8", "wave") for seed in config.seeds]
+    transfer_loss[c] = float(np.exp(np.mean(np.log(losses))))
+    print(f"  {c:10s} transfer / training plate: MSE x {transfer_loss[c]:.3f}")
+transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
+
+# %% [markdown]
+# Every controller, the oracle included, does worse with the new plate: its force is
+# larger and partly sideways. The learned controllers lose less than PID, INDI and NF-C,
+# about as much as the oracle: neither network was trained on the new plate, and neither
+# breaks on it; the online adaptation absorbs the new force. The paper's
+# NF crash on the wave-transfer has no counterpart here (nothing crashes), so the
+# transfer column says the same as the others.
+#
+# ## The flights (the paper's Fig. 7)
+#
+# One recording per scenario holds every controller's flight of seed 0, side by side:
+# the paths in the room (and, since millimetres do not show on a metre-sized path, each
+# error drawn 50 times larger around the reference), the position error over time, per
+# axis, and each adaptive controller's force estimate against the true force. A summary
+# recording shows every seed's MSE per controller (on a log scale, the seed on the time
+# axis: rerun's plots have only time axes), the HMAC/NF ratio per seed, and the noise study.
+
+# %%
+for s in scenarios:
+    print(f"Recording saved: {result.paths['recording:' + s]}")
+with views.open_recording("07_experiments_summary") as rec:
+    seeds = np.array(config.seeds, dtype=float)
+    for s in scenarios:
+        for i, c in enumerate(CONTROLLERS):
+            values = [by_key[(c, s, seed)] for seed in config.seeds]
+            views.log_series(rec, f"mse/{s}/{c}", seeds, np.log10(1e6 * np.array(values)),
+                             names=[f"{c} log10 MSE [mm^2]"], colors=[views.flight_colors(c, i)])
+        views.log_series(rec, f"ratio/{s}", seeds, hmac_nf[s]["per_seed"], names=[f"HMAC/NF {s}"])
+    for i, c in enumerate(noise_controllers):
+        views.log_series(rec, f"noise/{c}", np.array(NOISE_FACTORS, dtype=float), 1e6 * np.array(noise_mse[c]),
+                         names=[f"{c} MSE [mm^2]"], colors=[views.flight_colors(c, i)])
+    rec.blueprint(layouts.chapter7())
+print(f"Recording saved: {rec.path}")
+
+# %% [markdown]
+# ## Summary
+#
+# * In simulation, learned features beat adaptation without learning (NF, HMAC < NF-C)
+#   and everything that models the force beats PID by more than an order of magnitude in
+#   MSE; the oracle shows how much room is left.
+# * Nothing crashes and the errors are millimetres: the simulator is a cleaner world than
+#   a real Crazyflie, so compare orderings and ratios, not values.
+# * INDI does well here, unlike in the paper (better than NF-C everywhere): the simulator
+#   has no IMU noise, and more velocity noise hurts the adaptive controllers more than INDI.
+# * HMAC does not beat NF in the book's run: it is 8 to 24 % worse in MSE, on the waves
+#   mostly through its $\phi_m$ (one trained network, so possibly one training run's
+#   luck), on the figure-8s through its latent block, which brings no information that a
+#   fast $\hat a_m$ lacks. The paper's -26 % is not reproduced.
+# * The new air plate costs every controller something; the learned ones lose least,
+#   after the oracle.
+#
+# ## Exercises
+#
+# 1. Run `python -m hmac_mini.experiment --seeds 5 --scenarios wave --controllers NF HMAC`
+#    and check that its numbers equal this chapter's for those seeds. Why must they?
+# 2. Fly HMAC with the equal gains of chapter 5 through the whole protocol (build the
+#    controllers yourself with `make_controller(..., gains=...)` and `Simulator`). Does the
+#    sign of HMAC/NF change? If it does, is the book allowed to report that as HMAC's result?
+# 3. Lower INDI's filter cut-off to 2 Hz (`IndiGains(filter_cutoff_hz=2.0)`) and fly it
+#    at ten times the velocity noise. Which effect of the filter does the paper describe?
+
+# %%
+RESULTS = {
+    "config": result.results["config"],
+    "mse_m2": mse,
+    "crashes": crashes,
+    "oracle_best": oracle_best,
+    "pid_worst": pid_worst,
+    "pid_factor": pid_factor,
+    "learned_beat_nfc": learned_beat_nfc,
+    "indi_beats_nfc": indi_beats_nfc,
+    "indi_over_nf": {s: mse["INDI"][s] / mse["NF"][s] for s in scenarios},
+    "noise_mse_m2": noise_mse,
+    "indi_best_at_high_noise": indi_best_at_high_noise,
+    "hmac_over_nf": {s: {k: hmac_nf[s][k] for k in ("geometric_mean", "low", "high", "wins", "n")} for s in scenarios},
+    "hmac_better_in": hmac_wins,
+    "nf_better_in": nf_wins,
+    "ratios": ratio,
+    "nf_z_over_hmac_z": nf_z_over_hmac_z,
+    "axis_rmse_mm": axis_rmse,
+    "estimate_error_effect_mm": effect,
+    "transfer_loss": transfer_loss,
+    "transfer_hurts_all": transfer_hurts_all,
+    "results_json": str(result.paths["results"]),
+    "recordings": [str(result.paths["recording:" + s]) for s in scenarios] + [str(rec.path)],
+    "wall_s": result.wall_s,
+}
