@@ -49,7 +49,7 @@ import numpy as np
 import torch
 
 from .daiml import DAIMLConfig, train_daiml
-from .evaluation import ErrorRow, EvaluationReport, FeatureModel, _predictions
+from .evaluation import EvaluationReport, FeatureModel, evaluate
 from .features import FeatureNet, NumpyFeatures
 from .lstsq import DEFAULT_RIDGE
 from .hierarchical import HierarchicalConfig, train_hierarchical
@@ -362,47 +362,17 @@ def book_features(name: str, quick: bool | None = None) -> dict[str, NumpyFeatur
 # the very same predictions (the same fits on the same labels) against it as well.
 
 
-def heldout_predictions(flight: SubDataset, models: dict[str, FeatureModel], *, window: int,
-                        adapt_fraction: float = 0.4, label_delay: int = 2,
-                        ridge: float = DEFAULT_RIDGE) -> tuple[slice, dict[str, np.ndarray]]:
-    """Every method's prediction on one held-out flight, exactly as ``evaluate`` makes them.
-
-    Returns (the prediction samples as a slice of the flight, {method: prediction (n, axes)}).
-    The coefficients are fitted on the labels only (never on the truth).
-    """
-    n_adapt = int(round(adapt_fraction * len(flight)))
-    if n_adapt < window + label_delay or n_adapt >= len(flight):
-        raise ValueError(f"flight of {flight.condition!r}: adaptation part {n_adapt} samples, needs "
-                         f"at least the window plus delay ({window + label_delay}).")
-    # evaluation's own prediction code (private there): one implementation for both scores.
-    return slice(n_adapt, None), _predictions(flight, models, n_adapt, window, label_delay, ridge)
-
-
 def evaluate_against_truth(flights: Sequence[SubDataset], models: dict[str, FeatureModel], *,
                            window: int, adapt_fraction: float = 0.4, label_delay: int = 2,
                            ridge: float = DEFAULT_RIDGE) -> EvaluationReport:
     """:func:`hmac_mini.evaluation.evaluate`'s protocol, scored against truth_m + truth_r.
 
     Same methods, same fits on the same labels, same rows and table; only the reference of
-    the score is the simulator's true force instead of the noisy label.
+    the score is the simulator's true force instead of the noisy label (which puts every
+    method near the label's 19.5 mN noise floor).
     """
-    squared: dict[tuple[str, str], list[np.ndarray]] = {}
-    for flight in flights:
-        if flight.truth_m is None or flight.truth_r is None:
-            raise ValueError(f"flight of {flight.condition!r} has no true force (only simulated flights do).")
-        future, predictions = heldout_predictions(flight, models, window=window, adapt_fraction=adapt_fraction,
-                                                  label_delay=label_delay, ridge=ridge)
-        truth = (flight.truth_m + flight.truth_r)[future]
-        for method, prediction in predictions.items():
-            err2 = (prediction - truth) ** 2
-            squared.setdefault((method, flight.condition), []).append(err2)
-            squared.setdefault((method, "all"), []).append(err2)
-    rows = []
-    for (method, condition), chunks in squared.items():
-        err2 = np.concatenate(chunks)
-        rows.append(ErrorRow(method, condition, tuple(float(v) for v in np.sqrt(err2.mean(axis=0))),
-                             float(np.sqrt(err2.mean())), len(err2)))
-    return EvaluationReport(rows, adapt_fraction, window, label_delay)
+    return evaluate(flights, models, window=window, adapt_fraction=adapt_fraction,
+                    label_delay=label_delay, ridge=ridge, score_against="truth")
 
 
 def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]) -> float:
@@ -415,4 +385,4 @@ def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]
 
 __all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
            "book_models", "book_features", "data_digest", "model_path", "single_thread",
-           "heldout_predictions", "evaluate_against_truth", "pooled_rmse"]
+           "evaluate_against_truth", "pooled_rmse"]

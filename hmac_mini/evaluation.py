@@ -186,6 +186,7 @@ def evaluate(
     window: int = 64,
     label_delay: int = 2,
     ridge: float = DEFAULT_RIDGE,
+    score_against: str = "labels",
 ) -> EvaluationReport:
     """Adapt-then-predict errors of the baselines and of each model on held-out flights.
 
@@ -197,6 +198,9 @@ def evaluate(
         window: length of the streaming fit's trailing window [samples].
         label_delay: the newest label used for sample i is y_{i - label_delay} (>= 1).
         ridge: relative ridge of every least-squares fit.
+        score_against: "labels" (the noisy y, all a real flight offers) or "truth" (the
+            simulator's truth_m + truth_r: simulated flights only). The coefficients are
+            fitted on the labels either way; only the reference of the score changes.
 
     Returns:
         an :class:`EvaluationReport`; ``report.table()`` prints it, ``report.rmse(method,
@@ -208,6 +212,8 @@ def evaluate(
         raise ValueError("label_delay must be >= 1: the label of sample i is not known at i.")
     if len(flights) == 0:
         raise ValueError("no flights to evaluate: pass held-out SubDatasets.")
+    if score_against not in ("labels", "truth"):
+        raise ValueError(f"score_against must be 'labels' or 'truth'; got {score_against!r}.")
     squared: dict[tuple[str, str], list[np.ndarray]] = {}
     for flight in flights:
         n_adapt = int(round(adapt_fraction * len(flight)))
@@ -217,7 +223,13 @@ def evaluate(
                 f"({n_adapt}) must hold the streaming window plus delay ({window + label_delay}) "
                 "and leave samples to predict; use longer flights or a shorter window."
             )
-        truth = flight.y[n_adapt:]
+        if score_against == "truth":
+            if flight.truth_m is None or flight.truth_r is None:
+                raise ValueError(f"flight of {flight.condition!r} has no true force (only simulated flights do); "
+                                 "score it against the labels.")
+            truth = (flight.truth_m + flight.truth_r)[n_adapt:]
+        else:
+            truth = flight.y[n_adapt:]
         for method, prediction in _predictions(flight, models, n_adapt, window, label_delay, ridge).items():
             err2 = (prediction - truth) ** 2
             squared.setdefault((method, flight.condition), []).append(err2)

@@ -64,3 +64,20 @@ def test_protocol_errors():
         evaluate([flight], {}, window=64)
     with pytest.raises(ValueError, match="label_delay"):
         evaluate([flight], {}, window=8, label_delay=0)
+
+
+def test_scoring_against_the_truth_fits_on_labels_and_scores_on_truth():
+    rng = np.random.default_rng(3)
+    clean = _flight(lambda x, i: x[:, :2] * 0.5)
+    noise = 0.3 * rng.standard_normal(clean.y.shape)
+    noisy = SubDataset("c0", 0, clean.t, clean.x, clean.y + noise, truth_m=clean.y, truth_r=0 * clean.y)
+    by_label = evaluate([noisy], {})
+    by_truth = evaluate([noisy], {}, score_against="truth")
+    # The linear baseline fits the noisy labels; against the truth its error is far below the noise.
+    assert by_label.rmse("linear x, fixed") == pytest.approx(0.3, rel=0.1)
+    assert by_truth.rmse("linear x, fixed") < 0.1
+    assert by_truth.rmse("zero") == pytest.approx(np.sqrt(np.mean(clean.y[200:] ** 2)))
+    with pytest.raises(ValueError, match="no true force"):
+        evaluate([clean], {}, score_against="truth")
+    with pytest.raises(ValueError, match="score_against"):
+        evaluate([noisy], {}, score_against="oracle")
