@@ -475,6 +475,35 @@ print(f"Recording saved: {rec.path}")
 # 3. Score the NF model with streaming windows of 0.5 s, 1 s and 5 s. Which axis prefers a
 #    short window, which a long one? Connect the answer to chapter 2's time scales.
 
+# %% [markdown]
+# ## Appendix: Neural-Fly's real flights
+#
+# Everything above is simulated. Neural-Fly published real flight logs of a 2.6 kg
+# quadrotor in a wind tunnel (github.com/aerorobotics/neural-fly, folder `data/`): 50 Hz,
+# inputs $x = [v, q, \text{pwm}/1000]$ (11 numbers) and the measured residual force `fa`,
+# one CSV per flight with the wind condition in its name. Their licence allows personal
+# and educational use only, so this book never ships or downloads them: clone that
+# repository yourself and set `NEURALFLY_DATA` to its `data/training` folder. The same
+# DAIML and hierarchical code then runs on 3-D real data, with the same honest
+# adapt-then-predict scoring (`python -m hmac_mini.neuralfly --data DIR` does the same
+# from the command line):
+
+# %%
+import os
+from pathlib import Path
+
+from hmac_mini import neuralfly
+
+real_data = os.environ.get(neuralfly.ENV_VAR, "")
+if real_data and Path(real_data).is_dir():
+    print(f"training on Neural-Fly's flights in {real_data} (quick: {QUICK})")
+    neuralfly.main(["--data", real_data, "--no-progress"] + (["--quick"] if QUICK else []))
+else:
+    print(f"{neuralfly.ENV_VAR} is not set to a folder: the real-data section is skipped.\n"
+          "To run it: git clone https://github.com/aerorobotics/neural-fly (mind its licence:\n"
+          "personal and educational use only), then set NEURALFLY_DATA=<clone>/data/training\n"
+          "and run this chapter again, or: python -m hmac_mini.neuralfly --data <folder>")
+
 # %%
 RESULTS = {
     "synthetic": synth_table,
