@@ -28,11 +28,13 @@ class Recording:
         self.path: Path = output_dir() / f"{name}.rrd"
         # A fixed recording id keeps repeated runs of a chapter comparable in the viewer.
         self.stream = rr.RecordingStream(app_id, recording_id=name)
-        if os.environ.get("HMAC_VIEWER") == "1":
+        if os.environ.get("HMAC_VIEWER") == "1" and _has_display():
             # Start a viewer process, then send to it and to the file at the same time.
             self.stream.spawn(connect=False)
             self.stream.set_sinks(rr.FileSink(str(self.path)), rr.GrpcSink())
         else:
+            if os.environ.get("HMAC_VIEWER") == "1":
+                print("HMAC_VIEWER=1 but no display (DISPLAY/WAYLAND_DISPLAY unset): saving the file only")
             self.stream.save(str(self.path))
         self.stream.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
 
@@ -51,6 +53,13 @@ class Recording:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _has_display() -> bool:
+    """A screen to show the viewer on: X11 or Wayland on Linux; always on macOS and Windows."""
+    if os.name == "nt" or os.uname().sysname == "Darwin":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def open_recording(name: str) -> Recording:
