@@ -6,6 +6,11 @@ parts:
     chapters:
       - file: chapters/01_planar_quadrotor
       - file: chapters/02_residual_forces
+      - file: chapters/03_daiml
+      - file: chapters/04_ssml
+      - file: chapters/05_online_adaptation
+      - file: chapters/06_stability
+      - file: chapters/07_experiments
   - caption: Appendix
     chapters:
       - file: recordings
