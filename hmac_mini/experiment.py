@@ -540,6 +540,7 @@ def _output_root(folder: Path):
 
 MAGNIFY = 50
 """The recordings also draw p_d + MAGNIFY (p - p_d): the error, magnified, around the path."""
+MAGNIFIED_GROUP = f"magnified_{MAGNIFY}x"  # their entity group: /world/magnified_50x/<controller>/path
 
 
 @dataclass
@@ -558,8 +559,8 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
     """One scenario, every controller's flight of the showcase seed, side by side.
 
     Entities: ``/world/reference/<trajectory>``, ``/world/flights/<controller>/path`` and
-    ``.../vehicle`` (animated), ``/world/flights/magnified_50x_<controller>/path`` (the error
-    drawn 50 times larger around the reference), ``/plots/error/<controller>`` (||p - p_d|| [mm]),
+    ``.../vehicle`` (animated), ``/world/magnified_50x/<controller>/path`` (the error
+    drawn 50 times larger around the reference, in a view of its own), ``/plots/error/<controller>`` (||p - p_d|| [mm]),
     ``/plots/error_x/<controller>``, ``/plots/error_z/<controller>`` [mm], and for the
     adaptive controllers ``/plots/force_x/<controller>``, ``/plots/force_z/<controller>``
     (their estimate Phi a^ [N]) next to ``/plots/force_x/true``, ``/plots/force_z/true``
@@ -585,7 +586,7 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
             views.log_vehicle_animation(rec, controller, log, every=10, color=color)
             # The errors are millimetres on a metre-sized path: draw them magnified as well.
             magnified = log.p_d + MAGNIFY * (log.p - log.p_d)
-            views.log_flight_path(rec, f"magnified_{MAGNIFY}x_{controller}", _Path(magnified), color=color)
+            views.log_flight_path(rec, controller, _Path(magnified), color=color, group=MAGNIFIED_GROUP)
             error_mm = 1e3 * (log.p - log.p_d)
             views.log_series(rec, f"error/{controller}", log.t, np.linalg.norm(error_mm, axis=1),
                              names=[controller], colors=[color])
@@ -602,7 +603,7 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
                          colors=[grey])
         views.log_series(rec, "force_z/true", truth.t, truth.f_true[:, 1], names=[f"true ({truth_from} flight)"],
                          colors=[grey])
-        rec.blueprint(layouts.experiment())
+        rec.blueprint(layouts.experiment(MAGNIFIED_GROUP))
     return rec.path
 
 

@@ -107,7 +107,7 @@ def test_cli_writes_valid_results_table_and_recordings(cli_run):
         for c in CONTROLLER_NAMES:
             for needed in (f"/world/flights/{c}/path", f"/world/flights/{c}/vehicle", f"/plots/error/{c}",
                            f"/plots/error_x/{c}", f"/plots/error_z/{c}",
-                           f"/world/flights/magnified_{experiment.MAGNIFY}x_{c}/path"):
+                           f"/world/{experiment.MAGNIFIED_GROUP}/{c}/path"):
                 assert needed in entities, needed
         for c in ("NF-C", "NF", "HMAC"):
             assert f"/plots/force_x/{c}" in entities and f"/plots/force_z/{c}" in entities

@@ -40,10 +40,10 @@ def log_reference(rec, name: str, points: np.ndarray) -> None:
                    static=True)
 
 
-def log_flight_path(rec, label: str, log: FlightLog, color=None, index: int = 0) -> None:
-    """The flown path as one static line at /world/flights/<label>/path."""
+def log_flight_path(rec, label: str, log: FlightLog, color=None, index: int = 0, group: str = "flights") -> None:
+    """The flown path as one static line at /world/<group>/<label>/path (group: "flights")."""
     color = color or flight_colors(label, index)
-    rec.stream.log(f"world/flights/{label}/path",
+    rec.stream.log(f"world/{group}/{label}/path",
                    rr.LineStrips2D([log.p], colors=[color], radii=0.003), static=True)
 
 

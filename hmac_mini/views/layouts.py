@@ -56,10 +56,20 @@ def chapter5() -> rrb.Container:
     )
 
 
-def experiment() -> rrb.Container:
-    """One Table I scenario: every controller's flight of one seed, side by side."""
+def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
+    """One Table I scenario: every controller's flight of one seed, side by side.
+
+    Two room views: the paths at true scale (millimetre errors on a metre-sized path look
+    alike), and the same paths with their errors drawn larger (/world/<magnified_group>).
+    """
     return rrb.Horizontal(
-        world_view("paths of every controller (one seed)"),
+        rrb.Vertical(
+            rrb.Spatial2DView(origin="/", contents=["/world/**", f"- /world/{magnified_group}/**"],
+                              name="paths of every controller (one seed)", visual_bounds=ROOM),
+            rrb.Spatial2DView(origin="/", contents=["/world/fans", "/world/reference/**",
+                                                    f"/world/{magnified_group}/**"],
+                              name=f"errors drawn {magnified_group.split('_')[-1]} larger", visual_bounds=ROOM),
+        ),
         rrb.Vertical(
             rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]"),
             rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm]"),
