@@ -220,10 +220,9 @@ def hand_features(x):
     return np.hstack([np.ones_like(speed), v, speed * v, -thrust * sin_t, thrust * cos_t])
 
 
-def lstsq(features, targets, ridge=1e-6):
-    """Ridge least squares a = (F^T F + ridge I)^-1 F^T Y, shared by both axes' columns."""
-    gram = features.T @ features + ridge * np.eye(features.shape[1])
-    return np.linalg.solve(gram, features.T @ targets)
+# The least squares a = argmin sum ||y - phi a||^2 (with a small ridge) is the package's,
+# the same one DAIML and SSML use in chapters 3 and 4 (`hmac_mini/lstsq.py`).
+from hmac_mini.lstsq import fit_coefficients as lstsq
 
 
 def rms(a):
@@ -250,7 +249,7 @@ for d in heldout:
     latent_corr.append([np.corrcoef(residual[:, i], d.truth_r[:, i])[0, 1] for i in range(2)])
     windowed = np.empty_like(truth)
     for start in range(window, len(d), 100):  # refit every second on the last 5 s of labels
-        a = lstsq(phi[start - window:start], d.y[start - window:start], ridge=1e-4)
+        a = lstsq(phi[start - window:start], d.y[start - window:start])
         windowed[start:start + 100] = truth[start:start + 100] - phi[start:start + 100] @ a
     fits["a per 5 s window"].append(windowed[window:])
 fit_rmse = {name: rms(np.concatenate(parts)) for name, parts in fits.items()}
@@ -266,8 +265,10 @@ print(f"correlation of the per-condition fit's residual with the latent force (x
 # carries information, which is Neural-Fly's premise. What neither removes is
 # **correlated with the latent force**: it differs from flight to flight and drifts
 # within a flight, where no condition label can follow it. Refitting all seven
-# coefficients on a trailing 5 s window of noisy labels follows the drift but pays for it
-# in noise. And the hand-made features are a guess. Chapter 3 learns $\phi_m$ from the
+# coefficients on a trailing 5 s window of noisy labels follows the drift: in full mode it
+# does best of the four (in quick mode's short flights it only ties), but it pays for the
+# drift with the label noise of every coefficient it refits. And the hand-made features
+# are a guess. Chapter 3 learns $\phi_m$ from the
 # data (DAIML); chapter 4 adds a second, slow representation $\phi_r$ whose few
 # coefficients can follow the latent drift without the noise of refitting everything (SSML).
 #

@@ -56,6 +56,8 @@ def test_chapter2_claims(chapter2):
     fits = r["fit_rmse"]
     assert fits["global a"] < 0.6 * fits["no model"]
     assert fits["a per condition"] <= fits["global a"] * 1.02
+    # "in quick mode's short flights [the window refit] only ties" (full mode: it does best)
+    assert fits["a per 5 s window"] <= fits["a per condition"] * 1.05
     assert min(r["latent_corr"]) > 0.2
 
 

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from seeded_weights import assert_seed_decides_weights
 
 from hmac_mini.daiml import DAIMLConfig, train_daiml
 from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
@@ -49,9 +50,7 @@ def test_same_seed_gives_identical_weights(separable_flights):
     a = train_daiml(separable_flights, config, seed=3, progress=False)
     b = train_daiml(separable_flights, config, seed=3, progress=False)
     c = train_daiml(separable_flights, config, seed=4, progress=False)
-    for p, q, r in zip(a.phi.parameters(), b.phi.parameters(), c.phi.parameters()):
-        assert torch.equal(p, q)
-        assert not torch.equal(p, r)
+    assert_seed_decides_weights(a.phi, b.phi, c.phi)
     assert a.history.loss_f == b.history.loss_f
 
 

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from seeded_weights import assert_seed_decides_weights
 
 from hmac_mini.features import FeatureNet
 from hmac_mini.lstsq import rolling_fits
@@ -80,9 +81,7 @@ def test_same_seed_gives_identical_weights(latent_flights):
     a = train_ssml(latent_flights, config, seed=1, progress=False)
     b = train_ssml(latent_flights, config, seed=1, progress=False)
     c = train_ssml(latent_flights, config, seed=2, progress=False)
-    for p, q, r in zip(a.phi.parameters(), b.phi.parameters(), c.phi.parameters()):
-        assert torch.equal(p, q)
-        assert not torch.equal(p, r)
+    assert_seed_decides_weights(a.phi, b.phi, c.phi)
 
 
 def test_config_errors_are_explained():
