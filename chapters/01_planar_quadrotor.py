@@ -25,15 +25,15 @@
 # %%
 import numpy as np
 
-from hmac_mini.environment import Scenario
-from hmac_mini.flight import Simulator
-from hmac_mini.params import AttitudeGains, RateParams, VehicleParams
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.world.params import AttitudeGains, RateParams, VehicleParams
 from hmac_mini.paths import quick_mode
-from hmac_mini.pid import PID
-from hmac_mini.trajectories import make_trajectory
-from hmac_mini.wind import FanRowWind, wind_condition
+from hmac_mini.control.pid import PID
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.world.wind import FanRowWind, wind_condition
 from hmac_mini import views
-from hmac_mini.views import layouts
+from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
 DURATION = 8.0 if QUICK else 30.0  # seconds per flight
@@ -82,7 +82,7 @@ print(f"physics           {1 / rates.physics_dt:.0f} Hz, attitude loop {1 / rate
 # decomposition on a force that asks for a push to the right:
 
 # %%
-from hmac_mini.nominal import decompose_force
+from hmac_mini.flight.nominal import decompose_force
 
 u_d = np.array([0.1, vehicle.weight])  # 0.1 N to the right while holding the weight
 thrust, theta_d = decompose_force(*u_d, 0.0, vehicle, attitude)
@@ -175,7 +175,7 @@ with views.open_recording("01_planar_quadrotor") as rec:
         views.log_series(rec, f"error/{label}", log.t, 100 * log.position_error(), names=[f"{label} [cm]"])
     views.log_series(rec, "force/wind3", windy.t, windy.f_true, names=["f_x [N]", "f_z [N]"])
     views.log_series(rec, "theta/wind3", windy.t, np.degrees(windy.theta), names=["pitch [deg]"])
-    rec.blueprint(layouts.chapter1())
+    rec.blueprint(blueprints.chapter1())
 print(f"Recording saved: {rec.path}")
 
 # %% [markdown]

@@ -28,13 +28,14 @@
 # %%
 import numpy as np
 
-from hmac_mini import book_data, views
-from hmac_mini.params import SensorParams, VehicleParams
+from hmac_mini import views
+from hmac_mini.studies import book_data
+from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import quick_mode
-from hmac_mini.residual import INPUT_NAMES
-from hmac_mini.stencil import NOISE_GAIN, five_point_derivative
-from hmac_mini.views import layouts
-from hmac_mini.wind import TRAINING_CONDITIONS
+from hmac_mini.data.residual import INPUT_NAMES
+from hmac_mini.data.stencil import NOISE_GAIN, five_point_derivative
+from hmac_mini.studies import blueprints
+from hmac_mini.world.wind import TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 vehicle = VehicleParams()
@@ -157,10 +158,10 @@ print(f"e-folding time of the FORCES (median over flights, x and z): "
 # hidden states too.
 
 # %%
-from hmac_mini.environment import Scenario
-from hmac_mini.flight import Simulator
-from hmac_mini.pid import PID
-from hmac_mini.trajectories import make_trajectory
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.control.pid import PID
+from hmac_mini.flight.trajectories import make_trajectory
 
 
 def refly(d):
@@ -222,7 +223,7 @@ def hand_features(x):
 
 # The least squares a = argmin sum ||y - phi a||^2 (with a small ridge) is the package's,
 # the same one DAIML and SSML use in chapters 3 and 4 (`hmac_mini/lstsq.py`).
-from hmac_mini.lstsq import fit_coefficients as lstsq
+from hmac_mini.learning.lstsq import fit_coefficients as lstsq
 
 
 def rms(a):
@@ -292,7 +293,7 @@ with views.open_recording("02_residual_forces") as rec:
     views.log_series(rec, "fit/per_condition", windy.t,
                      (windy.truth_m + windy.truth_r) - hand_features(windy.x) @ a_per_condition[windy.condition_index],
                      names=["residual x", "residual z"])
-    rec.blueprint(layouts.chapter2())
+    rec.blueprint(blueprints.chapter2())
 print(f"Recording saved: {rec.path}")
 
 # %% [markdown]

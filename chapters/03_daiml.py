@@ -34,16 +34,17 @@ import numpy as np
 import rerun as rr
 import torch
 
-from hmac_mini import book_data, views
-from hmac_mini import book_models as bm
-from hmac_mini.daiml import DAIMLConfig, train_daiml
-from hmac_mini.evaluation import FeatureModel, evaluate
-from hmac_mini.features import FeatureNet, NumpyFeatures
-from hmac_mini.lstsq import fit_coefficients
+from hmac_mini import views
+from hmac_mini.studies import book_data
+from hmac_mini.studies import book_models as bm
+from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.evaluation import FeatureModel, evaluate
+from hmac_mini.learning.features import FeatureNet, NumpyFeatures
+from hmac_mini.learning.lstsq import fit_coefficients
 from hmac_mini.paths import quick_mode
-from hmac_mini.synthetic import TwoSourceSpec, two_source_flights
-from hmac_mini.views import layouts
-from hmac_mini.wind import TEST_CONDITION, TRAINING_CONDITIONS
+from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.studies import blueprints
+from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
@@ -155,7 +156,7 @@ def pooled(flights):
 #    \Big( \lVert y^{(i)}_{m,k} - \phi_m(x^{(i)}_k)\, a_{m,k} \rVert^2
 #    - \alpha\, \mathrm{CE}\big(h(\phi_m(x^{(i)}_k)), k\big) \Big). \qquad (3) $$
 #
-# `hmac_mini.daiml.train_daiml` is that loop, as Neural-Fly runs it (its docstring walks
+# `hmac_mini.learning.daiml.train_daiml` is that loop, as Neural-Fly runs it (its docstring walks
 # through it line by line); $\alpha = 0$ switches the discriminator's influence off. For the
 # synthetic problem the discriminator learns ten times faster than Neural-Fly's (Adam 5e-3
 # instead of 5e-4), so that there is something for the adversary to oppose; the pooled
@@ -280,7 +281,7 @@ for name, run in alpha_runs.items():
 # ## Adapt, then predict
 #
 # What matters for control is whether the features let a few coefficients, fitted on the
-# recent past, predict the near future. `hmac_mini.evaluation` does exactly that on held-out
+# recent past, predict the near future. `hmac_mini.learning.evaluation` does exactly that on held-out
 # flights (new paths, new latent realisations, and the unseen wind3): fit on the first 40 %
 # of each flight, predict the rest, and never score a fit on its own samples.
 #
@@ -441,7 +442,7 @@ with views.open_recording("03_daiml") as rec:
     log_bars(rec, "probe", list(probe.values()))
     log_bars(rec, "errors/train", [1000 * heldout_errors[m]["train_truth"] for m in BAR_METHODS])
     log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS])
-    rec.blueprint(layouts.chapter3())
+    rec.blueprint(blueprints.chapter3())
 print("probe bars:", ", ".join(probe))
 print("error bars:", ", ".join(BAR_METHODS))
 print(f"Recording saved: {rec.path}")
@@ -492,7 +493,7 @@ print(f"Recording saved: {rec.path}")
 import os
 from pathlib import Path
 
-from hmac_mini import neuralfly
+from hmac_mini.studies import neuralfly
 
 real_data = os.environ.get(neuralfly.ENV_VAR, "")
 if real_data and Path(real_data).is_dir():

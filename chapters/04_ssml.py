@@ -35,15 +35,16 @@ import numpy as np
 import rerun as rr
 import torch
 
-from hmac_mini import book_data, views
-from hmac_mini import book_models as bm
-from hmac_mini.features import FeatureNet
-from hmac_mini.hierarchical import manageable_coefficients
-from hmac_mini.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
+from hmac_mini import views
+from hmac_mini.studies import book_data
+from hmac_mini.studies import book_models as bm
+from hmac_mini.learning.features import FeatureNet
+from hmac_mini.learning.hierarchical import manageable_coefficients
+from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
 from hmac_mini.paths import quick_mode
-from hmac_mini.ssml import train_ssml
-from hmac_mini.views import layouts
-from hmac_mini.wind import TEST_CONDITION, TRAINING_CONDITIONS
+from hmac_mini.learning.ssml import train_ssml
+from hmac_mini.studies import blueprints
+from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
@@ -398,7 +399,7 @@ with views.open_recording("04_ssml") as rec:
     for group in ("train", "wind3"):
         rec.stream.log(f"plots/errors/{group}", rr.BarChart([1000 * final[m][group][at_b]["total"] for m in bars]),
                        static=True)
-    rec.blueprint(layouts.chapter4())
+    rec.blueprint(blueprints.chapter4())
 print("error bars:", ", ".join(bars))
 print(f"Recording saved: {rec.path}")
 

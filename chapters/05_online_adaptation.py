@@ -36,17 +36,17 @@ import numpy as np
 from scipy import signal
 
 from hmac_mini import views
-from hmac_mini.book_models import book_features
-from hmac_mini.composite import CompositeAdaptation
-from hmac_mini.controllers import make_controller
-from hmac_mini.environment import Scenario
-from hmac_mini.flight import Simulator
-from hmac_mini.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
-from hmac_mini.params import RateParams, SensorParams, VehicleParams
+from hmac_mini.studies.book_models import book_features
+from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.control.factory import make_controller
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
+from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
 from hmac_mini.paths import quick_mode
-from hmac_mini.residual import network_input
-from hmac_mini.trajectories import make_trajectory
-from hmac_mini.views import layouts
+from hmac_mini.data.residual import network_input
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
 DURATION = 60.0 if QUICK else 180.0  # [s] of the figure-8 flight whose a^ we analyse
@@ -210,7 +210,7 @@ nfc = RecordP(make_controller("NF-C"))
 nfc_log = Simulator(Scenario("wind3", "type1")).fly(nfc, make_trajectory("figure8"), 10.0, seed=SEED)
 p_nfc = np.array(nfc.P)[:, 0, 0]  # the x axis' variance (the axes are independent for NF-C)
 
-R_d = ADAPTIVE_GAINS.label_variance()[0]  # per-sample label variance [N^2] (hmac_mini.gains)
+R_d = ADAPTIVE_GAINS.label_variance()[0]  # per-sample label variance [N^2] (hmac_mini.control.gains)
 R = R_d * dt  # the continuous-time intensity of eqs. 7-8 [N^2 s]
 lam_m, Q_m = MANAGEABLE.forgetting, MANAGEABLE.process_noise
 p_inf = R * (-lam_m + np.sqrt(lam_m**2 + Q_m / R))
@@ -495,7 +495,7 @@ with views.open_recording("05_online_adaptation") as rec:
     views.log_series(rec, "gain/trace_P_r", log.t, np.trace(P_all[:, 6:, 6:], axis1=1, axis2=2),
                      names=["trace P_rr [N^2]"])
     views.log_series(rec, "gain/nfc_p", nfc_log.t, p_nfc, names=["NF-C p (x) [N^2]"])
-    rec.blueprint(layouts.chapter5())
+    rec.blueprint(blueprints.chapter5())
 print(f"Recording saved: {rec.path}")
 
 # %% [markdown]

@@ -42,18 +42,18 @@ import numpy as np
 import sympy as sp
 from filterpy.kalman import KalmanFilter
 
-from hmac_mini import stability as st
+from hmac_mini.studies import stability as st
 from hmac_mini import views
-from hmac_mini.adaptive_controller import CompositeAdaptiveController
-from hmac_mini.book_models import book_features
-from hmac_mini.controllers import make_controller
-from hmac_mini.environment import Scenario
-from hmac_mini.flight import Simulator
-from hmac_mini.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
-from hmac_mini.params import SensorParams, VehicleParams
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
+from hmac_mini.studies.book_models import book_features
+from hmac_mini.control.factory import make_controller
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
+from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import quick_mode
-from hmac_mini.trajectories import make_trajectory
-from hmac_mini.views import layouts
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
 DURATION = 6.0 if QUICK else 30.0  # seconds per flight
@@ -921,7 +921,7 @@ with views.open_recording("06_stability") as rec:
                      names=["|x(t)| from q~(0) = 1 cm", "certificate bound (6.17)"])
     views.log_series(rec, "linear/frozen", frozen_log.t, 1000 * np.stack([q_frozen[:, 0], predicted[:, 0]], axis=1),
                      names=["q~_x flown, a^ frozen [mm]", "q~_x predicted by (6.16) [mm]"])
-    rec.blueprint(layouts.chapter6())
+    rec.blueprint(blueprints.chapter6())
 print(f"Recording saved: {rec.path}")
 
 # %% [markdown]

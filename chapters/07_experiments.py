@@ -31,11 +31,12 @@ import os
 
 import numpy as np
 
-from hmac_mini import experiment, views
-from hmac_mini.controllers import CONTROLLER_NAMES
-from hmac_mini.params import SensorParams
+from hmac_mini import views
+from hmac_mini.studies import experiment
+from hmac_mini.control.factory import CONTROLLER_NAMES
+from hmac_mini.world.params import SensorParams
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.views import layouts
+from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
 # Flights run in parallel; the numbers do not depend on it. Parallel workers are forked copies
@@ -315,7 +316,7 @@ with views.open_recording("07_experiments_summary") as rec:
     for i, c in enumerate(noise_controllers):
         views.log_series(rec, f"noise/{c}", np.array(NOISE_FACTORS, dtype=float), 1e6 * np.array(noise_mse[c]),
                          names=[f"{c} MSE [mm^2]"], colors=[views.flight_colors(c, i)])
-    rec.blueprint(layouts.chapter7())
+    rec.blueprint(blueprints.chapter7())
 print(f"Recording saved: {rec.path}")
 
 # %% [markdown]

@@ -6,12 +6,12 @@
 * :mod:`.readback`: read a saved recording back (for tests and for checking a claim).
 """
 
-from .recording import Recording, open_recording
-from .draw import (
+from hmac_mini.views.recording import Recording, open_recording
+from hmac_mini.views.draw import (
     log_flight_path, log_reference, log_vehicle_animation, log_series, log_wind_field,
     log_fans, flight_colors,
 )
-from .readback import entity_paths, read_scalars
+from hmac_mini.views.readback import entity_paths, read_scalars
 
 __all__ = [
     "Recording", "open_recording", "log_flight_path", "log_reference", "log_vehicle_animation",

@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from ..flight import FlightLog
-from ..params import VehicleParams
-from ..wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
+from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.world.params import VehicleParams
+from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
 
 # One colour per controller or flight label, reused across chapters for recognition.
 _PALETTE = {

@@ -16,7 +16,7 @@ from pathlib import Path
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..paths import output_dir
+from hmac_mini.paths import output_dir
 
 
 class Recording:

@@ -1,0 +1,2 @@
+"""Speed figures as ratios within one run: ``python -m hmac_mini.bench``.
+"""

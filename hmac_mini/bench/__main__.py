@@ -1,0 +1,119 @@
+"""Speed figures, measured as ratios within one run: ``python -m hmac_mini.bench``.
+
+The machines this book runs on are small and noisy, so every figure is printed next to
+a baseline measured in the same run, and no test asserts a time. Sections:
+
+* simulation: the closed loop (PID, wind3, plate type 1, all latent effects) as a
+  multiple of real time, next to bare pymunk stepping at the same 1 kHz;
+* learning: DAIML and SSML training time, the feature networks' forward pass (numpy
+  against torch), from :mod:`hmac_mini.bench.learning`;
+* control: the HMAC control step against the PID step, from :mod:`hmac_mini.bench.control`;
+* experiment: the wall time of the Table I experiment, from :mod:`hmac_mini.bench.experiment`.
+
+``--json FILE`` also writes the figures; ``--quick`` shortens every measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pymunk
+
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.world.params import RateParams, VehicleParams
+from hmac_mini.control.pid import PID
+from hmac_mini.flight.trajectories import make_trajectory
+
+
+def _best_of(fn, repeats: int) -> float:
+    """Smallest wall time of ``repeats`` calls: the least disturbed by other processes."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def bench_simulation(duration: float = 20.0, repeats: int = 3) -> dict:
+    """Closed-loop speed and bare pymunk speed at the same physics rate, in one run."""
+    rates = RateParams()
+    sim = Simulator(Scenario("wind3", "type1"))
+    trajectory = make_trajectory("figure8")
+    closed = _best_of(lambda: sim.fly(PID(), trajectory, duration, seed=0), repeats)
+
+    n_steps = int(round(duration / rates.physics_dt))
+
+    def bare():
+        space = pymunk.Space()
+        space.gravity = (0.0, -9.81)
+        body = pymunk.Body(VehicleParams().mass, VehicleParams().inertia)
+        space.add(body)
+        for _ in range(n_steps):
+            space.step(rates.physics_dt)
+
+    bare_time = _best_of(bare, repeats)
+    return {
+        "sim_seconds": duration,
+        "closed_loop_wall_s": closed,
+        "closed_loop_x_realtime": duration / closed,
+        "bare_pymunk_wall_s": bare_time,
+        "bare_pymunk_x_realtime": duration / bare_time,
+        "overhead_ratio": closed / bare_time,
+    }
+
+
+# Optional sections, provided by other modules of the package when they exist:
+# module name -> function returning a dict of figures.
+_SECTIONS = {
+    "learning": ("hmac_mini.bench.learning", "run"),
+    "control": ("hmac_mini.bench.control", "run"),
+    "experiment": ("hmac_mini.bench.experiment", "run"),
+}
+
+
+def run(quick: bool = False) -> dict:
+    figures = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                           "numpy": np.__version__, "pymunk": pymunk.version}}
+    figures["simulation"] = bench_simulation(duration=5.0 if quick else 20.0, repeats=2 if quick else 3)
+    for section, (module_name, function) in _SECTIONS.items():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError:
+            continue
+        figures[section] = getattr(module, function)(quick=quick)
+    return figures
+
+
+def _print_table(figures: dict) -> None:
+    for section, values in figures.items():
+        print(f"\n[{section}]")
+        for key, value in values.items():
+            if isinstance(value, float):
+                print(f"  {key:40s} {value:12.4g}")
+            else:
+                print(f"  {key:40s} {value!s:>12}")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m hmac_mini.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--quick", action="store_true", help="shorter measurements (seconds)")
+    args = parser.parse_args(argv)
+    figures = run(quick=args.quick)
+    _print_table(figures)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2))
+        print(f"\nfigures written to {args.json}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,117 @@
+"""How long one control step takes: HMAC (both networks + eqs. 6-8) next to PID, same run.
+
+The HMAC step is timed with stand-in networks of the paper's sizes (Sec. IV-C), phi_m
+6 -> 30 -> 40 -> 30 -> 3 and phi_r 6 -> 20 -> 10 -> 2, ReLU, with random fixed weights:
+the time of a forward pass does not depend on the weights' values. They are written here
+the way :class:`hmac_mini.learning.features.NumpyFeatures` evaluates a trained network (bias folded
+into the weight matrix, preallocated buffers, in-place ReLU), so the figure stands for the
+real controller without training anything or importing torch.
+
+Each step is timed on its own with ``time.perf_counter_ns``, PID and HMAC alternating on
+the same stream of measurements, so both meet the same machine conditions; the figures are
+the median and the 95th percentile in microseconds. Timing on a shared machine is noisy:
+compare the two numbers of one run, not numbers of different runs.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hmac_mini.control.factory import make_controller
+from hmac_mini.world.params import RateParams, VehicleParams
+from hmac_mini.data.residual import D_IN
+from hmac_mini.flight.signals import Measurement, Reference
+
+PHI_M_SIZES = (D_IN, 30, 40, 30, 3)
+PHI_R_SIZES = (D_IN, 20, 10, 2)
+
+
+class _RandomMLP:
+    """A ReLU MLP with random fixed weights, evaluated like NumpyFeatures (one dot per layer)."""
+
+    def __init__(self, sizes: tuple[int, ...], rng: np.random.Generator):
+        self._weights = [np.ascontiguousarray(rng.uniform(-1, 1, (n_out, n_in + 1)) / np.sqrt(n_in))
+                         for n_in, n_out in zip(sizes, sizes[1:])]
+        self._buffers = [np.ones(n + 1) for n in sizes[:-1]]  # each ends with the bias's 1
+        self._heads = [b[:-1] for b in self._buffers]
+        self._out = np.empty(sizes[-1])
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        self._heads[0][:] = x
+        for weight, source, target in zip(self._weights[:-1], self._buffers, self._heads[1:]):
+            np.dot(weight, source, out=target)
+            np.maximum(target, 0.0, out=target)
+        np.dot(self._weights[-1], self._buffers[-1], out=self._out)
+        return self._out.copy()
+
+
+def _measurements(n: int, rng: np.random.Generator, vehicle: VehicleParams, dt: float):
+    """A hover-like stream of measurements and references with sensor-sized noise."""
+    hover = vehicle.hover_thrust_per_rotor
+    out = []
+    for k in range(n):
+        meas = Measurement(t=k * dt, p=np.array([0.0, 1.0]) + 1e-3 * rng.standard_normal(2),
+                           v=5e-3 * rng.standard_normal(2), theta=float(5e-3 * rng.standard_normal()),
+                           omega=0.0, thrust_prev=hover * (1 + 0.01 * rng.standard_normal(2)), dt=dt)
+        ref = Reference(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2))
+        out.append((meas, ref))
+    return out
+
+
+def control_step_figures(n_steps: int = 5000, warmup: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+    """Median and 95th percentile [us] of one control step, {"HMAC": {...}, "PID": {...}}.
+
+    The HMAC step includes evaluating both feature networks, the residual measurement,
+    the adaptation law with its covariance update (eqs. 7-8) and the control law (eq. 6).
+    """
+    if n_steps < 20 or warmup < 0:
+        raise ValueError(f"need n_steps >= 20 and warmup >= 0, got {n_steps} and {warmup}")
+    rng = np.random.default_rng(seed)
+    vehicle, dt = VehicleParams(), RateParams().control_dt
+    features = {"phi_m": _RandomMLP(PHI_M_SIZES, rng), "phi_r": _RandomMLP(PHI_R_SIZES, rng)}
+    controllers = {"HMAC": make_controller("HMAC", features=features, vehicle=vehicle),
+                   "PID": make_controller("PID", vehicle=vehicle)}
+    stream = _measurements(n_steps + warmup, rng, vehicle, dt)
+    times = {name: np.empty(n_steps) for name in controllers}
+    clock = time.perf_counter_ns
+    for c in controllers.values():
+        c.reset()
+    for k, (meas, ref) in enumerate(stream):
+        for name, c in controllers.items():
+            start = clock()
+            c.force(meas, ref)
+            elapsed = clock() - start
+            if k >= warmup:
+                times[name][k - warmup] = elapsed
+    return {name: {"median_us": float(np.median(t)) / 1e3, "p95_us": float(np.percentile(t, 95)) / 1e3,
+                   "steps": n_steps} for name, t in times.items()}
+
+
+TARGET_MEDIAN_US = 30.0
+"""The issue's target for the HMAC step's median (the Crazyflie runs it onboard at ~500 Hz)."""
+
+
+def run(quick: bool = False) -> dict[str, float]:
+    """The flat figures ``python -m hmac_mini.bench`` prints in its "control" section."""
+    figures = control_step_figures(n_steps=2000 if quick else 20000)
+    hmac, pid = figures["HMAC"], figures["PID"]
+    return {
+        "hmac_step_median_us": hmac["median_us"],
+        "hmac_step_p95_us": hmac["p95_us"],
+        "pid_step_median_us": pid["median_us"],
+        "pid_step_p95_us": pid["p95_us"],
+        "hmac_over_pid_median": hmac["median_us"] / pid["median_us"],
+        "hmac_target_median_us": TARGET_MEDIAN_US,
+        "steps_timed": hmac["steps"],
+    }
+
+
+def main() -> None:
+    for key, value in run().items():
+        print(f"{key:24s} {value:10.4g}")
+
+
+if __name__ == "__main__":
+    main()

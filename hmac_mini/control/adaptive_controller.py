@@ -1,0 +1,256 @@
+"""The adaptive controller: eq. 6's control law with the composite adaptation of eqs. 7-8.
+
+    u = M q_r'' + C q_r' + g - K s - Phi(x) a^                                    (eq. 6)
+
+on the nominal structure of Sec. IV-A: M = m I, C = 0, and g(q) = (0, m g) the force
+that holds the weight (eq. 1 puts g(q) on the left, m q'' + g(q) = u + f, and eq. 10
+has m v' = m g_vec + R f_u + f with g_vec = (0, -g), so g(q) = -m g_vec). The returned
+u is the world force u_d the rotors must produce, as :mod:`hmac_mini.control.pid` returns.
+
+**Reference velocity (the paper's sign slip).** With q~ = q - q_d we want the composite
+error s = q' - q_r' to be s = q~' + Lambda q~ (the paper's own words), a stable filter of
+q~: s = 0 gives q~' = -Lambda q~. Solving for q_r' gives
+
+    q_r' = q_d' - Lambda q~ = q_d' - Lambda (q - q_d),     q_r'' = q_d'' - Lambda q~'.
+
+The paper prints q_r' = q_d' - Lambda (q_d - q), which would make s = q~' - Lambda q~,
+an unstable filter. With u from eq. 6 and f = Phi a the closed loop is m s' + K s = -Phi a~
+(a~ = a^ - a): with a perfect estimate, s decays at K/m and q~ at Lambda.
+
+**The measured residual y** (:class:`ResidualMeasurement`) uses only what the controller
+knows: the backward difference of its own measured velocities, (v_k - v_{k-1}) / dt, the
+mean acceleration over the last control interval, and the rotor force in that interval
+from the commanded thrust and the mean of the two measured attitudes,
+
+    y = m a - m g_vec - T b(theta)        (:func:`hmac_mini.data.residual.residual_force`),
+
+both low-pass filtered by the same first-order filter (cut-off in :mod:`hmac_mini.control.gains`),
+so that they are delayed equally. The regressor that belongs to y is the one of that
+interval, Phi(x_{k-1}), filtered by the same filter: for a constant a, filtering
+f = Phi a gives exactly (filtered Phi) a, so the pair stays consistent (the "filtered
+regressor" of Slotine and Li's composite adaptation). The control law uses the current
+Phi(x_k). Features see x_k with the *previous* rotor commands (no algebraic loop).
+
+One class serves three controllers by the features it is given (:mod:`hmac_mini.control.factory`):
+NF-C (one block, phi = 1 per axis: adaptation without learning), NF (phi_m), HMAC
+(phi_m and phi_r).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import math
+
+import numpy as np
+
+from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains, FeedbackGains
+from hmac_mini.world.params import GRAVITY, RateParams, SensorParams, VehicleParams
+from hmac_mini.data.residual import D_IN, network_input
+from hmac_mini.flight.signals import Measurement, Reference
+
+FeatureFunction = Callable[[np.ndarray], np.ndarray]
+"""phi(x) -> (dim,): x is the network input (6,) of :func:`hmac_mini.data.residual.network_input`."""
+
+_ONE = np.ones(1)
+_ONE.setflags(write=False)
+
+
+def constant_feature(x: np.ndarray) -> np.ndarray:
+    """phi(x) = 1: NF-C's feature ("adaptation without learning"); a^ is then the force itself."""
+    return _ONE
+
+
+class ResidualMeasurement:
+    """The controller's own, causal, low-pass-filtered measurement of the disturbance force.
+
+    Call :meth:`update` once per control tick. From the second tick on it holds, for the
+    interval that just ended, the filtered acceleration ``acceleration``, the filtered
+    rotor force ``rotor_force`` and the label ``label`` = m a_f - m g_vec - (T b)_f, all
+    (x, z) tuples of floats. The filter is y_k = alpha y_{k-1} + (1 - alpha) x_k with
+    alpha = exp(-2 pi f_c dt) (the pole of 1 / (1 + s / (2 pi f_c)) mapped exactly),
+    started at its first input.
+    """
+
+    def __init__(self, vehicle: VehicleParams, dt: float, cutoff_hz: float):
+        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0):
+            raise ValueError(f"the filter cut-off must be positive [Hz], got {cutoff_hz}")
+        self.mass, self.dt = vehicle.mass, dt
+        self.alpha = math.exp(-2.0 * math.pi * cutoff_hz * dt)
+        self.reset()
+
+    def reset(self) -> None:
+        self._previous: tuple[float, float, float] | None = None  # (vx, vz, theta) of the last tick
+        self.ready = False
+        self.acceleration = (0.0, 0.0)
+        self.rotor_force = (0.0, 0.0)
+        self.label = (0.0, 0.0)
+
+    def update(self, vx: float, vz: float, theta: float, thrust: float) -> bool:
+        """Take this tick's measured velocity, attitude and total thrust command in force
+        (``meas.thrust_prev`` summed); True when a label for the last interval exists."""
+        previous, self._previous = self._previous, (vx, vz, theta)
+        if previous is None:
+            return False
+        pvx, pvz, ptheta = previous
+        # The interval's mean acceleration, and the rotor force that acted over it: the
+        # thrust commanded for the interval along the mean of the two measured attitudes.
+        ax, az = (vx - pvx) / self.dt, (vz - pvz) / self.dt
+        mid = 0.5 * (theta + ptheta)
+        fx, fz = -math.sin(mid) * thrust, math.cos(mid) * thrust
+        if self.ready:
+            k, a_old, f_old = self.alpha, self.acceleration, self.rotor_force
+            ax, az = k * a_old[0] + (1 - k) * ax, k * a_old[1] + (1 - k) * az
+            fx, fz = k * f_old[0] + (1 - k) * fx, k * f_old[1] + (1 - k) * fz
+        self.ready = True
+        self.acceleration, self.rotor_force = (ax, az), (fx, fz)
+        m = self.mass
+        self.label = (m * ax - fx, m * (az + GRAVITY) - fz)
+        return True
+
+
+class CompositeAdaptiveController:
+    """u = m q_r'' + g - K s - Phi(x) a^ (eq. 6) with a^ adapted by eqs. 7-8.
+
+    Args:
+        features: one feature function per block, phi_b(x) -> (dim_b,), plain numpy.
+        block_gains: one :class:`hmac_mini.control.gains.BlockGains` per block (lambda, Q, P0).
+        name: the controller's name in logs and tables.
+        gains: feedback, filter and label noise (:data:`hmac_mini.control.gains.ADAPTIVE_GAINS`).
+        vehicle, sensors, rates: the vehicle's mass, the sensor noise behind R, the control period.
+        tracking: keep eq. 7's tracking term.
+        record: keep a^, Phi a^ and y of every tick (see :meth:`history`), for the chapters.
+    """
+
+    def __init__(self, features: Sequence[FeatureFunction], block_gains: Sequence[BlockGains], *,
+                 name: str = "adaptive", gains: AdaptiveGains = ADAPTIVE_GAINS,
+                 vehicle: VehicleParams = VehicleParams(), sensors: SensorParams = SensorParams(),
+                 rates: RateParams = RateParams(), tracking: bool = True, record: bool = False):
+        features = list(features)
+        if not features or len(features) != len(block_gains):
+            raise ValueError(f"give one feature function per gain block; got {len(features)} "
+                             f"functions and {len(block_gains)} blocks")
+        self.name = name
+        self.vehicle, self.dt = vehicle, rates.control_dt
+        self.mass = vehicle.mass
+        self._inv_hover = 1.0 / vehicle.hover_thrust_per_rotor
+        self.features = features
+        dims = [_probe_feature(phi, i, vehicle) for i, phi in enumerate(features)]
+        feedback: FeedbackGains = gains.feedback
+        self.Lambda, self.K = feedback.Lambda, feedback.K(vehicle.mass)
+        self.adaptation = CompositeAdaptation(
+            dims, [b.forgetting for b in block_gains], [b.process_noise for b in block_gains],
+            [b.prior_variance for b in block_gains], gains.label_variance(vehicle, sensors, rates),
+            self.dt, n_axes=2, tracking=tracking)
+        self.residual = ResidualMeasurement(vehicle, self.dt, gains.filter_cutoff_hz)
+        self._alpha = self.residual.alpha
+        # Work arrays: two regressors (this tick's and the last tick's, which swap roles
+        # every tick), each with the views its feature rows are copied into, and the
+        # filtered regressor that belongs to the filtered label.
+        regressors = [self.adaptation.new_regressor() for _ in range(2)]
+        self._buffers = [(r, self.adaptation.regressor_slots(r)) for r in regressors]
+        self._phi_filtered = self.adaptation.new_regressor()
+        self._x = np.empty(D_IN)
+        self._y = np.empty(2)
+        self._s = np.empty(2)
+        self._cancel = np.empty(2)
+        self.record = record
+        self.reset()
+
+    def reset(self) -> None:
+        self.adaptation.reset()
+        self.residual.reset()
+        self._filter_started = False
+        self._now = 0  # which of the two regressor buffers holds this tick's
+        self._history: list[tuple] = []
+        self._cancel[:] = 0.0
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """a^ now (a copy), laid out as in :class:`hmac_mini.control.composite.CompositeAdaptation`."""
+        return self.adaptation.a.copy()
+
+    def history(self) -> dict[str, np.ndarray]:
+        """With ``record=True``: t (N,), a (N, n), force = Phi a^ (N, 2), label y (N, 2; NaN
+        before the first label), one row per control tick of the last flight."""
+        if not self.record:
+            raise RuntimeError("this controller keeps no history; build it with record=True")
+        n = self.adaptation.n
+        if not self._history:
+            return {"t": np.zeros(0), "a": np.zeros((0, n)), "force": np.zeros((0, 2)), "label": np.zeros((0, 2))}
+        t, a, f, y = zip(*self._history)
+        return {"t": np.array(t), "a": np.array(a), "force": np.array(f), "label": np.array(y)}
+
+    def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
+        if abs(meas.dt - self.dt) > 1e-9:
+            raise ValueError(f"{self.name} was built for a control period of {self.dt} s but the "
+                             f"measurement has dt = {meas.dt} s; build it with rates=RateParams(...) "
+                             "matching the simulator")
+        # Plain floats for the 2-vectors: numpy's per-element cost would dominate this step.
+        (px, pz), (vx, vz), (tl, tr) = meas.p.tolist(), meas.v.tolist(), meas.thrust_prev.tolist()
+        (dpx, dpz), (dvx, dvz), (dax, daz) = ref.p.tolist(), ref.v.tolist(), ref.a.tolist()
+        theta = float(meas.theta)
+
+        # The network input x_k (with the previous rotor commands: no algebraic loop) and
+        # this tick's regressor blockdiag(phi_m(x_k)) | blockdiag(phi_r(x_k)) (eq. 14).
+        h = self._inv_hover
+        self._x[:] = (vx, vz, math.cos(theta), math.sin(theta), tl * h, tr * h)
+        rows = [phi(self._x) for phi in self.features]
+        phi_now, slots = self._buffers[self._now]
+        for block, view in slots:
+            view[:] = rows[block]
+
+        # Eq. 6's errors: q~ = q - q_d and s = q~' + Lambda q~ (the sign slip corrected).
+        lam = self.Lambda
+        ex, ez, dex, dez = px - dpx, pz - dpz, vx - dvx, vz - dvz
+        sx, sz = dex + lam * ex, dez + lam * ez
+
+        # Eqs. 7-8 with the label of the interval that just ended and its filtered regressor.
+        if self.residual.update(vx, vz, theta, tl + tr):
+            phi_last, pf = self._buffers[1 - self._now][0], self._phi_filtered
+            if self._filter_started:  # pf <- alpha pf + (1 - alpha) phi_last
+                pf -= phi_last
+                pf *= self._alpha
+                pf += phi_last
+            else:
+                pf[:] = phi_last
+                self._filter_started = True
+            self._y[:] = self.residual.label
+            self._s[:] = (sx, sz)
+            self.adaptation.step(pf, self._y, phi_now, self._s)
+        self._now = 1 - self._now  # this tick's regressor is the next tick's "last" one
+
+        np.dot(phi_now, self.adaptation.a, out=self._cancel)
+        cx, cz = self._cancel.tolist()
+        m, k = self.mass, self.K
+        # u = m (q_d'' - Lambda q~') + (0, m g) - K s - Phi a^
+        ux = m * (dax - lam * dex) - k * sx - cx
+        uz = m * (daz - lam * dez + GRAVITY) - k * sz - cz
+        if self.record:
+            label = self.residual.label if self.residual.ready else (math.nan, math.nan)
+            self._history.append((meas.t, self.adaptation.a.copy(), (cx, cz), label))
+        return np.array((ux, uz))
+
+    @property
+    def estimated_force(self) -> np.ndarray:
+        """Phi(x) a^ of the last control step [N] (the disturbance the controller cancelled)."""
+        return self._cancel.copy()
+
+
+def _probe_feature(phi: FeatureFunction, index: int, vehicle: VehicleParams) -> int:
+    """Evaluate a feature function once at hover; return its dimension or say what is wrong."""
+    if not callable(phi):
+        raise TypeError(f"feature block {index} must be a function phi(x) -> (dim,), got {type(phi).__name__}")
+    hover = vehicle.hover_thrust_per_rotor
+    x = network_input(np.zeros(2), 0.0, np.array([hover, hover]), vehicle)
+    try:
+        out = np.asarray(phi(x), dtype=float)
+    except Exception as error:  # noqa: BLE001 (re-raised with the context a reader needs)
+        raise ValueError(f"feature block {index} failed on the hover input x = {x}: {error!r}; "
+                         f"it must accept a numpy array of shape ({D_IN},)") from error
+    if out.ndim != 1 or out.size < 1:
+        raise ValueError(f"feature block {index} must return a 1-D array (dim,), got shape {out.shape}; "
+                         "for a torch network pass a plain-numpy copy (hmac_mini.learning.features.NumpyFeatures)")
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"feature block {index} returned non-finite values at hover: {out}")
+    return out.size

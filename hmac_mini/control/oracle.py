@@ -1,0 +1,57 @@
+"""The oracle: eq. 6's feedback plus the simulator's true disturbance force.
+
+    u = m q_r'' + g - K s - f_true,       q_r' = q_d' - Lambda q~,  s = q~' + Lambda q~
+
+It is the adaptive controller of :mod:`hmac_mini.control.adaptive_controller` with a perfect
+estimate Phi a^ = f_true, the same K and Lambda: the closed loop is then m s' + K s = 0 up
+to what no position controller can cancel (the attitude loop's lag, thrust limits, the
+force changing within the 10 ms it is held, the velocity noise). It is therefore the
+physical limit of this controller structure, a yardstick for the others, not a controller
+one could fly.
+
+The truth comes from a :class:`hmac_mini.flight.simulator.TruthProbe`, which only the simulator makes
+(:meth:`hmac_mini.flight.simulator.Simulator.truth_probe`) and which the constructor requires: no
+other controller can be handed the truth by accident. Fly the oracle with the simulator
+that made its probe::
+
+    sim = Simulator(scenario)
+    oracle = Oracle(sim.truth_probe())
+    log = sim.fly(oracle, trajectory, duration, seed)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hmac_mini.flight.simulator import TruthProbe
+from hmac_mini.control.gains import ORACLE_FEEDBACK, FeedbackGains
+from hmac_mini.world.params import GRAVITY, VehicleParams
+from hmac_mini.flight.signals import Measurement, Reference
+
+
+class Oracle:
+    """Eq. 6 with the true disturbance in place of Phi a^."""
+
+    name = "oracle"
+
+    def __init__(self, truth: TruthProbe, vehicle: VehicleParams = VehicleParams(),
+                 feedback: FeedbackGains = ORACLE_FEEDBACK):
+        if not isinstance(truth, TruthProbe):
+            raise TypeError(f"the oracle needs the simulator's TruthProbe (Simulator.truth_probe()), "
+                            f"got {type(truth).__name__}")
+        self.truth = truth
+        self.mass = vehicle.mass
+        self.Lambda, self.K = feedback.Lambda, feedback.K(vehicle.mass)
+
+    def reset(self) -> None:
+        """The oracle keeps no state."""
+
+    def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
+        f_true = self.truth.force()
+        lam, m, k = self.Lambda, self.mass, self.K
+        q_err = meas.p - ref.p
+        v_err = meas.v - ref.v
+        s = v_err + lam * q_err
+        u = m * (ref.a - lam * v_err) - k * s - f_true
+        u[1] += m * GRAVITY
+        return u

@@ -1,0 +1,88 @@
+"""The book's two datasets, defined once: what chapter 2 collects and chapters 3-7 use.
+
+* **training**: PID flights with air plate type 1 in the three training conditions
+  (paper Sec. IV-B/C: "no wind, wind 1, and wind 2"), one minute each, on three random
+  paths and the figure-8 per condition (full mode), i.e. 12 flights and 72,000 samples.
+* **held-out**: new flights (new seeds, so new latent realisations) in all four
+  conditions, including the unseen test condition wind3, on a random path, the
+  figure-8 and the wave, for adapt-then-predict evaluation. Never used for training.
+
+Quick mode (``HMAC_QUICK=1``) keeps the structure and shortens every flight, so the
+chapters run in seconds. Both sets are cached in ``<output>/datasets/`` and re-used by
+later chapters. A cached file's name carries a fingerprint of the simulator's source
+code, so data made by an older simulator is never mistaken for current data (and never
+overwritten: the new data gets a new name).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from hmac_mini.data import dataset
+from hmac_mini.paths import output_dir, quick_mode
+from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
+
+TRAINING_SEED = 2024
+HELDOUT_SEED = 7
+
+
+def _spec(name: str, quick: bool) -> dict:
+    if name == "training":
+        return dict(conditions=TRAINING_CONDITIONS,
+                    trajectories=("random", "random", "random", "figure8") if not quick else ("random", "figure8"),
+                    duration=12.0 if quick else 60.0, seed=TRAINING_SEED)
+    if name == "heldout":
+        return dict(conditions=TRAINING_CONDITIONS + (TEST_CONDITION,),
+                    trajectories=("random", "figure8", "wave"),
+                    duration=10.0 if quick else 40.0, seed=HELDOUT_SEED)
+    raise ValueError(f"unknown dataset {name!r}; valid: training, heldout")
+
+
+# What decides a flight and its labels: every file of the world, flight and data stages, the
+# PID that flies the data, and this file's dataset definitions. Listing folders, not modules,
+# means a new simulator file is covered the day it is added.
+_PACKAGE = Path(__file__).resolve().parent.parent
+_FINGERPRINTED = ("world", "flight", "data", "control/pid.py", "studies/book_data.py")
+
+
+def _fingerprinted_files() -> list[Path]:
+    files = []
+    for entry in _FINGERPRINTED:
+        path = _PACKAGE / entry
+        files.extend(sorted(path.rglob("*.py")) if path.is_dir() else [path])
+    return files
+
+
+def simulator_fingerprint() -> str:
+    """First 10 hex digits of a hash over the simulator's source files (names and contents)."""
+    digest = hashlib.sha256()
+    for path in _fingerprinted_files():
+        digest.update(path.relative_to(_PACKAGE).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:10]
+
+
+def book_dataset(name: str, quick: bool | None = None, progress: bool = False) -> list[SubDataset]:
+    """The named dataset ("training" or "heldout"), loaded from the cache or collected.
+
+    Held-out sub-datasets use the condition index of the training conditions where
+    the condition is one of them, and 3 for the test condition wind3.
+    """
+    quick = quick_mode() if quick is None else quick
+    spec = _spec(name, quick)
+    path = dataset_path(name, quick)
+    if path.exists():
+        return dataset.load(path)
+    data = dataset.collect(spec["conditions"], spec["trajectories"], duration=spec["duration"],
+                           seed=spec["seed"], progress=progress)
+    dataset.save_or_verify(path, data)
+    return data
+
+
+def dataset_path(name: str, quick: bool | None = None):
+    """Where :func:`book_dataset` caches ``name``."""
+    quick = quick_mode() if quick is None else quick
+    _spec(name, quick)
+    return output_dir("datasets") / f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}.npz"

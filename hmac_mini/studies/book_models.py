@@ -1,0 +1,388 @@
+"""The book's trained models, defined once: what chapters 3-4 train and chapters 5-7 fly.
+
+Three models, all trained on ``book_dataset("training")`` (12 PID flights in nowind, wind1,
+wind2; plate type 1) from one seed:
+
+* ``"NF"``: phi_m by DAIML alone (eq. 3), Neural-Fly's representation (3 features);
+* ``"HMAC"``: phi_m (3 features) and phi_r (2 features) by hierarchical iterative learning
+  (Sec. III-A, Fig. 3: DAIML, then rounds of SSML (Alg. 1) and DAIML);
+* ``"NF5"``: phi_m with 5 features by DAIML alone: a control for HMAC's 3 + 2 features,
+  to tell what the second network adds from what five features instead of three add.
+
+DAIML alone gets exactly as many DAIML epochs as the hierarchical schedule uses in total
+(``initial_epochs + rounds * epochs_per_round``), so the comparison is fair in phi_m's
+training; HMAC gets its SSML passes on top (they are what is being compared).
+
+Every number of :data:`FULL` and :data:`QUICK` is stated with its reason below and was fixed
+before any control result was computed.
+
+**Output normalisation.** The controller's gains (:mod:`hmac_mini.control.gains`) are in newtons per
+unit feature and assume features of order one. Trained networks come out smaller (output
+RMS over the full-mode training inputs, measured: NF's phi_m 0.15, HMAC's phi_m 0.19 and
+phi_r 0.51, NF5's phi_m 0.21; quick mode 0.19, 0.19, 0.30, 0.21). So each
+trained network's last layer is divided by that network's output RMS over all training
+inputs (one number per network, all its features and samples): the exported features have
+RMS exactly 1 on the training inputs. This changes no prediction (the least-squares
+coefficients absorb the scale, and the relative ridge of :mod:`hmac_mini.learning.lstsq` is
+scale-free), only the units of a. The divisor is stored beside the weights.
+
+**Cache.** Trained models are saved to ``<output>/models/<name>[_quick]_<simulator
+fingerprint>_<config hash>.npz`` (:mod:`hmac_mini.learning.model_io`: no pickles, architecture and
+configuration stored beside the weights). The hash covers the training configuration, the
+seed, the normalisation rule and a digest of the training data, so a model trained on other
+data or with other settings is never reused. A file whose stored configuration or data
+digest does not match the request is refused, never overwritten.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import dataclasses
+import hashlib
+import json
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.evaluation import EvaluationReport, FeatureModel, evaluate
+from hmac_mini.learning.features import FeatureNet, NumpyFeatures
+from hmac_mini.learning.lstsq import DEFAULT_RIDGE
+from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
+from hmac_mini.learning.model_io import ModelFileError, load_networks, save_networks
+from hmac_mini.paths import output_dir, quick_mode
+from hmac_mini.learning.ssml import SSMLConfig
+from hmac_mini.data.subdataset import SubDataset
+
+MODEL_NAMES = ("NF", "HMAC", "NF5")
+"""The models :func:`book_models` trains (see the module docstring)."""
+
+CACHE_VERSION = 1
+"""Bumped whenever this module changes what a model file means (part of the hash)."""
+
+SEED = 0
+"""One seed for every model: weights, batches, discriminator coins, SSML splits."""
+
+SAMPLE_RATE_HZ = 100.0
+"""The book's logging rate (``hmac_mini.world.params.RateParams``: the 100 Hz position loop)."""
+
+
+class BookModelCacheError(RuntimeError):
+    """A cached model file exists under the expected name but holds something else."""
+
+
+@dataclass(frozen=True)
+class BookModelsConfig:
+    """Everything that decides the trained weights (besides the data).
+
+    Attributes:
+        hierarchical: the HMAC schedule, with the DAIML and SSML settings inside it.
+        wide_dim: number of features of the "NF5" control model.
+        seed: the one seed of all three trainings.
+    """
+
+    hierarchical: HierarchicalConfig
+    wide_dim: int = 5
+    seed: int = SEED
+
+    @property
+    def daiml_epochs(self) -> int:
+        """DAIML epochs of the hierarchical schedule in total: what DAIML alone gets too."""
+        h = self.hierarchical
+        return h.initial_epochs + h.rounds * h.epochs_per_round
+
+    @property
+    def daiml_alone(self) -> DAIMLConfig:
+        """The NF model's DAIML: the same settings, the same total number of epochs."""
+        return replace(self.hierarchical.daiml, epochs=self.daiml_epochs)
+
+    @property
+    def daiml_wide(self) -> DAIMLConfig:
+        """The NF5 model's DAIML: as NF, with ``wide_dim`` features."""
+        return replace(self.daiml_alone, dim_a=self.wide_dim)
+
+
+# --- The configuration, with its reasons ------------------------------------------------------
+#
+# DAIML (eq. 3): Neural-Fly's training notebook, unchanged (DAIMLConfig's defaults): alpha =
+# 0.01, adaptation batch 32, training batch 256, Adam 5e-4 for phi and h, h updated with
+# probability 1/2, gamma = 10, spectral norm <= 2; the paper's 30-40-30 phi_m with 3 features.
+#
+# Epochs: Neural-Fly's released model is its epoch-200 checkpoint with 6 conditions, i.e.
+# about 1,200 updates of phi (one per condition per epoch). We have 3 conditions, 3 updates per
+# epoch: 200 initial epochs + 3 rounds x 50 = 350 epochs = 1,050 updates, the same order.
+#
+# SSML (Alg. 1) at our 100 Hz (chapter 2's measured time scales):
+#   b = 200 samples (2 s). a_r must be nearly constant within a window: the slowest-moving
+#     latent states decorrelate in 8 s (the draft) to 13 s (the battery), so 2 s is a quarter
+#     of the fastest of them. And the window must not follow the wind the vehicle meets
+#     (e-folding 0.9 s), which is phi_m's business: 2 s spans a bit over two of its times.
+#   c = 100 points (half the window). Least squares of 2 coefficients per axis from 100 labels
+#     with 19.5 mN noise: a standard error of about 19.5 / sqrt(100) = 2 mN per coefficient,
+#     small against the latent force (about 12 mN standard deviation and a -31 mN mean on z);
+#     the other 100 points are the training loss.
+#   stride 1: the paper's "slide this window by a single data".
+#   lr 0.1, movement cost w_max = 0.1 growing by halves, anchored at the previous pass:
+#     SSMLConfig's defaults (hmac_mini/ssml.py explains each; chapter 4 measures the cost).
+#   20-10-2 phi_r: the paper's.
+#
+# Hierarchical schedule (Fig. 3; the paper gives no numbers): 200 initial DAIML epochs (as
+# Neural-Fly's single run), then 3 rounds of (1 SSML pass, 50 DAIML epochs): HierarchicalConfig's
+# defaults. Three passes of SSML over 72,000 samples and the 150 extra DAIML epochs.
+_SSML_100HZ = SSMLConfig(window=200, adapt_points=100, stride=1)
+
+FULL = BookModelsConfig(
+    hierarchical=HierarchicalConfig(
+        daiml=DAIMLConfig(), ssml=_SSML_100HZ, initial_epochs=200, rounds=3,
+        passes_per_round=1, epochs_per_round=50,
+    ),
+)
+"""The book's configuration (full mode)."""
+
+QUICK = BookModelsConfig(
+    hierarchical=HierarchicalConfig(
+        daiml=DAIMLConfig(), ssml=replace(_SSML_100HZ, stride=2), initial_epochs=100, rounds=2,
+        passes_per_round=1, epochs_per_round=25,
+    ),
+)
+"""Quick mode (tests): the same learners on the shortened flights, with a shorter schedule
+(150 DAIML epochs in all, 2 SSML passes at stride 2). Its numbers are not the book's."""
+
+
+# --- What a trained model is ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BookModel:
+    """One trained model, normalised for the controller.
+
+    Attributes:
+        name: "NF", "HMAC" or "NF5".
+        networks: {"phi_m": ...} or {"phi_m": ..., "phi_r": ...}: the trained FeatureNets with
+            their outputs divided by ``output_rms`` (module docstring).
+        output_rms: per network, the output RMS over the training inputs before normalisation
+            (the divisor).
+        history: the training's records (DAIML per epoch; SSML per step and per pass; the
+            hierarchical rounds' residual RMS), as plain lists.
+        config: the training configuration as stored in the file.
+        path: the cache file.
+    """
+
+    name: str
+    networks: dict[str, FeatureNet]
+    output_rms: dict[str, float]
+    history: dict
+    config: dict
+    path: Path
+
+    def features(self) -> dict[str, NumpyFeatures]:
+        """Plain-numpy copies for the control loop: {"phi_m": ..., ["phi_r": ...]}."""
+        return {key: NumpyFeatures(net) for key, net in self.networks.items()}
+
+    def feature_model(self) -> FeatureModel:
+        """The model for :func:`hmac_mini.learning.evaluation.evaluate`."""
+        return FeatureModel(self.networks["phi_m"], self.networks.get("phi_r"))
+
+
+@contextlib.contextmanager
+def single_thread() -> Iterator[None]:
+    """Train on one torch thread, then restore the caller's setting.
+
+    The networks are tiny, so threads only add overhead: on the book's 2-core machine, 100
+    DAIML epochs took 2.3 s on one thread and 6.6 s on two, one SSML pass (stride 4) 3.1 s
+    against 59 s. A fixed thread count also makes the floating-point reductions, hence the
+    weights, reproducible bit for bit.
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _normalised(net: FeatureNet, x: np.ndarray) -> tuple[FeatureNet, float]:
+    """A copy of ``net`` whose outputs have RMS 1 on the inputs x, and the divisor used."""
+    rms = float(np.sqrt(np.mean(net.features(x) ** 2)))
+    if not np.isfinite(rms) or rms == 0.0:
+        raise ValueError("a trained network's outputs are all zero (or not finite) on the training inputs.")
+    scaled = copy.deepcopy(net)
+    with torch.no_grad():
+        scaled.layers[-1].weight.div_(rms)
+        scaled.layers[-1].bias.div_(rms)
+    return scaled.eval(), rms
+
+
+def _daiml_history(history) -> dict:
+    return {key: [float(v) for v in values] for key, values in history.as_dict().items()}
+
+
+def _train_one(name: str, training: Sequence[SubDataset], config: BookModelsConfig,
+               progress: bool) -> tuple[dict[str, FeatureNet], dict]:
+    """Train model ``name``; returns its raw networks and its history."""
+    if name == "HMAC":
+        run = train_hierarchical(training, config.hierarchical, seed=config.seed, progress=progress)
+        history = {
+            "initial_daiml": _daiml_history(run.initial_daiml),
+            "rounds": [
+                {"ssml": {k: [float(v) for v in vals] for k, vals in r.ssml.as_dict().items()},
+                 "daiml": _daiml_history(r.daiml),
+                 "residual_rms_before": float(r.residual_rms_before),
+                 "residual_rms_after": float(r.residual_rms_after)}
+                for r in run.rounds
+            ],
+        }
+        return {"phi_m": run.phi_m, "phi_r": run.phi_r}, history
+    daiml = config.daiml_alone if name == "NF" else config.daiml_wide
+    run = train_daiml(training, daiml, seed=config.seed, progress=progress)
+    return {"phi_m": run.phi}, {"daiml": _daiml_history(run.history)}
+
+
+def _stored_config(name: str, config: BookModelsConfig) -> dict:
+    """What decides model ``name``'s weights, as JSON-ready data (stored in the file)."""
+    trained_by = (config.hierarchical if name == "HMAC"
+                  else config.daiml_alone if name == "NF" else config.daiml_wide)
+    return json.loads(json.dumps({
+        "model": name,
+        "trainer": "hierarchical" if name == "HMAC" else "daiml",
+        "training_config": dataclasses.asdict(trained_by),
+        "seed": config.seed,
+        "normalisation": "last layer divided by the output RMS over all training inputs",
+        "cache_version": CACHE_VERSION,
+    }))
+
+
+def data_digest(training: Sequence[SubDataset]) -> str:
+    """SHA-256 (first 16 hex digits) over the inputs, labels and condition indices."""
+    digest = hashlib.sha256()
+    for ds in training:
+        digest.update(f"{ds.condition_index}|{ds.x.shape}|{ds.y.shape}".encode())
+        digest.update(np.ascontiguousarray(ds.x, dtype=np.float64).tobytes())
+        digest.update(np.ascontiguousarray(ds.y, dtype=np.float64).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool) -> Path:
+    """The cache file of model ``name`` for this configuration and training data."""
+    from hmac_mini.studies.book_data import simulator_fingerprint  # late: book_data imports the simulator
+
+    key = json.dumps({"config": _stored_config(name, config), "data": digest}, sort_keys=True)
+    config_hash = hashlib.sha256(key.encode()).hexdigest()[:10]
+    stem = f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}_{config_hash}"
+    return output_dir("models") / f"{stem}.npz"
+
+
+def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> BookModel:
+    try:
+        saved = load_networks(path, expect_networks=("phi_m", "phi_r") if name == "HMAC" else ("phi_m",))
+    except ModelFileError as err:
+        raise BookModelCacheError(
+            f"{err}\nThe cached model {path.name} is unusable; delete it and run again to retrain."
+        ) from err
+    meta = saved.metadata
+    if saved.config != expected_config or meta.get("data_digest") != digest:
+        raise BookModelCacheError(
+            f"{path} holds a model trained with another configuration or on other data "
+            f"(stored data digest {meta.get('data_digest')!r}, expected {digest!r}); it is neither "
+            "reused nor overwritten. Remove it, or point HMAC_OUT at another folder."
+        )
+    return BookModel(name, saved.networks, {k: float(v) for k, v in meta["output_rms"].items()},
+                     meta["history"], saved.config, path)
+
+
+def book_models(quick: bool | None = None, progress: bool = False, *,
+                config: BookModelsConfig | None = None,
+                training: Sequence[SubDataset] | None = None) -> dict[str, BookModel]:
+    """The book's trained models {"NF": ..., "HMAC": ..., "NF5": ...}, from the cache or trained.
+
+    Args:
+        quick: quick mode (default: ``HMAC_QUICK``); picks the dataset and :data:`QUICK`.
+        progress: show the training progress bars.
+        config: override the configuration (tests and exercises); default FULL or QUICK.
+        training: override the training flights (default ``book_dataset("training", quick)``).
+
+    Returns:
+        one :class:`BookModel` per name of :data:`MODEL_NAMES`, trained on the same data.
+
+    Raises:
+        BookModelCacheError: a cache file under the expected name is damaged or holds a
+            different model (it is left untouched).
+    """
+    quick = quick_mode() if quick is None else quick
+    config = (QUICK if quick else FULL) if config is None else config
+    if training is None:
+        from hmac_mini.studies.book_data import book_dataset
+
+        training = book_dataset("training", quick=quick, progress=progress)
+    digest = data_digest(training)
+    x_train = np.concatenate([ds.x for ds in training])
+    models = {}
+    for name in MODEL_NAMES:
+        path = model_path(name, config, digest, quick)
+        expected = _stored_config(name, config)
+        if not path.exists():
+            with single_thread():
+                raw, history = _train_one(name, training, config, progress)
+            networks, rms = {}, {}
+            for key, net in raw.items():
+                networks[key], rms[key] = _normalised(net, x_train)
+            try:
+                save_networks(path, networks, config=expected,
+                              metadata={"data_digest": digest, "output_rms": rms, "history": history,
+                                        "condition_indices": sorted({d.condition_index for d in training})})
+            except FileExistsError:
+                pass  # another process saved it meanwhile: the check below decides
+        models[name] = _load_checked(path, name, expected, digest)
+    return models
+
+
+def book_features(name: str, quick: bool | None = None) -> dict[str, NumpyFeatures]:
+    """The feature functions of book model ``name`` for the controller.
+
+    ``"HMAC"`` gives ``{"phi_m": ..., "phi_r": ...}``; ``"NF"`` and ``"NF5"`` give
+    ``{"phi_m": ...}``. Use as ``make_controller("HMAC", features=book_features("HMAC"))``.
+    """
+    if name not in MODEL_NAMES:
+        raise ValueError(f"unknown book model {name!r}; valid: {', '.join(MODEL_NAMES)}")
+    return book_models(quick)[name].features()
+
+
+# --- Scoring against the simulator's truth --------------------------------------------------
+#
+# hmac_mini.learning.evaluation scores predictions against the labels y, the only thing real flight data
+# offers. The labels carry 19.5 mN of noise per axis (chapter 2), larger than most of the
+# differences between the models, and the inputs x are not independent of that noise (x holds
+# the measured attitude that the label's rotor-force term uses, and the PID's previous command,
+# which reacted to the measured velocity): a model can predict part of the label noise and look
+# better than it is against the true force. A simulator knows the true force, so the book scores
+# the very same predictions (the same fits on the same labels) against it as well.
+
+
+def evaluate_against_truth(flights: Sequence[SubDataset], models: dict[str, FeatureModel], *,
+                           window: int, adapt_fraction: float = 0.4, label_delay: int = 2,
+                           ridge: float = DEFAULT_RIDGE) -> EvaluationReport:
+    """:func:`hmac_mini.learning.evaluation.evaluate`'s protocol, scored against truth_m + truth_r.
+
+    Same methods, same fits on the same labels, same rows and table; only the reference of
+    the score is the simulator's true force instead of the noisy label (which puts every
+    method near the label's 19.5 mN noise floor).
+    """
+    return evaluate(flights, models, window=window, adapt_fraction=adapt_fraction,
+                    label_delay=label_delay, ridge=ridge, score_against="truth")
+
+
+def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]) -> float:
+    """RMSE of one method over several conditions' samples pooled (e.g. the training ones)."""
+    rows = [r for r in report.rows if r.method == method and r.condition in conditions]
+    if {r.condition for r in rows} != set(conditions):
+        raise KeyError(f"report lacks {method!r} on some of {list(conditions)}; it has {report.conditions}.")
+    return float(np.sqrt(sum(r.n_samples * r.rmse**2 for r in rows) / sum(r.n_samples for r in rows)))
+
+
+__all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
+           "book_models", "book_features", "data_digest", "model_path", "single_thread",
+           "evaluate_against_truth", "pooled_rmse"]

@@ -1,0 +1,648 @@
+"""The stability argument of chapter 6, as functions of a logged flight and of the gains.
+
+The chapter derives, for the control law of eq. 6 and the adaptation law of eqs. 7-8 on
+the nominal structure M = m I, C = 0 (paper Sec. IV-A), with a~ = a - a^:
+
+    (6.1)  q~ = p - p_d,   s = q~' + Lambda q~                    (the paper's sign slip corrected)
+    (6.2)  f = Phi(x) a + d                                       (any split; we pick one, see below)
+    (6.3)  m s' + K s = Phi a~ + d                                (closed loop of eq. 6)
+    (6.4)  y = Phi_f a + eps                                      (the label and its error)
+    (6.5)  a~' = -(lambda + P Phi_f^T R^-1 Phi_f) a~ - P Phi^T s + (a' + lambda a) - P Phi_f^T R^-1 eps
+    (6.6)  (P^-1)' = P^-1 lambda + lambda P^-1 - P^-1 Q P^-1 + Phi_f^T R^-1 Phi_f
+    (6.7)  V = s^T M s + a~^T P^-1 a~
+    (6.8)  V' = -2 s^T K s - a~^T (P^-1 Q P^-1 + Phi_f^T R^-1 Phi_f) a~
+                + 2 s^T d + 2 a~^T P^-1 (a' + lambda a) - 2 a~^T Phi_f^T R^-1 eps
+    (6.9)  P <= P_bar = diag(max(P0_i, Q_i / (2 lambda_i))),   P >= p_min I
+           (p_min: continuous-time root w*, or for the code's discrete P (1/q_d,min + phi_max^2/r_d)^-1)
+    (6.10) alpha = min(K / m, min_i Q_i / (2 P_bar_i))
+    (6.11) V' <= -2 alpha V + 2 beta sqrt(V),
+           beta = |d| / sqrt(m) + |a' + lambda a| / sqrt(p_min) + sqrt(p_max) phi_max |eps| / r_min
+    (6.12) sqrt V(t) <= exp(-alpha t) sqrt V(0) + (beta_max / alpha) (1 - exp(-alpha t))
+    (6.13) the discrete closed loop, exactly:  z_{k+1} = T_k z_k + w_k,
+           z = (sqrt(m) s, P^-1/2 a~),  so V_k = |z_k|^2
+    (6.14) sqrt V_{k+1} <= |T_k| sqrt V_k + |w_k|
+    (6.15) without the tracking term: stable if 2 K c > |Phi P^1/2|^2,  c = min_i Q_i / P_bar_i
+    (6.16) the linear part for fixed a^: (q~, s)' = A (q~, s) + B (Phi a~ + d),
+           A = [[-Lambda, 1], [0, -K/m]],  B = [0, 1/m]
+    (6.17) (A + sigma I)^T X + X (A + sigma I) = -I has X > 0 exactly when sigma < min(Lambda, K/m)
+
+(lambda, Q, P0 are per parameter, block-diagonal as in Sec. III-D; R is the continuous-time
+label intensity, R_d dt with R_d the per-sample variance of :mod:`hmac_mini.control.gains`.)
+
+**The true a.** The simulator knows the force f = f_m + f_r, never a: a force is a shape
+times coefficients only after one chooses the coefficients. Every choice a(t) gives a valid
+split f = Phi a + d, and the whole argument holds for each, with its own d and a'. We pick
+the coefficients an ideal smoother would report if it saw the *true* force with the
+filter's own weights: in a centred window of ``window`` seconds,
+
+    a(t) = argmin_a  sum_window |f - Phi a|^2_{R_d^-1} + a^T P0^-1 a
+
+(the label weights R_d^-1 and the prior P0 of the filter, so that directions the flight does
+not excite stay at the prior's 0 instead of being extrapolated). A short window makes d
+small and a' large, a long one the opposite: the chapter shows both sides.
+
+The code is discrete, so the check along flights uses (6.13)-(6.14), which hold exactly
+for composite.py's predict / correct / track step; (6.8)-(6.12) are the paper's
+continuous-time theorem and its explicit constants.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, ResidualMeasurement
+from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
+from hmac_mini.world.params import GRAVITY
+
+
+# --- (6.1): the composite error ----------------------------------------------------------------
+def tracking_errors(log: FlightLog, Lambda: float, measured: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(q~, s), each (N, 2): q~ = p - p_d and s = q~' + Lambda q~ (eq. 6.1).
+
+    ``measured=False`` uses the true state (the physics the argument is about); True the
+    motion-capture values the controller itself used.
+    """
+    p, v = (log.p_meas, log.v_meas) if measured else (log.p, log.v)
+    q_err = p - log.p_d
+    return q_err, (v - log.v_d) + Lambda * q_err
+
+
+# --- the controller's gains in the symbols of the chapter ------------------------------------
+@dataclass(frozen=True)
+class LoopGains:
+    """K, Lambda, m and the per-parameter lambda, Q, P0 and per-axis R_d of one controller."""
+
+    K: float
+    Lambda: float
+    mass: float
+    dt: float
+    forgetting: np.ndarray
+    process_noise: np.ndarray
+    prior_variance: np.ndarray
+    label_variance: np.ndarray
+    tracking: bool
+
+    @property
+    def label_intensity(self) -> np.ndarray:
+        """The continuous-time R of eqs. 7-8: R_d dt per axis (gains.py, reason 3)."""
+        return self.label_variance * self.dt
+
+
+def loop_gains(controller: CompositeAdaptiveController) -> LoopGains:
+    """Read a controller's gains (its K and Lambda attributes as they are now)."""
+    ad = controller.adaptation
+    return LoopGains(float(controller.K), float(controller.Lambda), float(controller.mass), ad.dt,
+                     ad.forgetting.copy(), ad.process_noise.copy(), ad.prior_variance.copy(),
+                     ad.label_variance.copy(), ad.tracking)
+
+
+# --- replaying eqs. 7-8 on a logged flight ---------------------------------------------------
+@dataclass(frozen=True)
+class AdaptationReplay:
+    """Per control tick k (N rows): what composite.py computed, including what the
+    controller does not keep.
+
+    a_hat, P: a^ and P after the tick's update (the ones used in u_k); P_prior: P^- of the
+    predict step; gain: the Kalman gain G; phi: the regressor of x_k (control law and tracking
+    term); phi_f: the filtered regressor paired with the label; label: y; s_meas: the s the
+    controller used; labelled: whether the tick had a label (all but the first).
+    """
+
+    t: np.ndarray
+    a_hat: np.ndarray
+    P: np.ndarray
+    P_prior: np.ndarray
+    gain: np.ndarray
+    phi: np.ndarray
+    phi_f: np.ndarray
+    label: np.ndarray
+    s_meas: np.ndarray
+    labelled: np.ndarray
+
+
+def clone_adaptation(ad: CompositeAdaptation, tracking: bool | None = None) -> CompositeAdaptation:
+    """A fresh CompositeAdaptation with the same blocks and gains (optionally tracking off)."""
+    per_block = lambda values: [float(values[o]) for o in ad.offsets]  # noqa: E731
+    return CompositeAdaptation(ad.block_dims, per_block(ad.forgetting), per_block(ad.process_noise),
+                               per_block(ad.prior_variance), ad.label_variance, ad.dt, n_axes=ad.n_axes,
+                               tracking=ad.tracking if tracking is None else tracking)
+
+
+def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
+                      gains: AdaptiveGains = ADAPTIVE_GAINS, a0: np.ndarray | None = None,
+                      tracking: bool | None = None, P0: np.ndarray | None = None) -> AdaptationReplay:
+    """Run the controller's adaptation again on the flight's own measurements.
+
+    The same steps as :meth:`CompositeAdaptiveController.force` (features of x_k with the
+    previous rotor commands, the causal label of the last interval with its filtered
+    regressor, then predict, correct, track), with fresh copies of its filter and label
+    measurement, so that P^-, P and G of every tick are available. With the controller's
+    gains and start, the replayed a^ equals the flown one bit for bit (the tests check).
+    ``a0`` and ``P0`` start a^ and P elsewhere than (0, the prior), as the flight did;
+    ``tracking=False`` drops the tracking term.
+    """
+    ad = clone_adaptation(controller.adaptation, tracking)
+    if a0 is not None:
+        ad.a[:] = a0
+    if P0 is not None:
+        ad.P[:] = P0
+    residual = ResidualMeasurement(controller.vehicle, controller.dt, gains.filter_cutoff_hz)
+    if residual.alpha != controller.residual.alpha:
+        raise ValueError("the controller's label filter differs from gains.filter_cutoff_hz: pass its gains")
+    inv_hover = 1.0 / controller.vehicle.hover_thrust_per_rotor
+    lam, alpha = controller.Lambda, residual.alpha
+    n, big_n = ad.n, len(log)
+    out = {key: np.full(shape, np.nan) for key, shape in (
+        ("a_hat", (big_n, n)), ("P", (big_n, n, n)), ("P_prior", (big_n, n, n)), ("gain", (big_n, n, 2)),
+        ("phi", (big_n, 2, n)), ("phi_f", (big_n, 2, n)), ("label", (big_n, 2)), ("s_meas", (big_n, 2)))}
+    labelled = np.zeros(big_n, dtype=bool)
+    p_m, v_m, th_m, thrust = log.p_meas, log.v_meas, log.theta_meas, log.thrust_prev
+    s_meas = (v_m - log.v_d) + lam * (p_m - log.p_d)  # eq. 6.1 with the measured state
+    phi_f, previous, started = ad.new_regressor(), None, False
+    x = np.empty(6)
+    for k in range(big_n):
+        theta = float(th_m[k])
+        x[:] = (v_m[k, 0], v_m[k, 1], math.cos(theta), math.sin(theta), thrust[k, 0] * inv_hover,
+                thrust[k, 1] * inv_hover)
+        phi = ad.regressor([feature(x) for feature in controller.features])
+        if residual.update(float(v_m[k, 0]), float(v_m[k, 1]), theta, float(thrust[k, 0] + thrust[k, 1])):
+            if started:  # phi_f <- alpha phi_f + (1 - alpha) phi_{k-1}, in the controller's order
+                phi_f -= previous
+                phi_f *= alpha
+                phi_f += previous
+            else:
+                phi_f[:] = previous
+                started = True
+            y = np.array(residual.label)
+            ad.predict()
+            out["P_prior"][k] = ad.P
+            S = phi_f @ ad.P @ phi_f.T + np.diag(ad.label_variance)
+            out["gain"][k] = ad.P @ phi_f.T @ np.linalg.inv(S)
+            ad.correct(phi_f, y)
+            ad.track(phi, s_meas[k])
+            out["phi_f"][k], out["label"][k], labelled[k] = phi_f, y, True
+        previous = phi
+        out["a_hat"][k], out["P"][k], out["phi"][k], out["s_meas"][k] = ad.a, ad.P, phi, s_meas[k]
+    return AdaptationReplay(t=log.t.copy(), labelled=labelled, **out)
+
+
+# --- (6.2): the true coefficients and the representation error ------------------------------
+def true_coefficients(phi: np.ndarray, force: np.ndarray, window: float, dt: float,
+                      prior_variance: np.ndarray, label_variance: np.ndarray) -> np.ndarray:
+    """a(t) of eq. 6.2: the prior-weighted least-squares fit of the true force in a centred
+    window of ``window`` seconds (module docstring). phi (N, 2, n), force (N, 2) -> (N, n)."""
+    big_n, _, n = phi.shape
+    half = int(round(0.5 * window / dt))
+    weighted = phi / label_variance[None, :, None]  # R_d^-1 Phi
+    info = np.einsum("kij,kil->kjl", weighted, phi)  # Phi^T R_d^-1 Phi per tick
+    rhs = np.einsum("kij,ki->kj", weighted, force)  # Phi^T R_d^-1 f per tick
+    c_info = np.concatenate([np.zeros((1, n, n)), np.cumsum(info, axis=0)])
+    c_rhs = np.concatenate([np.zeros((1, n)), np.cumsum(rhs, axis=0)])
+    k = np.arange(big_n)
+    lo, hi = np.clip(k - half, 0, big_n), np.clip(k + half + 1, 0, big_n)
+    gram = c_info[hi] - c_info[lo] + np.diag(1.0 / prior_variance)
+    return np.linalg.solve(gram, (c_rhs[hi] - c_rhs[lo])[..., None])[..., 0]
+
+
+def representation_error(phi: np.ndarray, force: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """d = f - Phi a (eq. 6.2), (N, 2) [N]."""
+    return force - np.einsum("kij,kj->ki", phi, a)
+
+
+# --- (6.3): the closed loop, measured ------------------------------------------------------------
+def closed_loop_residual(s: np.ndarray, a_tilde: np.ndarray, phi: np.ndarray, K: float, mass: float,
+                         dt: float) -> np.ndarray:
+    """d_bar_k = m (s_{k+1} - s_k) / dt + K s_k - Phi_k a~_k: what eq. 6.3 leaves over
+    interval k, (N-1, 2) [N]. It is the representation error d plus everything the paper's
+    model leaves out (the attitude loop's lag, the sensor noise through K, the 10 ms hold)."""
+    return mass * np.diff(s, axis=0) / dt + K * s[:-1] - np.einsum("kij,kj->ki", phi[:-1], a_tilde[:-1])
+
+
+def inner_loop_error(log: FlightLog, mass: float) -> np.ndarray:
+    """e_u,k = m (v_{k+1} - v_k) / dt - m g_vec - f_k - u_k, (N-1, 2) [N]: the force the
+    rotors did not deliver of what eq. 6 asked for (attitude lag, the thrust projected on
+    the current axis, clipping). The paper's model assumes it is zero (u = R f_u)."""
+    dt = float(log.meta.get("control_dt", np.median(np.diff(log.t))))
+    accel = mass * np.diff(log.v, axis=0) / dt
+    accel[:, 1] += mass * GRAVITY
+    return accel - log.f_true[:-1] - log.u_d[:-1]
+
+
+def sensor_noise_force(log: FlightLog, K: float, Lambda: float, mass: float) -> np.ndarray:
+    """n_u = -(K + m Lambda)(v_meas - v) - K Lambda (p_meas - p), (N, 2) [N]: the sensor noise
+    that eq. 6 feeds into the force, through -K s and through m q_r'' = m (q_d'' - Lambda q~')."""
+    return -(K + mass * Lambda) * (log.v_meas - log.v) - K * Lambda * (log.p_meas - log.p)
+
+
+# --- (6.7): the Lyapunov function ------------------------------------------------------------
+def lyapunov_parts(s: np.ndarray, a_tilde: np.ndarray, P: np.ndarray, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """(s^T M s, a~^T P^-1 a~) per tick (eq. 6.7 with M = m I); V is their sum."""
+    v_s = mass * np.einsum("ki,ki->k", s, s)
+    v_a = np.einsum("ki,ki->k", a_tilde, np.linalg.solve(P, a_tilde[..., None])[..., 0])
+    return v_s, v_a
+
+
+def _sym_sqrt(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """P^1/2 and P^-1/2 (symmetric square roots) of a stack of SPD matrices."""
+    w, u = np.linalg.eigh(P)
+    if np.any(w <= 0):
+        raise ValueError("P is not positive definite")
+    root = np.sqrt(w)
+    return (u * root[..., None, :]) @ np.swapaxes(u, -1, -2), (u / root[..., None, :]) @ np.swapaxes(u, -1, -2)
+
+
+# --- (6.13)-(6.14): the discrete closed loop, step by step ------------------------------------
+@dataclass(frozen=True)
+class StepMaps:
+    """The exact one-tick closed loop z_{k+1} = T_k z_k + w_k of eq. 6.13.
+
+    z (N, 2+n): (sqrt(m) s_k, P_k^-1/2 a~_k); T (N-1, 2+n, 2+n); w (N-1, 2+n), and w's
+    parts in the a~-rows: ``w_drift`` (the change of the true a, P^-1/2 L delta),
+    ``w_label`` (the label error, -P^-1/2 G eps) and ``w_noise`` (the sensor noise in the
+    tracking term and the O(dt^2) rest); ``w_s`` is the s-row, (dt / sqrt m) d_bar.
+    """
+
+    z: np.ndarray
+    T: np.ndarray
+    w: np.ndarray
+    w_s: np.ndarray
+    w_drift: np.ndarray
+    w_label: np.ndarray
+    w_noise: np.ndarray
+    dt: float
+
+    @property
+    def V(self) -> np.ndarray:
+        """V_k = |z_k|^2 (eq. 6.7 in the coordinates of eq. 6.13)."""
+        return np.einsum("ki,ki->k", self.z, self.z)
+
+    def identity_error(self) -> float:
+        """max_k |z_{k+1} - T_k z_k - w_k| / max(1, |z_{k+1}|): zero to rounding if eq. 6.13 is right."""
+        pred = np.einsum("kij,kj->ki", self.T, self.z[:-1]) + self.w
+        size = np.maximum(1.0, np.linalg.norm(self.z[1:], axis=1))
+        return float(np.max(np.linalg.norm(self.z[1:] - pred, axis=1) / size))
+
+    def contraction(self) -> np.ndarray:
+        """|T_k| (largest singular value) per tick."""
+        return np.linalg.norm(self.T, ord=2, axis=(1, 2))
+
+    def envelope(self) -> np.ndarray:
+        """E_k with E_0 = sqrt V_0 and E_{k+1} = |T_k| E_k + |w_k| (eq. 6.14): sqrt V_k <= E_k."""
+        rho, w = self.contraction(), np.linalg.norm(self.w, axis=1)
+        out = np.empty(len(self.z))
+        out[0] = np.linalg.norm(self.z[0])
+        for k in range(len(rho)):
+            out[k + 1] = rho[k] * out[k] + w[k]
+        return out
+
+    def block_envelope(self) -> np.ndarray:
+        """(N, 2) bounds (e_s, e_a) on |sqrt(m) s_k| and |P_k^-1/2 a~_k| (eq. 6.14 per block):
+
+            e_{k+1} = [[|T_ss|, |T_sa|], [|T_as|, |T_aa|]] e_k + (|w_s|, |w_a|),
+
+        valid because a matrix with non-negative entries keeps the order of non-negative
+        vectors. sqrt V_k <= |e_k|; tighter than :meth:`envelope` when the two blocks
+        contract at different rates (the s-block at K/m, the a~-block at the filter's rates)."""
+        T, w = self.T, self.w
+        norms = np.stack([np.stack([np.linalg.norm(T[:, :2, :2], 2, axis=(1, 2)),
+                                    np.linalg.norm(T[:, :2, 2:], 2, axis=(1, 2))], axis=1),
+                          np.stack([np.linalg.norm(T[:, 2:, :2], 2, axis=(1, 2)),
+                                    np.linalg.norm(T[:, 2:, 2:], 2, axis=(1, 2))], axis=1)], axis=1)
+        forcing = np.stack([np.linalg.norm(w[:, :2], axis=1), np.linalg.norm(w[:, 2:], axis=1)], axis=1)
+        out = np.empty((len(self.z), 2))
+        out[0] = np.linalg.norm(self.z[0, :2]), np.linalg.norm(self.z[0, 2:])
+        for k in range(len(T)):
+            out[k + 1] = norms[k] @ out[k] + forcing[k]
+        return out
+
+    def realized_rate(self) -> np.ndarray:
+        """-ln |T_{k-1} ... T_0| / t_k per tick [1/s] (NaN at k = 0): the worst-direction rate
+        at which the closed loop forgot its initial state, whatever the disturbances."""
+        n = self.T.shape[1]
+        log_norm, product = 0.0, np.eye(n)
+        out = np.full(len(self.z), np.nan)
+        for k in range(len(self.T)):
+            product = self.T[k] @ product
+            scale = np.linalg.norm(product, 2)
+            log_norm += math.log(scale)
+            product /= scale
+            out[k + 1] = log_norm
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return -out / (np.arange(len(self.z)) * self.dt)
+
+
+def step_maps(log: FlightLog, replay: AdaptationReplay, a: np.ndarray, gains: LoopGains) -> StepMaps:
+    """T_k and w_k of eq. 6.13 for every tick of a flight, from the replayed filter.
+
+    With sigma = sqrt(m) s, zeta = P^-1/2 a~, L = I - G Phi_f, delta_k = a_{k+1} - F a_k,
+    eps = y - Phi_f a, nu = s_meas - s and d_bar from :func:`closed_loop_residual`:
+
+        T_k = [[(1 - dt K/m) I,                          (dt/sqrt m) Phi_k P_k^1/2                        ],
+               [-(dt/sqrt m)(1 - dt K/m) P+^1/2 Phi+^T,  P+^-1/2 (L F - (dt^2/m) P+ Phi+^T Phi_k) P_k^1/2]]
+        w_k = [(dt/sqrt m) d_bar_k;  P+^-1/2 (L delta_k - G eps - dt P+ Phi+^T ((dt/m) d_bar_k + nu))]
+
+    (+ marks tick k+1; the P Phi^T s terms vanish with the tracking term off). The two
+    off-diagonal blocks are each other's negative transpose up to O(dt^2): that skew
+    symmetry is the discrete image of the cancellation of 2 s^T Phi a~ in eq. 6.8.
+    """
+    if not replay.labelled[1:].all():
+        raise ValueError("every tick after the first must have a label")
+    dt, m, K = gains.dt, gains.mass, gains.K
+    _, s = tracking_errors(log, gains.Lambda)
+    a_tilde = a - replay.a_hat
+    d_bar = closed_loop_residual(s, a_tilde, replay.phi, K, m, dt)
+    nu = replay.s_meas - s
+    root, inv_root = _sym_sqrt(replay.P)
+    big_n, n = a.shape
+    decay = np.exp(-gains.forgetting * dt)  # F (diagonal)
+    z = np.concatenate([math.sqrt(m) * s, np.einsum("kij,kj->ki", inv_root, a_tilde)], axis=1)
+
+    nxt = slice(1, None)
+    phi_k, phi_n, phi_f = replay.phi[:-1], replay.phi[nxt], replay.phi_f[nxt]
+    P_n, G = replay.P[nxt], replay.gain[nxt]
+    L = np.eye(n) - G @ phi_f
+    keep = 1.0 - dt * K / m
+    track = 1.0 if gains.tracking else 0.0
+    T = np.zeros((big_n - 1, 2 + n, 2 + n))
+    T[:, :2, :2] = keep * np.eye(2)
+    T[:, :2, 2:] = dt / math.sqrt(m) * phi_k @ root[:-1]
+    T[:, 2:, :2] = -track * dt / math.sqrt(m) * keep * root[nxt] @ np.swapaxes(phi_n, 1, 2)
+    inner = L * decay[None, None, :] - track * dt**2 / m * P_n @ np.swapaxes(phi_n, 1, 2) @ phi_k
+    T[:, 2:, 2:] = inv_root[nxt] @ inner @ root[:-1]
+
+    delta = a[1:] - decay * a[:-1]
+    eps = replay.label[nxt] - np.einsum("kij,kj->ki", phi_f, a[1:])
+    w_s = dt / math.sqrt(m) * d_bar
+    w_drift = np.einsum("kij,kj->ki", inv_root[nxt] @ L, delta)
+    w_label = -np.einsum("kij,kj->ki", inv_root[nxt] @ G, eps)
+    push = dt**2 / m * d_bar + dt * nu[1:]
+    w_noise = -track * np.einsum("kij,kj->ki", root[nxt] @ np.swapaxes(phi_n, 1, 2), push)
+    w = np.concatenate([w_s, w_drift + w_label + w_noise], axis=1)
+    return StepMaps(z=z, T=T, w=w, w_s=w_s, w_drift=w_drift, w_label=w_label, w_noise=w_noise, dt=dt)
+
+
+# --- (6.9)-(6.12): the rate and the ultimate bound from the gains -------------------------------
+@dataclass(frozen=True)
+class GainRate:
+    """What eqs. 6.9-6.10 give from the gains alone (before any flight).
+
+    conditions: name -> holds; alpha_s = K/m; alpha_a = min_i Q_i / (2 P_bar_i); alpha =
+    min of the two (<= 0: no guarantee); p_bar: the per-parameter upper bound on P (eq. 6.9).
+    """
+
+    alpha: float
+    alpha_s: float
+    alpha_a: float
+    p_bar: np.ndarray
+    conditions: dict
+
+    @property
+    def p_max(self) -> float:
+        return float(np.max(self.p_bar))
+
+    @property
+    def holds(self) -> bool:
+        return all(self.conditions.values())
+
+
+def rate_from_gains(gains: LoopGains) -> GainRate:
+    """Eqs. 6.9-6.10: P_bar_i = max(P0_i, Q_i / (2 lambda_i)) and
+    alpha = min(K/m, min_i Q_i / (2 P_bar_i)), with the conditions they need.
+
+    P_bar: P obeys P' <= -lambda P - P lambda + Q (eq. 8 without its measurement term), whose
+    solution from P0 is diagonal with entries between P0_i and Q_i / (2 lambda_i). The rate:
+    P^-1 Q P^-1 >= c P^-1 holds when Q >= c P, true for c = min_i Q_i / P_bar_i.
+    """
+    lam, q, p0 = gains.forgetting, gains.process_noise, gains.prior_variance
+    with np.errstate(divide="ignore"):
+        p_bar = np.where(lam > 0, np.maximum(p0, q / (2.0 * np.where(lam > 0, lam, 1.0))), np.inf)
+    alpha_s = gains.K / gains.mass
+    alpha_a = float(np.min(q / (2.0 * p_bar)))
+    conditions = {
+        "K > 0": gains.K > 0,
+        "Lambda > 0 (s bounded => q~ bounded)": gains.Lambda > 0,
+        "Q > 0 in every block": bool(np.all(q > 0)),
+        "lambda > 0 in every block (P bounded without excitation)": bool(np.all(lam > 0)),
+        "R > 0": bool(np.all(gains.label_variance > 0)),
+        "P(0) > 0": bool(np.all(p0 > 0)),
+    }
+    return GainRate(min(alpha_s, alpha_a), alpha_s, alpha_a, p_bar, conditions)
+
+
+def p_min_bound(gains: LoopGains, phi_max: float, discrete: bool = True) -> float:
+    """Eq. 6.9's lower bound on P.
+
+    Continuous time (eqs. 7-8 as written): with W = P^-1, the largest eigenvalue w of W obeys
+    w' <= 2 lambda_max w - q_min w^2 + phi_max^2 / r_min (eq. 6.6), so w <= max(1 / min P0, w*),
+    w* = (lambda_max + sqrt(lambda_max^2 + q_min phi_max^2 / r_min)) / q_min.
+
+    Discrete time (composite.py, the default): P^- = F P F^T + Q_d >= Q_d, so the corrected
+    P = (P^-^-1 + Phi_f^T R_d^-1 Phi_f)^-1 >= (1 / q_d,min + phi_max^2 / r_d,min)^-1, and P0 itself.
+    The discrete P jumps down at every correction, below the continuous bound (chapter 6
+    measures it), so only this one holds for the code's P.
+    """
+    q_min = float(np.min(gains.process_noise))
+    if q_min <= 0:
+        return 0.0
+    p0_min = float(np.min(gains.prior_variance))
+    if discrete:
+        lam, q, dt = gains.forgetting, gains.process_noise, gains.dt
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q_d = np.where(lam > 0, q * -np.expm1(-2.0 * lam * dt) / (2.0 * np.where(lam > 0, lam, 1.0)), q * dt)
+        r_d = float(np.min(gains.label_variance))
+        return min(p0_min, 1.0 / (1.0 / float(np.min(q_d)) + phi_max**2 / r_d))
+    lam = float(np.max(gains.forgetting))
+    r_min = float(np.min(gains.label_intensity))
+    w_star = (lam + math.sqrt(lam**2 + q_min * phi_max**2 / r_min)) / q_min
+    return 1.0 / max(1.0 / p0_min, w_star)
+
+
+@dataclass(frozen=True)
+class UltimateBound:
+    """Eqs. 6.11-6.12 with explicit constants: beta and its three parts, the ball on sqrt V,
+    and the ultimate bounds on |s| and |a~| that follow from it."""
+
+    alpha: float
+    beta: float
+    beta_d: float
+    beta_drift: float
+    beta_label: float
+    p_min: float
+    p_max: float
+    sqrt_v_ball: float
+    s_ball: float
+    a_ball: float
+
+    def envelope(self, t: np.ndarray, v0: float) -> np.ndarray:
+        """sqrt V(t) <= exp(-alpha t) sqrt V(0) + (beta / alpha)(1 - exp(-alpha t))  (eq. 6.12)."""
+        decay = np.exp(-self.alpha * np.asarray(t))
+        return decay * math.sqrt(v0) + self.sqrt_v_ball * (1.0 - decay)
+
+
+def ultimate_bound(gains: LoopGains, d_max: float, drift_max: float, label_error_max: float,
+                   phi_max: float) -> UltimateBound:
+    """Eqs. 6.11-6.12 from the gains and bounds on |d|, |a' + lambda a|, |eps| and |Phi_f|.
+
+    From eq. 6.8, with |s| <= sqrt(V/m) and |P^-1/2 x| <= |x| / sqrt(p_min) and
+    |P^1/2 Phi_f^T R^-1 eps| <= sqrt(p_max) phi_max |eps| / r_min:
+
+        beta = d_max / sqrt(m) + drift_max / sqrt(p_min) + sqrt(p_max) phi_max eps_max / r_min   (6.11)
+
+    and sqrt V -> beta / alpha, |s| <= beta / (alpha sqrt m), |a~| <= sqrt(p_max) beta / alpha  (6.12).
+    """
+    rate = rate_from_gains(gains)
+    if not rate.alpha > 0:
+        raise ValueError(f"no ultimate bound: alpha = {rate.alpha:.3g} <= 0; conditions: {rate.conditions}")
+    p_min, p_max = p_min_bound(gains, phi_max), rate.p_max  # the discrete p_min: it holds for the code
+    r_min = float(np.min(gains.label_intensity))
+    beta_d = d_max / math.sqrt(gains.mass)
+    beta_drift = drift_max / math.sqrt(p_min)
+    beta_label = math.sqrt(p_max) * phi_max * label_error_max / r_min
+    beta = beta_d + beta_drift + beta_label
+    ball = beta / rate.alpha
+    return UltimateBound(rate.alpha, beta, beta_d, beta_drift, beta_label, p_min, p_max, ball,
+                         ball / math.sqrt(gains.mass), math.sqrt(p_max) * ball)
+
+
+def small_gain_margin(gains: LoopGains, phi_max: float) -> float:
+    """Eq. 6.15 without the tracking term: the cross term 2 s^T Phi a~ stays in V', and V' < 0
+    needs 2 K c > |Phi P^1/2|^2 with c = min_i Q_i / P_bar_i; returns 2 K c / (phi_max^2 p_max)
+    (> 1: the Kalman filter alone keeps the loop stable, by that factor)."""
+    rate = rate_from_gains(gains)
+    return 2.0 * gains.K * 2.0 * rate.alpha_a / (phi_max**2 * rate.p_max)
+
+
+# --- the Kalman filter that composite.py is --------------------------------------------------
+def kalman_filter_like(ad: CompositeAdaptation):
+    """A ``filterpy.kalman.KalmanFilter`` with the exact discrete model of composite.py
+    (F = exp(-lambda dt), Q_d, R_d from :meth:`CompositeAdaptation.discrete_model`) and its
+    current a^, P. ``kf.predict(); kf.update(y, H=phi_f)`` is then one step of eqs. 7-8
+    with the tracking term off."""
+    from filterpy.kalman import KalmanFilter
+
+    model = ad.discrete_model()
+    kf = KalmanFilter(dim_x=ad.n, dim_z=ad.n_axes)
+    kf.x, kf.P = ad.a.copy(), ad.P.copy()
+    kf.F, kf.Q, kf.R = model["F"], model["Q"], model["R"]
+    return kf
+
+
+# --- (6.16)-(6.17): the linear part with python-control -------------------------------------
+def tracking_error_system(K: float, Lambda: float, mass: float):
+    """Eq. 6.16 for one axis as ``control.ss``: state (q~, s), input the force error
+    Phi a~ + d [N], outputs (q~ [m], s [m/s])."""
+    import control
+
+    A = np.array([[-Lambda, 1.0], [0.0, -K / mass]])
+    B = np.array([[0.0], [1.0 / mass]])
+    return control.ss(A, B, np.eye(2), np.zeros((2, 1)), inputs=["force error"], outputs=["q~", "s"],
+                      states=["q~", "s"])
+
+
+def quadratic_certificate(A: np.ndarray, sigma: float) -> np.ndarray:
+    """X solving (A + sigma I)^T X + X (A + sigma I) = -I with ``control.lyap`` (eq. 6.17).
+
+    If X > 0, V = x^T X x obeys V' = -x^T x - 2 sigma V <= -2 sigma V along x' = A x: a
+    certificate that every solution decays at least like exp(-sigma t). Such an X exists
+    exactly when A + sigma I is Hurwitz, i.e. sigma < min |Re eig(A)|."""
+    import control
+
+    shifted = np.asarray(A, dtype=float) + sigma * np.eye(len(A))
+    return control.lyap(shifted.T, np.eye(len(A)))
+
+
+# --- one flight, analysed end to end -----------------------------------------------------------
+TRUE_A_WINDOW = 1.0
+"""[s] the window of eq. 6.2's true a. gains.py's manageable block must follow the wind the
+vehicle meets, which changes as the paths cross the jets in 1.5-3 s; a 1 s window resolves
+that and leaves the fans' 0.3 s turbulence in d, where gains.py already counts it as every
+method's floor. (The chapter shows 0.5 s and 2 s as well: the split moves, the theorem holds.)"""
+
+
+@dataclass(frozen=True)
+class FlightAnalysis:
+    """Everything chapter 6 computes along one flight (rows: control ticks).
+
+    q_err, s: eq. 6.1 (true state); a: eq. 6.2's true a; a_tilde = a - a^; d: the
+    representation error f - Phi a; d_bar: eq. 6.3's residual; V_s, V_a: the two terms of
+    eq. 6.7; maps: eq. 6.13; envelope: sqrt V's bound from eq. 6.14 (block form).
+    """
+
+    gains: LoopGains
+    replay: AdaptationReplay
+    q_err: np.ndarray
+    s: np.ndarray
+    a: np.ndarray
+    a_tilde: np.ndarray
+    d: np.ndarray
+    d_bar: np.ndarray
+    V_s: np.ndarray
+    V_a: np.ndarray
+    maps: StepMaps
+    envelope: np.ndarray
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.replay.t
+
+    @property
+    def V(self) -> np.ndarray:
+        return self.V_s + self.V_a
+
+    def disturbance_bounds(self) -> dict[str, float]:
+        """The suprema along the flight that eqs. 6.11-6.12 need: |d_bar| (the d of eq. 6.3),
+        |a' + lambda a| (as delta / dt), |eps| and |Phi|, |Phi_f| (largest singular value)."""
+        g, r = self.gains, self.replay
+        delta = self.a[1:] - np.exp(-g.forgetting * g.dt) * self.a[:-1]
+        eps = r.label[1:] - np.einsum("kij,kj->ki", r.phi_f[1:], self.a[1:])
+        phi_max = max(np.linalg.norm(r.phi, 2, axis=(1, 2)).max(), np.linalg.norm(r.phi_f[1:], 2, axis=(1, 2)).max())
+        return {"d_max": float(np.linalg.norm(self.d_bar, axis=1).max()),
+                "drift_max": float(np.linalg.norm(delta, axis=1).max() / g.dt),
+                "label_error_max": float(np.linalg.norm(eps, axis=1).max()),
+                "phi_max": float(phi_max)}
+
+    def ultimate_bound(self) -> UltimateBound:
+        """Eqs. 6.11-6.12 with this flight's disturbance bounds."""
+        return ultimate_bound(self.gains, **self.disturbance_bounds())
+
+    def force_error(self) -> np.ndarray:
+        """Phi a~ + d_bar per interval (N-1, 2) [N]: everything that drives s in eq. 6.3."""
+        return np.einsum("kij,kj->ki", self.replay.phi[:-1], self.a_tilde[:-1]) + self.d_bar
+
+    def cascade_bound(self) -> np.ndarray:
+        """|s_k| <= b_k from eq. 6.3 alone (N,) [m/s]: s_{k+1} = (1 - dt K/m) s_k + (dt/m) u_k
+        with u = Phi a~ + d_bar, so b_{k+1} = (1 - dt K/m) b_k + (dt/m) |u_k|, b_0 = |s_0|; the
+        ultimate value is sup |u| / K, and |q~| follows with 1/Lambda (s = q~' + Lambda q~)."""
+        g = self.gains
+        keep = abs(1.0 - g.dt * g.K / g.mass)
+        u = np.linalg.norm(self.force_error(), axis=1)
+        out = np.empty(len(self.s))
+        out[0] = np.linalg.norm(self.s[0])
+        for k in range(len(u)):
+            out[k + 1] = keep * out[k] + g.dt / g.mass * u[k]
+        return out
+
+
+def analyse_flight(controller: CompositeAdaptiveController, log: FlightLog, window: float = TRUE_A_WINDOW,
+                   a0: np.ndarray | None = None, P0: np.ndarray | None = None,
+                   gains: AdaptiveGains = ADAPTIVE_GAINS) -> FlightAnalysis:
+    """Replay the flight's adaptation, define the true a (eq. 6.2), and compute V (eq. 6.7),
+    the closed loop's residual (eq. 6.3), the step maps (eq. 6.13) and the envelope (eq. 6.14).
+    ``controller`` is the one that flew (its K and Lambda as flown); ``a0``, ``P0`` its initial
+    a^ and P if it did not start from (0, the prior)."""
+    g = loop_gains(controller)
+    replay = replay_adaptation(controller, log, gains=gains, a0=a0, P0=P0)
+    a = true_coefficients(replay.phi, log.f_true, window, g.dt, g.prior_variance, g.label_variance)
+    q_err, s = tracking_errors(log, g.Lambda)
+    a_tilde = a - replay.a_hat
+    v_s, v_a = lyapunov_parts(s, a_tilde, replay.P, g.mass)
+    maps = step_maps(log, replay, a, g)
+    blocks = maps.block_envelope()
+    return FlightAnalysis(g, replay, q_err, s, a, a_tilde, representation_error(replay.phi, log.f_true, a),
+                          closed_loop_residual(s, a_tilde, replay.phi, g.K, g.mass, g.dt), v_s, v_a, maps,
+                          np.linalg.norm(blocks, axis=1))

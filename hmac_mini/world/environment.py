@@ -1,0 +1,113 @@
+"""The flight environment: the fans' wind (manageable) plus the latent effects.
+
+At every control tick the environment is asked for the forces on the vehicle. It
+answers with what physics needs (an aerodynamic force to hold for the next 10 ms and
+the thrust gains) and, separately, with the truth that only diagnostics may see: the
+disturbance force f = m a - m g - R f_u (paper eqs. 1 and 11) split into its
+
+* manageable part f_m: rotor and body drag in the fans' wind (mean field and
+  turbulence), computed with the commanded thrust; it is what the labelled condition
+  determines, including the vehicle's own drag in still air;
+* latent part f_r = f - f_m: everything else (the draft's extra drag, the air plate's
+  drag and download, the battery sag, the tilted plate's side force).
+
+This split is a definition, stated here once: drag is nonlinear in the air-relative
+velocity, so "the draft's part" of the drag is the change the draft makes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from hmac_mini.world.aerodynamics import drag_force
+from hmac_mini.world.latent import AirPlate, LatentDisturbance, LatentParams
+from hmac_mini.world.params import GRAVITY
+from hmac_mini.world.wind import FanRowWind, WindCondition
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What a flight meets: a wind condition, an air plate and the latent statistics.
+
+    Attributes:
+        condition: wind-condition name (see :data:`hmac_mini.world.wind.WIND_CONDITIONS`).
+        plate: air-plate name (see :data:`hmac_mini.world.latent.AIR_PLATES`).
+        latent: the latent processes' distributions (``LatentParams(enabled=False)``
+            turns battery sag, draft and flutter off).
+        drag: False removes all aerodynamic drag (for textbook checks of the physics).
+        constant_force: an extra constant world force (fx, fz) [N], counted as
+            manageable (for checks such as "a constant wind force gives the expected
+            drift").
+    """
+
+    condition: str | WindCondition = "nowind"
+    plate: str | AirPlate = "type1"
+    latent: LatentParams = LatentParams()
+    drag: bool = True
+    constant_force: tuple[float, float] = (0.0, 0.0)
+
+
+class Environment:
+    """One flight's realisation of a :class:`Scenario`, driven by its own random streams."""
+
+    def __init__(self, scenario: Scenario, mass: float, wind_rng: np.random.Generator,
+                 latent_rng: np.random.Generator):
+        self.scenario = scenario
+        self.mass = mass
+        self.wind = FanRowWind(scenario.condition, wind_rng)
+        self.latent = LatentDisturbance(scenario.plate, scenario.latent, latent_rng)
+        self._weight = mass * GRAVITY
+        # What the last call to ``evaluate`` found; read by the simulator only.
+        self.truth_m = (0.0, 0.0)
+        self.truth_r = (0.0, 0.0)
+        self.wind_now = (0.0, 0.0)
+
+    def evaluate(self, x: float, z: float, vx: float, vz: float, theta: float,
+                 thrust: float) -> tuple[float, float, float, float]:
+        """Forces for the next control interval.
+
+        Args:
+            x, z, vx, vz, theta: the true state.
+            thrust: the total rotor thrust command in force now [N]. The truth is the
+                force at the start of the interval: the thrust-proportional parts (battery
+                sag, plate download, rotor drag) use this command, while the interval
+                itself flies the controller's next command, so they are one tick behind by
+                (along - 1) times the change of thrust, a fraction of a millinewton.
+
+        Returns:
+            (hold_fx, hold_fz, along, side): a world force [N] to apply for the whole
+            interval, and the thrust gains (real force = along T b + side T e).
+        """
+        c, s = math.cos(theta), math.sin(theta)
+        wx, wz = self.wind.sample(x, z)
+        self.wind_now = (wx, wz)
+        along, side = self.latent.thrust_gains()
+        fcx, fcz = self.scenario.constant_force
+        if self.scenario.drag:
+            dx, dz = self.latent.draft()
+            # Manageable: drag in the fans' wind at the commanded thrust.
+            fmx, fmz = drag_force(vx - wx, vz - wz, c, s, thrust / self._weight, self.mass)
+            # Real: drag in fans' wind plus draft, at the real thrust, plus the plate.
+            rel_x, rel_z = vx - wx - dx, vz - wz - dz
+            frx, frz = drag_force(rel_x, rel_z, c, s, along * thrust / self._weight, self.mass)
+            px, pz = self.latent.plate_drag(rel_x, rel_z, c, s)
+            hold_x, hold_z = frx + px + fcx, frz + pz + fcz
+        else:
+            fmx = fmz = 0.0
+            hold_x, hold_z = fcx, fcz
+        fmx += fcx
+        fmz += fcz
+        # The thrust error: (along - 1) T b + side T e, with b = (-s, c), e = (c, s).
+        ex = (-(along - 1.0) * s + side * c) * thrust
+        ez = ((along - 1.0) * c + side * s) * thrust
+        self.truth_m = (fmx, fmz)
+        self.truth_r = (hold_x + ex - fmx, hold_z + ez - fmz)
+        return hold_x, hold_z, along, side
+
+    def advance(self, dt: float) -> None:
+        """Move every random process forward by one control period."""
+        self.wind.advance(dt)
+        self.latent.advance(dt)

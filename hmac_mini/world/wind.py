@@ -1,0 +1,116 @@
+"""The manageable disturbance w_m: a row of three box fans, as in the paper's Fig. 6a.
+
+The experimenter sets each fan's speed and writes the condition down: this is the
+labelled, *manageable* part of the disturbance (paper Sec. II). The fans stand on the
+left wall (x = -2 m) one above the other, so in the planar x-z world the wind blows
+along +x and is non-uniform in z: the vehicle flying up and down crosses the three jets.
+This is the planar analogue of the paper's non-uniform box-fan wind, where Neural-Fly's
+single "wind condition" struggles on the axis across the fans.
+
+Jet model (a free round jet, e.g. Pope, *Turbulent Flows*, ch. 5): outside its potential
+core of length ``core_length`` the centreline speed decays like 1/distance, and the jet
+widens linearly with spreading rate ``spread``; each fan's profile across z is Gaussian.
+Neighbouring jets merge by adding their momentum fluxes, so the speeds add in squares:
+w = sqrt(sum_i (U_i g_i)^2) (adding the speeds themselves would make three 4 m/s fans
+blow at 8 m/s between them). On top sits turbulence: an Ornstein-Uhlenbeck process
+per axis (time constant 0.3 s) with intensity 10 % of the local mean speed, a typical
+value for box fans. The turbulence is part of w_m (its statistics follow the condition)
+but no fixed coefficient vector can predict it: it is part of every method's floor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from hmac_mini.world.randomness import GaussianRows
+
+FAN_X = -2.0  # [m], the wall the fans stand on
+FAN_HEIGHTS = (0.5, 1.0, 1.5)  # [m], centres of the three fans
+FAN_RADIUS = 0.25  # [m], a 20-inch box fan
+
+
+@dataclass(frozen=True)
+class WindCondition:
+    """One labelled wind condition: the three fans' outlet speeds [m/s], bottom to top."""
+
+    name: str
+    fan_speeds: tuple[float, float, float]
+
+
+# The paper trains on "no wind, wind 1 and wind 2" and tests on "wind 3" (Sec. IV-C).
+# wind3 has a different profile (strong bottom fan, weak middle one) and a higher
+# peak than any training condition: mild extrapolation, as in a real test.
+WIND_CONDITIONS: dict[str, WindCondition] = {
+    c.name: c
+    for c in (
+        WindCondition("nowind", (0.0, 0.0, 0.0)),
+        WindCondition("wind1", (2.0, 2.5, 2.0)),
+        WindCondition("wind2", (3.5, 4.0, 3.0)),
+        WindCondition("wind3", (4.5, 2.5, 3.5)),
+    )
+}
+TRAINING_CONDITIONS = ("nowind", "wind1", "wind2")
+TEST_CONDITION = "wind3"
+
+
+def wind_condition(name: str) -> WindCondition:
+    """Look a condition up by name, with an error that lists the valid names."""
+    try:
+        return WIND_CONDITIONS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown wind condition {name!r}; valid: {', '.join(WIND_CONDITIONS)}"
+        ) from None
+
+
+class FanRowWind:
+    """The mean wind field of a fan row plus its turbulence, sampled at the control rate.
+
+    ``mean(x, z)`` is the deterministic field; ``sample(x, z)`` adds the turbulence state,
+    which ``advance(dt)`` moves forward. Pure-Python floats: this runs at 100 Hz.
+    """
+
+    core_length = 1.5  # [m], length of the potential core (about 3 fan diameters)
+    spread = 0.1  # jet half-width growth per metre
+    turbulence_intensity = 0.10
+    turbulence_time = 0.3  # [s]
+
+    def __init__(self, condition: WindCondition | str, rng: np.random.Generator):
+        if isinstance(condition, str):
+            condition = wind_condition(condition)
+        self.condition = condition
+        self._noise = GaussianRows(rng, 2)
+        self._gust = [0.0, 0.0]  # unit-variance OU state per axis
+        self._still = all(u == 0.0 for u in condition.fan_speeds)
+
+    def mean(self, x: float, z: float) -> float:
+        """Mean horizontal wind speed at (x, z) [m/s] (the jets blow along +x only)."""
+        if self._still:
+            return 0.0
+        distance = max(x - FAN_X, 1e-3)
+        decay = min(1.0, self.core_length / distance)
+        width = FAN_RADIUS + self.spread * distance
+        momentum = 0.0
+        for speed, height in zip(self.condition.fan_speeds, FAN_HEIGHTS):
+            jet = speed * math.exp(-0.5 * ((z - height) / width) ** 2)
+            momentum += jet * jet
+        return decay * math.sqrt(momentum)
+
+    def sample(self, x: float, z: float) -> tuple[float, float]:
+        """Wind velocity (wx, wz) at (x, z) now: mean plus turbulence [m/s]."""
+        mean = self.mean(x, z)
+        sigma = self.turbulence_intensity * mean
+        return mean + sigma * self._gust[0], sigma * self._gust[1]
+
+    def advance(self, dt: float) -> None:
+        """Move the turbulence forward by dt (exact OU discretisation)."""
+        if self._still:
+            return
+        decay = math.exp(-dt / self.turbulence_time)
+        kick = math.sqrt(1.0 - decay * decay)
+        noise = self._noise.next_row()
+        self._gust[0] = decay * self._gust[0] + kick * noise[0]
+        self._gust[1] = decay * self._gust[1] + kick * noise[1]

@@ -1,0 +1,271 @@
+"""Chapters 3 and 4 in quick mode (their claims and recordings), and the book's model cache.
+
+Both chapters run in one output folder, so chapter 4 reuses the datasets and the models that
+chapter 3 collected and trained (as `make book` does). Claims that the chapters say hold in
+full mode only (chapter 4's z-axis advantage of HMAC) are not asserted here.
+"""
+
+import shutil
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from chapter_runner import run_chapter
+from hmac_mini.studies import book_models as bm
+from hmac_mini.learning.daiml import DAIMLConfig
+from hmac_mini.learning.hierarchical import HierarchicalConfig
+from hmac_mini.learning.ssml import SSMLConfig
+from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.views import entity_paths, read_scalars
+
+
+@pytest.fixture(scope="module")
+def book_out(tmp_path_factory):
+    return tmp_path_factory.mktemp("book")
+
+
+@pytest.fixture(scope="module")
+def chapter3(book_out):
+    return run_chapter("03_daiml", book_out)
+
+
+@pytest.fixture(scope="module")
+def chapter4(book_out, chapter3):  # after chapter 3: same folder, cached data and models
+    return run_chapter("04_ssml", book_out)
+
+
+# --- chapter 3 ---------------------------------------------------------------------------------
+
+
+def test_chapter3_synthetic_claims(chapter3):
+    r = chapter3["RESULTS"]
+    s = r["synthetic"]
+    # "the pooled network carries nearly as much of the condition as its input does"
+    assert s["pooled"]["probe_accuracy"] > s["alpha=0"]["probe_accuracy"]
+    assert s["pooled"]["probe_accuracy"] > 0.6
+    # "meta-learning alone is what fixes the errors, on the seen conditions and on condition 3"
+    assert s["alpha=0"]["rmse_seen"] < 0.8 * s["pooled"]["rmse_seen"]
+    assert s["alpha=0"]["rmse_unseen"] < 0.8 * s["pooled"]["rmse_unseen"]
+    # "the accuracy of h falls to chance, and the probe finds less of the condition"
+    assert s["alpha=0"]["discriminator_accuracy"] > 1 / 3 + 0.1
+    assert s["alpha=0.1"]["discriminator_accuracy"] < 1 / 3 + 0.05
+    assert s["alpha=0.1"]["probe_accuracy"] < s["alpha=0"]["probe_accuracy"]
+    # "it does not lower the error on the unseen condition; it raises it a little"
+    assert s["alpha=0.1"]["rmse_unseen"] > s["alpha=0"]["rmse_unseen"]
+
+
+def test_chapter3_book_claims(chapter3):
+    r = chapter3["RESULTS"]
+    # "its accuracy never leaves 1/3 and its cross-entropy stays at ln 3"
+    ce = r["discriminator_ce"]
+    assert abs(ce["first10"] - ce["ln3"]) < 0.01 and abs(ce["last50"] - ce["ln3"]) < 0.01
+    assert abs(r["discriminator_accuracy_mean"] - 1 / 3) < 0.01
+    assert all(abs(a - 1 / 3) < 0.01 for a in r["alpha_runs_accuracy"].values())
+    # "the condition is readable from x ... the pooled network keeps much of it;
+    #  meta-learning removes most of it; alpha does not move the probe measurably"
+    p = r["probe"]
+    assert p["input x"] > 0.55
+    assert p["pooled"] > p["NF (alpha=0.01)"] + 0.08
+    daiml_probes = [p["alpha=0"], p["NF (alpha=0.01)"], p["alpha=0.1"]]
+    assert max(daiml_probes) - min(daiml_probes) < 0.05
+    assert max(daiml_probes) < 0.5
+
+
+def test_chapter3_heldout_claims(chapter3):
+    r = chapter3["RESULTS"]
+    e = r["heldout_errors"]
+    for group in ("train", "test"):
+        truth, label = f"{group}_truth", f"{group}_label"
+        # "against the labels every method sits within a few mN of the 19.5 mN noise floor"
+        for method, errors in e.items():
+            if method != "zero":
+                assert 0.018 < errors[label] < 0.026, (method, errors)
+        # "streaming beats fixed for every representation"
+        for model in ("constant", "pooled", "NF"):
+            assert e[f"{model}, streaming"][truth] < e[f"{model}, fixed"][truth], (model, group)
+        assert e["raw x, streaming"][truth] < e["linear x, fixed"][truth]
+        # the noise leak: the raw inputs' label score is clearly below what independent
+        # errors would give; the learned features' is not
+        assert e["raw x, streaming"][f"{group}_leak"] < -0.0005
+        assert e["NF, streaming"][f"{group}_leak"] > -0.0003
+        # "at its best window phi_m beats the best streaming constant and raw inputs at any window"
+        sweep = r["window_sweep"]
+        key = "train" if group == "train" else "test"
+        best_nf = min(sweep["NF, streaming"][key])
+        assert best_nf < min(sweep["constant, streaming"][key])
+        assert best_nf < min(sweep["raw x, streaming"][key])
+    # "adapted once, phi_m is no better than the raw inputs" (within 15 %, either way)
+    for group in ("train_truth", "test_truth"):
+        assert abs(e["NF, fixed"][group] / e["linear x, fixed"][group] - 1) < 0.15
+
+
+def test_chapter3_recording(chapter3):
+    r = chapter3["RESULTS"]
+    entities = entity_paths(r["recording"])
+    for needed in ("/plots/synthetic/alpha_0", "/plots/synthetic/alpha_0_1", "/plots/synthetic/chance",
+                   "/plots/daiml/loss_f", "/plots/daiml/discriminator_ce", "/plots/daiml/ln3",
+                   "/plots/probe", "/plots/errors/train", "/plots/errors/wind3"):
+        assert needed in entities, needed
+    epochs, ce = read_scalars(r["recording"], "/plots/daiml/discriminator_ce", timeline="epoch")
+    assert len(ce) == r["nf_epochs"]
+    assert ce[:, 0].mean() == pytest.approx(np.mean(chapter3["ce"]), rel=1e-9)
+
+
+# --- chapter 4 ---------------------------------------------------------------------------------
+
+
+def test_chapter4_residual_claims(chapter4):
+    f = chapter4["RESULTS"]["fig5"]
+    for axis in "xz":
+        # phi_r with a windowed a_r narrows the residual, and beats a windowed constant
+        assert f[axis]["after_rms"] < 0.85 * f[axis]["before_rms"], (axis, f[axis])
+        assert f[axis]["after_p99"] < f[axis]["before_p99"]
+        assert f[axis]["after_rms"] < f[axis]["constant_rms"], (axis, f[axis])
+
+
+def test_chapter4_movement_cost_claims(chapter4):
+    m = chapter4["RESULTS"]["movement"]
+    free, held = m["W = 0"], m["schedule"]
+    assert held["pass_weight"][0] == 0.0 and held["pass_weight"][1] > 0
+    # pass 1 is the same run in both (w = 0): the yardstick agrees exactly
+    assert free["segments"][0] == held["segments"][0]
+    # "from the second pass on the network moves ... about half as far (quick mode)"
+    for p in range(1, len(free["pass_movement"])):
+        assert held["pass_movement"][p] < 0.75 * free["pass_movement"][p]
+    assert sum(held["pass_movement"][1:]) < 0.6 * sum(free["pass_movement"][1:])
+    # "on forgetting it changes nothing measurable: the same to within about 1 %"
+    for a, b in zip(free["segments"][1:], held["segments"][1:]):
+        assert np.max(np.abs(np.asarray(a) / np.asarray(b) - 1)) < 0.03
+
+
+def test_chapter4_heldout_claims(chapter4):
+    r = chapter4["RESULTS"]
+    final, windows = r["final"], r["windows"]
+    at_b = windows.index(r["window_b"])
+
+    def best(method, group):
+        return min(e["total"] for e in final[method][group])
+
+    for group in ("train", "wind3"):
+        # "at each model's best window, DAIML alone is as good as HMAC, or better, in total"
+        assert best("NF, streaming", group) <= 1.05 * best("HMAC, streaming a_m+a_r", group)
+        # "at SSML's own window, 2 s, both five-feature models beat NF"
+        nf_b = final["NF, streaming"][group][at_b]["total"]
+        assert final["NF5, streaming"][group][at_b]["total"] < nf_b
+        assert final["HMAC, streaming a_m+a_r"][group][at_b]["total"] < nf_b
+        # "holding a_m ... its total is worse than NF's" (at NF's best window)
+        j = int(np.argmin([e["total"] for e in final["NF, streaming"][group]]))
+        assert final["HMAC, streaming"][group][j]["total"] > final["NF, streaming"][group][j]["total"]
+        # streaming beats fixed
+        for model in ("NF", "HMAC"):
+            assert best(f"{model}, streaming", group) < final[f"{model}, fixed"][group][0]["total"]
+
+
+def test_chapter4_rounds_and_models(chapter4, chapter3):
+    r = chapter4["RESULTS"]
+    for round_ in r["rounds"]:
+        assert round_["residual_rms_after"] < round_["residual_rms_before"]
+    # chapter 4 used the very files chapter 3 trained (book_models' cache)
+    assert r["model_paths"]["NF"] == str(chapter3["nf"].path)
+
+
+def test_chapter4_recording(chapter4):
+    r = chapter4["RESULTS"]
+    entities = entity_paths(r["recording"])
+    for needed in ("/plots/residual/x/before", "/plots/residual/x/after", "/plots/residual/z/before",
+                   "/plots/residual/z/after", "/plots/ssml/W0", "/plots/ssml/schedule",
+                   "/plots/forgetting/W0", "/plots/forgetting/schedule", "/plots/errors/train",
+                   "/plots/errors/wind3"):
+        assert needed in entities, needed
+    steps, loss = read_scalars(r["recording"], "/plots/ssml/schedule", timeline="ssml_step")
+    assert len(loss) == r["movement"]["schedule"]["n_steps"]
+
+
+# --- book_models: determinism, cache, names ----------------------------------------------------
+
+
+def _tiny_config(seed=0):
+    return bm.BookModelsConfig(
+        hierarchical=HierarchicalConfig(
+            daiml=DAIMLConfig(adapt_batch=16, train_batch=64),
+            ssml=SSMLConfig(window=40, adapt_points=20, stride=20),
+            initial_epochs=4, rounds=1, passes_per_round=1, epochs_per_round=2),
+        seed=seed)
+
+
+@pytest.fixture(scope="module")
+def tiny_flights():
+    return two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=0)
+
+
+def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, monkeypatch):
+    runs = []
+    for folder in ("a", "b"):
+        monkeypatch.setenv("HMAC_OUT", str(tmp_path / folder))
+        runs.append(bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights))
+    monkeypatch.setenv("HMAC_OUT", str(tmp_path / "c"))
+    other = bm.book_models(quick=True, config=_tiny_config(seed=1), training=tiny_flights)
+    a, b = runs
+    assert set(a) == set(bm.MODEL_NAMES)
+    assert a["HMAC"].path.name == b["HMAC"].path.name  # same config, same data: same name
+    assert a["HMAC"].path.name != other["HMAC"].path.name  # the seed is part of the hash
+    for name in bm.MODEL_NAMES:
+        for key, net in a[name].networks.items():
+            for p, q, r in zip(net.parameters(), b[name].networks[key].parameters(),
+                               other[name].networks[key].parameters()):
+                assert torch.equal(p, q)
+                assert not torch.equal(p, r)
+            # the exported features have RMS 1 on the training inputs (the stated normalisation)
+            x = np.concatenate([d.x for d in tiny_flights])
+            assert np.sqrt(np.mean(a[name].features()[key].batch(x) ** 2)) == pytest.approx(1.0, rel=1e-9)
+    # NF (DAIML alone) got as many DAIML epochs as the hierarchical schedule in total
+    tiny = _tiny_config()
+    assert len(a["NF"].history["daiml"]["loss_f"]) == tiny.daiml_epochs == 4 + 1 * 2
+    assert a["NF5"].networks["phi_m"].dim_a == 5 and a["HMAC"].networks["phi_r"].dim_a == 2
+
+
+def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path, monkeypatch):
+    monkeypatch.setenv("HMAC_OUT", str(tmp_path))
+    first = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
+    again = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
+    assert again["NF"].path == first["NF"].path
+    # A file under the expected name that holds another model is refused, never overwritten.
+    changed = replace(_tiny_config(), wide_dim=4)
+    target = bm.model_path("NF", changed, bm.data_digest(tiny_flights), quick=True)
+    shutil.copy(first["HMAC"].path, target)  # a different model under NF's expected name
+    before = target.read_bytes()
+    with pytest.raises(bm.BookModelCacheError, match="another configuration|unusable"):
+        bm.book_models(quick=True, config=changed, training=tiny_flights)
+    assert target.read_bytes() == before
+    # A damaged file gives a clear error too.
+    target.write_bytes(before[: len(before) // 2])
+    with pytest.raises(bm.BookModelCacheError, match="delete it"):
+        bm.book_models(quick=True, config=changed, training=tiny_flights)
+    # Other training data never hits the cached files.
+    other_data = two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=1)
+    assert bm.model_path("NF", _tiny_config(), bm.data_digest(other_data), quick=True) != first["NF"].path
+
+
+def test_book_features_names(chapter3, book_out, monkeypatch):
+    monkeypatch.setenv("HMAC_OUT", str(book_out))  # chapter 3 trained the quick models here
+    with pytest.raises(ValueError, match="valid: NF, HMAC, NF5"):
+        bm.book_features("DAIML", quick=True)
+    hmac = bm.book_features("HMAC", quick=True)
+    assert set(hmac) == {"phi_m", "phi_r"} and set(bm.book_features("NF", quick=True)) == {"phi_m"}
+    x = np.array([0.1, -0.2, 1.0, 0.0, 1.0, 1.0])
+    assert hmac["phi_m"](x).shape == (3,) and hmac["phi_r"](x).shape == (2,)
+
+
+def test_the_hmac_controller_flies_with_book_features(chapter3, book_out, monkeypatch):
+    from hmac_mini.control.factory import make_controller
+    from hmac_mini.world.environment import Scenario
+    from hmac_mini.flight.simulator import Simulator
+    from hmac_mini.flight.trajectories import make_trajectory
+
+    monkeypatch.setenv("HMAC_OUT", str(book_out))
+    controller = make_controller("HMAC", features=bm.book_features("HMAC", quick=True))
+    log = Simulator(Scenario("wind3", "type1")).fly(controller, make_trajectory("figure8"), 6.0, seed=1)
+    assert not log.status.crashed
+    assert np.sqrt(np.mean(log.position_error()[log.t >= 3.0] ** 2)) < 0.05  # within 5 cm

@@ -1,0 +1,171 @@
+"""Chapters 5 and 7 run in quick mode, say what they claim, and record what they say.
+
+Both chapters run in one output folder, so the quick models are trained once."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chapter_runner import run_chapter
+from hmac_mini.studies import experiment
+from hmac_mini.control.gains import LATENT, MANAGEABLE
+from hmac_mini.views import entity_paths, read_scalars
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    return tmp_path_factory.mktemp("ch5_7")
+
+
+@pytest.fixture(scope="module")
+def chapter5(out):
+    return run_chapter("05_online_adaptation", out)["RESULTS"]
+
+
+@pytest.fixture(scope="module")
+def chapter7(out):
+    return run_chapter("07_experiments", out)["RESULTS"]
+
+
+def test_chapter5_law_and_covariance_claims(chapter5):
+    r = chapter5
+    derived, printed = (r["poles"][k] for k in sorted(r["poles"]))  # "derived..." < "printed..."
+    assert max(derived) < 0 and derived == pytest.approx([-4.5, -4.5], abs=1e-6)  # -Lambda, -K/m
+    assert max(printed) == pytest.approx(4.5, abs=1e-6)  # "one pole sits at +Lambda"
+    assert r["derived_rate_asymmetry"] == 0.0 and r["printed_rate_asymmetry"] > 0.1
+    assert r["cross_block_rate"] == pytest.approx(MANAGEABLE.forgetting + LATENT.forgetting, rel=1e-6)
+    assert r["prediction_error"] < 1e-14  # "the exact solution"
+
+
+def test_chapter5_gain_tuning_claims(chapter5):
+    n = chapter5["nfc"]
+    assert n["settle_s"] < 0.5 and n["p_end"] < n["p0"] / 100  # "within a fraction of a second"
+    assert 45 < n["bandwidth_continuous"] < 55  # "about 50 rad/s, 8 Hz"
+    assert n["bandwidth_discrete"] == pytest.approx(n["bandwidth_continuous"], rel=0.05)  # "the bandwidths agree"
+    assert 0.15 < abs(n["p_end"] / n["p_inf_continuous"] - 1) < 0.45  # "differ by about 30 %"
+    assert n["bandwidth_noisy"] == pytest.approx(n["bandwidth_continuous"] / 4, rel=0.1)
+
+
+def test_chapter5_flight_and_spectra_claims(chapter5):
+    f = chapter5["hmac_flight"]
+    assert not f["crashed"]
+    # "the estimate follows the force to a few millinewtons"
+    assert max(f["estimate_error_rms_N"]) < 0.008
+    assert all(e < 0.5 * s for e, s in zip(f["estimate_error_rms_N"], f["force_std_N"]))
+    assert f["max_block_coupling"] > 0.3  # P couples the blocks though it started block-diagonal
+    # "two directions (one per axis) are known far better than the rest; along the others P
+    # stays within an order of magnitude of its prior"
+    eig = np.sort(f["P_end_eigenvalues"])
+    assert eig[2] > 10 * eig[1]
+    assert eig[-1] > 0.1 * MANAGEABLE.prior_variance
+    # "With the book's gains a^_r is the slower of the two, as in the paper's Fig. 8"
+    assert chapter5["f50"]["a_r"] < chapter5["f50"]["a_m"]
+    # "With equal gains a^_r moves as fast as a^_m"
+    eq = chapter5["f50_equal_gains"]
+    assert chapter5["slow_because_of_gains"] and eq["a_r"] >= 0.8 * eq["a_m"]
+    # "The simulator's latent states do change more slowly than the wind met"
+    t = chapter5["truth_f50"]
+    assert t["draft (x)"] < t["wind met (x)"] and t["battery kappa"] < t["wind met (x)"]
+    # "the equal gains track better on every seed, by 5 to 10 per cent"
+    assert all(x < 1.0 for x in chapter5["equal_over_book_per_seed"])
+    assert 0.90 < chapter5["equal_over_book_mse"] < 0.97
+
+
+def test_chapter5_recording(chapter5):
+    path = chapter5["recording"]
+    entities = entity_paths(path)
+    for needed in ("/world/reference/figure8", "/world/flights/HMAC/path", "/world/flights/HMAC/vehicle",
+                   "/plots/force/true", "/plots/force/estimate", "/plots/force/manageable_part",
+                   "/plots/force/latent_part", "/plots/a_m/book_gains", "/plots/a_r/book_gains",
+                   "/plots/a_m/equal_gains", "/plots/a_r/equal_gains", "/plots/psd/a_m_book", "/plots/psd/a_r_book",
+                   "/plots/psd/a_m_equal", "/plots/psd/a_r_equal", "/plots/gain/trace_P_m",
+                   "/plots/gain/trace_P_r", "/plots/gain/nfc_p"):
+        assert needed in entities, needed
+    # The recorded spectra are the ones the chapter's median frequencies come from.
+    for block in ("a_m", "a_r"):
+        freq, log_psd = read_scalars(path, f"/plots/psd/{block}_book")
+        power = np.cumsum(10 ** log_psd[:, 0])
+        f50 = freq[np.searchsorted(power, 0.5 * power[-1])]
+        assert f50 == pytest.approx(chapter5["f50"][block], abs=1e-9)
+    # NF-C's P falls from its prior to its steady state: the gain tuning itself.
+    t, p = read_scalars(path, "/plots/gain/nfc_p")
+    assert p[0, 0] == pytest.approx(MANAGEABLE.prior_variance, rel=0.5) and p[-1, 0] < p[0, 0] / 100
+    assert p[-1, 0] == pytest.approx(chapter5["nfc"]["p_end"], rel=1e-12)
+
+
+def test_chapter7_table_claims(chapter7):
+    r = chapter7
+    assert r["config"]["quick"] and len(r["config"]["seeds"]) == experiment.QUICK_SEEDS
+    assert r["crashes"] == 0  # "nothing crashes"
+    assert r["oracle_best"] and r["pid_worst"]
+    assert r["pid_factor"] > 10  # "more than an order of magnitude in MSE"
+    assert r["learned_beat_nfc"]  # "learning pays"
+    assert r["indi_beats_nfc"]  # "INDI beats NF-C in every scenario"
+    assert max(r["indi_over_nf"]["figure8"], r["indi_over_nf"]["figure8-transfer"]) < 1.25  # "within about 20 %"
+    for s, cells in ((s, {c: r["mse_m2"][c][s] for c in r["mse_m2"]}) for s in experiment.SCENARIO_NAMES):
+        assert cells["INDI"] < min(cells["NF-C"], cells["PID"]), s
+    assert r["transfer_hurts_all"]  # "every controller, the oracle included, does worse"
+    loss = r["transfer_loss"]
+    # "The learned controllers lose less than PID, INDI and NF-C"
+    assert max(loss["NF"], loss["HMAC"]) < min(loss["PID"], loss["INDI"], loss["NF-C"])
+
+
+def test_chapter7_axis_claims(chapter7):
+    # "NF's vertical errors are at most about half its errors along the wind, HMAC's too;
+    # on the waves NF-C's vertical error is relatively larger than NF's"
+    axes = chapter7["axis_rmse_mm"]
+    for c in ("NF", "HMAC"):
+        for s, (x, z) in axes[c].items():
+            assert z / x < 0.55, (c, s, x, z)
+    for s in ("wave", "wave-transfer"):
+        assert axes["NF-C"][s][1] / axes["NF-C"][s][0] > 1.2 * axes["NF"][s][1] / axes["NF"][s][0]
+
+
+def test_chapter7_noise_study_claims(chapter7):
+    noise = chapter7["noise_mse_m2"]
+    for c, values in noise.items():
+        assert values[-1] > values[0], c  # more noise, larger error, for everyone
+    growth = {c: v[-1] / v[0] for c, v in noise.items()}
+    # "it falls behind less than the adaptive controllers"
+    assert all(growth["INDI"] < growth[c] for c in ("NF-C", "NF", "HMAC"))
+    assert chapter7["indi_best_at_high_noise"]
+
+
+def test_chapter7_hmac_nf_numbers_are_the_records(chapter7):
+    saved = json.loads(Path(chapter7["results_json"]).read_text())
+    for s in experiment.SCENARIO_NAMES:
+        recomputed = experiment.paired_ratio(saved["records"], "HMAC", "NF", s)
+        assert chapter7["hmac_over_nf"][s]["geometric_mean"] == pytest.approx(recomputed["geometric_mean"], rel=1e-12)
+        better = recomputed["high"] < 1.0
+        assert (s in chapter7["hmac_better_in"]) == better
+        assert (s in chapter7["nf_better_in"]) == (recomputed["low"] > 1.0)
+        # the diagnostic factors multiply to the headline ratio, seed by seed (common seeds)
+        product = chapter7["ratios"]["HMAC-phi_m/NF"][s] * chapter7["ratios"]["HMAC/HMAC-phi_m"][s]
+        assert product == pytest.approx(chapter7["ratios"]["HMAC/NF"][s], rel=1e-9)
+
+
+def test_chapter7_recordings(chapter7):
+    figure_recordings, summary_recording = chapter7["recordings"][:4], chapter7["recordings"][4]
+    controllers = chapter7["config"]["controllers"]
+    assert len(controllers) == 8
+    for path, s in zip(figure_recordings, experiment.SCENARIO_NAMES):
+        assert Path(path).name == f"07_experiments_{s.replace('-', '_')}.rrd"
+        entities = entity_paths(path)
+        for c in controllers:
+            assert f"/world/flights/{c}/path" in entities and f"/plots/error/{c}" in entities, (s, c)
+    entities = entity_paths(summary_recording)
+    for s in experiment.SCENARIO_NAMES:
+        assert f"/plots/ratio/{s}" in entities
+        for c in controllers:
+            assert f"/plots/mse/{s}/{c}" in entities
+    seeds, ratio = read_scalars(summary_recording, "/plots/ratio/wave")
+    saved = json.loads(Path(chapter7["results_json"]).read_text())
+    assert seeds.tolist() == saved["config"]["seeds"]
+    assert ratio[:, 0] == pytest.approx(saved["summary"]["ratios"]["HMAC/NF"]["wave"]["per_seed"], rel=1e-12)
+    t, mse = read_scalars(summary_recording, "/plots/mse/figure8/PID")
+    pid = [r["mse_m2"] for r in saved["records"] if r["controller"] == "PID" and r["scenario"] == "figure8"]
+    assert 10 ** mse[:, 0] == pytest.approx(1e6 * np.array(pid), rel=1e-9)
+    assert not math.isnan(chapter7["wall_s"])

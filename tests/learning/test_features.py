@@ -1,0 +1,105 @@
+"""Feature networks, the spectral-norm constraint, eq. (14) and the numpy control-loop path."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.features import (
+    SPECTRAL_BOUND,
+    FeatureNet,
+    NumpyFeatures,
+    block_diagonal,
+    eq14_regressor,
+    make_phi_m,
+    make_phi_r,
+    spectral_norms,
+    stack_coefficients,
+    unstack_coefficients,
+)
+from hmac_mini.learning.ssml import SSMLConfig, train_ssml
+from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+
+
+pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
+
+
+def test_paper_sizes():
+    assert make_phi_m(11).architecture() == {"d_in": 11, "hidden": [30, 40, 30], "dim_a": 3}
+    assert make_phi_r(6).architecture() == {"d_in": 6, "hidden": [20, 10], "dim_a": 2}
+    assert make_phi_m(6)(torch.zeros(5, 6, dtype=torch.float64)).shape == (5, 3)
+
+
+def test_same_seed_same_weights_and_the_global_rng_untouched():
+    torch.manual_seed(123)
+    expected_next = torch.rand(1)
+    torch.manual_seed(123)
+    a, b, c = make_phi_m(6, seed=4), make_phi_m(6, seed=4), make_phi_m(6, seed=5)
+    assert torch.rand(1) == expected_next
+    for p, q, r in zip(a.parameters(), b.parameters(), c.parameters()):
+        assert torch.equal(p, q)
+        assert not torch.equal(p, r)
+
+
+def test_every_layer_stays_under_the_bound_after_training():
+    flights = two_source_flights(TwoSourceSpec(duration_s=8.0, flights_per_condition=1))
+    # Large learning rates push the weights past the bound: the same runs without the
+    # projection (bound = inf) end above it, so the constraint is doing the work.
+    daiml, ssml = DAIMLConfig(epochs=30, lr_phi=0.05), SSMLConfig(passes=1, stride=8, lr=3.0)
+    for config, train in ((daiml, train_daiml), (ssml, train_ssml)):
+        free = train(flights, replace(config, spectral_bound=float("inf")), progress=False).phi
+        assert max(spectral_norms(free)) > 1.2 * SPECTRAL_BOUND
+        norms = spectral_norms(train(flights, config, progress=False).phi)
+        assert len(norms) == len(free.layers)
+        assert max(norms) <= SPECTRAL_BOUND * (1 + 1e-9)
+
+
+def test_numpy_forward_equals_torch_to_1e_10():
+    rng = np.random.default_rng(0)
+    for net in (make_phi_m(6, seed=1), make_phi_r(11, seed=2), FeatureNet(3, (), 4, seed=3)):
+        x = rng.normal(size=(50, net.d_in)) * 3
+        expected = net.features(x)
+        fast = NumpyFeatures(net)
+        np.testing.assert_allclose(fast.batch(x), expected, rtol=0, atol=1e-10)
+        out = np.empty(net.dim_a)
+        for row, want in zip(x, expected):
+            np.testing.assert_allclose(fast(row), want, rtol=0, atol=1e-10)
+            assert fast.evaluate_into(row, out) is out
+            np.testing.assert_allclose(out, want, rtol=0, atol=1e-10)
+
+
+def test_numpy_copy_is_independent_of_later_training():
+    net = make_phi_r(6)
+    fast = NumpyFeatures(net)
+    x = np.ones(6)
+    before = fast(x)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(1.0)
+    np.testing.assert_array_equal(fast(x), before)
+
+
+def test_block_diagonal_structure_of_eq14():
+    rng = np.random.default_rng(0)
+    phi_m, phi_r = rng.normal(size=3), rng.normal(size=2)
+    a_m, a_r = rng.normal(size=(3, 3)), rng.normal(size=(2, 3))
+    block = block_diagonal(phi_m, 3)
+    assert block.shape == (3, 9)
+    for j in range(3):
+        np.testing.assert_array_equal(block[j, 3 * j : 3 * j + 3], phi_m)
+        assert np.count_nonzero(block[j]) == 3  # zeros outside the axis's own block
+    np.testing.assert_allclose(block @ stack_coefficients(a_m), phi_m @ a_m)
+    regressor = eq14_regressor(phi_m, phi_r, 3)
+    assert regressor.shape == (3, 15)
+    a_vec = np.concatenate([stack_coefficients(a_m), stack_coefficients(a_r)])
+    np.testing.assert_allclose(regressor @ a_vec, phi_m @ a_m + phi_r @ a_r)
+    np.testing.assert_array_equal(unstack_coefficients(stack_coefficients(a_r), 2), a_r)
+
+
+def test_wrong_input_size_is_named():
+    with pytest.raises(ValueError, match="6 columns"):
+        make_phi_m(6)(torch.zeros(2, 11, dtype=torch.float64))
+    with pytest.raises(ValueError, match=r"\(N, 6\)"):
+        NumpyFeatures(make_phi_m(6)).batch(np.zeros((2, 11)))

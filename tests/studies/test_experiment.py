@@ -1,0 +1,240 @@
+"""The Table I experiment (hmac_mini.experiment): its files, its determinism, its statistics,
+its crash reporting and its refusals. Runs a reduced quick protocol (2 seeds x 8 s flights);
+the quick models are trained once, into this module's own output folder."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from hmac_mini.bench import experiment as bench_experiment
+from hmac_mini.studies import experiment
+from hmac_mini.studies.book_data import simulator_fingerprint
+from hmac_mini.control.factory import CONTROLLER_NAMES
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.control.gains import BANDWIDTH
+from hmac_mini.control.oracle import Oracle
+from hmac_mini.world.params import VehicleParams
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.views import entity_paths, read_scalars
+
+REPO = Path(__file__).resolve().parents[2]
+SMALL = dict(n_seeds=2, duration=8.0)
+
+
+@pytest.fixture(scope="module")
+def shared_out(tmp_path_factory):
+    """One HMAC_OUT for the module: the quick datasets and models are made once, here."""
+    out = tmp_path_factory.mktemp("experiment")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HMAC_OUT", str(out))
+        mp.setenv("HMAC_QUICK", "1")
+        yield out
+
+
+@pytest.fixture(scope="module")
+def cli_run(shared_out):
+    """`python -m hmac_mini.experiment --quick` with 2 seeds of 8 s, 2 worker processes."""
+    out = shared_out / "cli"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hmac_mini.experiment", "--quick", "--seeds", "2", "--duration", "8",
+         "--jobs", "2", "--out", str(out)],
+        cwd=REPO, env=dict(os.environ), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc, out, json.loads((out / "results.json").read_text())
+
+
+def test_cli_writes_valid_results_table_and_recordings(cli_run):
+    proc, out, results = cli_run
+    assert results["format"] == experiment.FORMAT and results["schema_version"] == experiment.SCHEMA_VERSION
+    assert results["simulator_fingerprint"] == simulator_fingerprint()
+    config = results["config"]
+    assert config["quick"] and config["seeds"] == [0, 1] and config["duration_s"] == 8.0
+    assert config["controllers"] == list(CONTROLLER_NAMES)
+    assert config["scenarios"] == list(experiment.SCENARIO_NAMES)
+    assert set(config["features"]["fingerprints"]) == {"NF", "HMAC"}
+
+    records = results["records"]
+    keys = [(r["controller"], r["scenario"], r["seed"]) for r in records]
+    assert len(keys) == len(set(keys)) == 6 * 4 * 2
+    for r in records:
+        assert not r["crashed"] and r["crash_reason"] is None
+        assert r["mse_m2"] > 0 and r["rmse_m"] == pytest.approx(math.sqrt(r["mse_m2"]), rel=1e-12)
+        # the norm's mean square is the sum of the axes' mean squares
+        assert r["rmse_x_m"] ** 2 + r["rmse_z_m"] ** 2 == pytest.approx(r["mse_m2"], rel=1e-9)
+        assert r["max_error_m"] >= r["rmse_m"]
+        adaptive = r["controller"] in experiment.ADAPTIVE
+        assert (r["force_rmse_x_N"] is not None) == adaptive
+        assert (r["estimate_error_effect_m"] is not None) == adaptive
+
+    # The summary is the records' statistics: mean and the Student-t interval.
+    for c in CONTROLLER_NAMES:
+        for s in experiment.SCENARIO_NAMES:
+            values = [r["mse_m2"] for r in records if r["controller"] == c and r["scenario"] == s]
+            cell = results["summary"]["cells"][c][s]["mse_m2"]
+            low, high = stats.t.interval(0.95, len(values) - 1, loc=np.mean(values), scale=stats.sem(values))
+            assert cell["mean"] == pytest.approx(np.mean(values), rel=1e-12)
+            assert (cell["low"], cell["high"]) == pytest.approx((low, high), rel=1e-9)
+    # ... and the paired ratio is built from the same seeds' records.
+    for s in experiment.SCENARIO_NAMES:
+        by_seed = {r["seed"]: r["mse_m2"] for r in records if r["scenario"] == s and r["controller"] == "HMAC"}
+        nf = {r["seed"]: r["mse_m2"] for r in records if r["scenario"] == s and r["controller"] == "NF"}
+        ratio = results["summary"]["ratios"]["HMAC/NF"][s]
+        assert ratio["per_seed"] == pytest.approx([by_seed[k] / nf[k] for k in sorted(nf)], rel=1e-12)
+
+    table = (out / "table.md").read_text()
+    assert "| Controller | Figure 8 | Wave | Figure8-transfer | Wave-transfer |" in table
+    for c in CONTROLLER_NAMES:
+        assert f"\n| {c} | " in table
+    hmac_row = next(line for line in table.splitlines() if line.startswith("| HMAC | "))
+    assert "(paper 0.027)" in hmac_row and "(paper 0.051)" in hmac_row
+    assert "crash" not in hmac_row
+    assert "| HMAC/NF | ours |" in table and "| | paper (Table I) | 0.750 (-25 %)" in table
+    assert table in proc.stdout  # the command prints the table it wrote
+
+    for s in experiment.SCENARIO_NAMES:
+        path = out / f"{experiment.recording_name('experiment', s)}.rrd"
+        assert f"Recording saved: {path}" in proc.stdout
+        entities = entity_paths(path)
+        for c in CONTROLLER_NAMES:
+            for needed in (f"/world/flights/{c}/path", f"/world/flights/{c}/vehicle", f"/plots/error/{c}",
+                           f"/plots/error_x/{c}", f"/plots/error_z/{c}",
+                           f"/world/{experiment.MAGNIFIED_GROUP}/{c}/path"):
+                assert needed in entities, needed
+        for c in ("NF-C", "NF", "HMAC"):
+            assert f"/plots/force_x/{c}" in entities and f"/plots/force_z/{c}" in entities
+        assert "/plots/force_x/true" in entities and f"/world/reference/{experiment.SCENARIOS[s].trajectory}" in entities
+    # The recorded error is the flight the records describe (seed 0).
+    t, err = read_scalars(out / "experiment_wave_transfer.rrd", "/plots/error/HMAC")
+    record = next(r for r in records if r["controller"] == "HMAC" and r["scenario"] == "wave-transfer" and r["seed"] == 0)
+    keep = t >= config["transient_s"]
+    assert np.sqrt(np.mean(err[keep, 0] ** 2)) == pytest.approx(1e3 * record["rmse_m"], rel=1e-5)
+
+
+def test_two_runs_are_identical_and_do_not_depend_on_jobs(shared_out, cli_run):
+    config = experiment.default_config(quick=True, **SMALL)
+    subset = dict(controllers=["PID", "NF", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"])
+    one = experiment.run_experiment(config, jobs=1, out_dir=shared_out / "jobs1", recordings=False, **subset)
+    two = experiment.run_experiment(config, jobs=2, out_dir=shared_out / "jobs2", recordings=False, **subset)
+    assert one.results == two.results
+    assert (shared_out / "jobs1" / "results.json").read_bytes() == (shared_out / "jobs2" / "results.json").read_bytes()
+    # ... and the same flights of the command-line run (another process, 2 jobs, all six
+    # controllers) have exactly the same numbers.
+    cli_records = {(r["controller"], r["scenario"], r["seed"]): r for r in cli_run[2]["records"]}
+    assert len(one.records) == 4 * 2 * 2
+    for r in one.records:
+        assert r == cli_records[(r["controller"], r["scenario"], r["seed"])]
+    assert one.results["config"]["features"]["fingerprints"] == cli_run[2]["config"]["features"]["fingerprints"]
+
+
+def test_a_crash_is_reported_as_a_crash(shared_out):
+    # 1 N downwards on a 0.40 N vehicle whose rotors give at most 0.80 N: it cannot stay up.
+    floor = experiment.ExperimentScenario("floor", "figure8", "type1", label="Pushed down",
+                                          constant_force=(0.0, -1.0))
+    config = experiment.default_config(quick=True, n_seeds=2, duration=6.0)
+    run = experiment.run_experiment(config, controllers=["PID", "NF-C"], scenarios=["figure8", floor],
+                                    out_dir=shared_out / "crash")
+    crashed = [r for r in run.records if r["scenario"] == "floor"]
+    assert len(crashed) == 4 and all(r["crashed"] for r in crashed)
+    assert all("floor" in r["crash_reason"] and r["mse_m2"] is None and 0 < r["crash_time_s"] < 6 for r in crashed)
+    assert not any(r["crashed"] for r in run.records if r["scenario"] == "figure8")
+    for c in ("PID", "NF-C"):
+        assert run.summary["cells"][c]["floor"]["crashes"] == 2
+        row = next(line for line in run.table.splitlines() if line.startswith(f"| {c} | "))
+        figure8_cell, floor_cell = row.strip("| ").split(" | ")[1:3]
+        assert floor_cell == "crash (2/2)" and "crash" not in figure8_cell
+    saved = json.loads((shared_out / "crash" / "results.json").read_text())
+    assert [r["crashed"] for r in saved["records"]] == [r["crashed"] for r in run.records]
+    assert "/world/flights/PID/path" in entity_paths(run.paths["recording:floor"])
+
+
+def test_unknown_names_and_flags_are_rejected_with_the_valid_ones(capsys):
+    cases = [(["--controllers", "LQR"], ["invalid choice: 'LQR'", "'PID'", "'oracle'", "'HMAC-phi_m'"]),
+             (["--scenarios", "moon"], ["invalid choice: 'moon'", "'figure8'", "'wave-transfer'"]),
+             (["--bogus"], ["unrecognized arguments: --bogus", "valid flags:", "--seeds", "--controllers"]),
+             (["--quic"], ["unrecognized arguments: --quic", "--quick"]),  # no silent abbreviations
+             (["--quick", "--seeds", "0"], ["--seeds must be at least 1"]),
+             (["--quick", "--duration", "3"], ["must exceed the 4.0 s start-up transient"])]
+    for argv, expected in cases:
+        with pytest.raises(SystemExit) as stop:
+            experiment.main(argv)
+        assert stop.value.code == 2
+        message = capsys.readouterr().err
+        for piece in expected:
+            assert piece in message, (argv, message)
+    with pytest.raises(ValueError, match="unknown controller.*'LQR'.*valid: PID, INDI, NF-C, NF, HMAC, oracle"):
+        experiment.run_experiment(controllers=["LQR"])
+    with pytest.raises(ValueError, match="unknown scenario 'moon'; valid: figure8, wave, figure8-transfer"):
+        experiment.run_experiment(scenarios=["moon"])
+
+
+def test_an_existing_results_file_is_never_replaced_silently(shared_out, capsys):
+    out = shared_out / "refuse"
+    config = experiment.default_config(quick=True, n_seeds=1, duration=5.0)
+    experiment.run_experiment(config, controllers=["PID"], scenarios=["figure8"], out_dir=out, recordings=False)
+    before = (out / "results.json").read_bytes()
+    with pytest.raises(FileExistsError, match="results.json exists; pass --overwrite"):
+        experiment.run_experiment(config, controllers=["PID"], scenarios=["wave"], out_dir=out, recordings=False)
+    argv = ["--quick", "--seeds", "1", "--duration", "5", "--controllers", "PID", "--scenarios", "wave",
+            "--jobs", "1", "--out", str(out)]
+    assert experiment.main(argv) == 1
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    assert (out / "results.json").read_bytes() == before
+    assert experiment.main(argv + ["--overwrite"]) == 0
+    assert json.loads((out / "results.json").read_text())["config"]["scenarios"] == ["wave"]
+
+
+def test_t_interval_and_paired_ratio():
+    x = [3.0, 5.0, 4.0, 9.0]
+    st = experiment.t_interval(x)
+    assert (st["low"], st["high"]) == pytest.approx(stats.t.interval(0.95, 3, loc=np.mean(x), scale=stats.sem(x)))
+    assert experiment.t_interval([2.0])["low"] is None and experiment.t_interval([])["mean"] is None
+
+    # Seeds differ a hundredfold in difficulty, but A is 0.8 of B on every seed: pairing sees it.
+    scale = [1.0, 10.0, 100.0, 3.0]
+    records = [{"controller": c, "scenario": "s", "seed": k, "mse_m2": v * f}
+               for k, v in enumerate(scale) for c, f in (("A", 0.8), ("B", 1.0))]
+    records.append({"controller": "A", "scenario": "s", "seed": 9, "mse_m2": None})  # a crash
+    records.append({"controller": "B", "scenario": "s", "seed": 9, "mse_m2": 1.0})
+    r = experiment.paired_ratio(records, "A", "B", "s")
+    assert r["n"] == 4 and r["seeds_skipped_for_crashes"] == 1 and r["wins"] == 4
+    assert r["geometric_mean"] == pytest.approx(0.8) and r["low"] == pytest.approx(0.8)
+    assert r["high"] == pytest.approx(0.8) and r["percent_change"] == pytest.approx(-20.0)
+    # Unpaired, the same numbers give an interval that cannot tell A from B.
+    unpaired_a = experiment.t_interval([v * 0.8 for v in scale])
+    assert unpaired_a["low"] < np.mean(scale) < unpaired_a["high"]
+
+
+def test_estimate_error_effect_predicts_the_simulated_offset():
+    """An oracle whose estimate is off by a constant delta settles at q~ = -delta / (m Lambda^2):
+    estimate_error_effect must say the same as the simulator does."""
+    delta = np.array([0.01, -0.006])  # [N]
+
+    class BiasedOracle(Oracle):
+        def force(self, meas, ref):
+            return super().force(meas, ref) - delta  # cancels f + delta instead of f
+
+    sim = Simulator(Scenario("nowind", "type1"))
+    log = sim.fly(BiasedOracle(sim.truth_probe()), make_trajectory("hover"), 4.0, seed=0)
+    effect = experiment.estimate_error_effect(np.tile(delta, (len(log), 1)), 0.01)
+    settled = log.t >= 2.5
+    m = VehicleParams().mass
+    np.testing.assert_allclose(effect[-1], -delta / (m * BANDWIDTH**2), rtol=1e-3)
+    np.testing.assert_allclose((log.p - log.p_d)[settled].mean(axis=0), effect[settled].mean(axis=0), rtol=0.05)
+
+
+def test_bench_reports_the_experiment_wall_time(shared_out, monkeypatch):
+    tiny = experiment.default_config(quick=True, n_seeds=1, duration=5.0)
+    monkeypatch.setattr(bench_experiment, "default_config", lambda quick: tiny)
+    figures = bench_experiment.run(quick=True)
+    assert figures["flights"] == 6 * 4 and figures["experiment_wall_s"] > 0
+    assert figures["simulated_x_realtime"] == pytest.approx(24 * 5.0 / figures["experiment_wall_s"])

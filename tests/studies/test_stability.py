@@ -1,0 +1,324 @@
+"""Chapter 6's stability argument: the Kalman filter inside eqs. 7-8, the bounds along flights,
+the python-control certificate, and the quick-mode chapter with its recording."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from chapter_runner import run_chapter
+from hmac_mini.studies import stability as st
+from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.control.factory import make_controller
+from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.views import entity_paths, read_scalars
+
+DT = 0.01
+
+
+def smooth_features():
+    """Fixed, bounded feature functions of the network input (the analysis must not care
+    which features fly): phi_m = (1, tanh v_x, tanh v_z), phi_r = the mean normalised thrust
+    along the body axis b(theta) = (-sin, cos)."""
+    def phi_m(x):
+        return np.array([1.0, math.tanh(x[0]), math.tanh(x[1])])
+
+    def phi_r(x):
+        t = 0.5 * (x[4] + x[5])
+        return np.array([-t * x[3], t * x[2]])
+
+    return {"phi_m": phi_m, "phi_r": phi_r}
+
+
+def book_filter(tracking: bool) -> CompositeAdaptation:
+    blocks = (MANAGEABLE, LATENT)
+    return CompositeAdaptation((3, 2), [b.forgetting for b in blocks], [b.process_noise for b in blocks],
+                               [b.prior_variance for b in blocks], ADAPTIVE_GAINS.label_variance(), DT,
+                               tracking=tracking)
+
+
+# --- the Kalman filter ---------------------------------------------------------------------
+def test_filterpy_and_hmac_mini_agree_step_for_step_over_a_long_random_sequence():
+    rng = np.random.default_rng(11)
+    ad = book_filter(tracking=False)
+    kf = st.kalman_filter_like(ad)
+    worst_a, worst_p = 0.0, 0.0
+    for k in range(10_000):
+        # features of varying size, a block sometimes silent; labels of the book's size
+        rows = [rng.choice([0.0, 0.1, 1.0, 3.0]) * rng.standard_normal(3), rng.standard_normal(2)]
+        phi = ad.regressor(rows)
+        y = 0.05 * rng.standard_normal(2)
+        ad.step(phi, y)
+        kf.predict()
+        kf.update(y, H=phi)
+        worst_a = max(worst_a, float(np.max(np.abs(ad.a - kf.x))))
+        worst_p = max(worst_p, float(np.max(np.abs(ad.P - kf.P)) / np.max(np.abs(ad.P))))
+    assert worst_a < 1e-13  # |a^| is of order 0.05: agreement to ~1e-12 relative or better
+    assert worst_p < 1e-11
+
+
+def test_the_tracking_term_is_filterpys_step_plus_dt_P_phi_transpose_s():
+    rng = np.random.default_rng(12)
+    ad = book_filter(tracking=True)
+    kf = st.kalman_filter_like(ad)
+    for _ in range(2_000):
+        phi_f = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
+        phi = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
+        y, s = 0.05 * rng.standard_normal(2), 0.05 * rng.standard_normal(2)
+        ad.step(phi_f, y, phi, s)
+        kf.predict()
+        kf.update(y, H=phi_f)
+        kf.x = kf.x + DT * kf.P @ phi.T @ s  # eq. 7's last term
+    np.testing.assert_allclose(ad.a, kf.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ad.P, kf.P, rtol=1e-10, atol=0)
+
+
+# --- the bounds along flights ------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def quick_flights():
+    """HMAC (fixed smooth features) and NF-C, 6 s figure-8s in wind3, three seeds, both plates."""
+    out = []
+    for plate, seed in (("type1", 1), ("type2", 2), ("type1", 3)):
+        sim = Simulator(Scenario("wind3", plate))
+        for name in ("HMAC", "NF-C"):
+            ctrl = make_controller(name, features=smooth_features() if name == "HMAC" else None, record=True)
+            log = sim.fly(ctrl, make_trajectory("figure8"), 6.0, seed=seed)
+            out.append((name, plate, seed, ctrl, log, st.analyse_flight(ctrl, log)))
+    return out
+
+
+def test_the_replay_reproduces_the_flown_estimate_bit_for_bit(quick_flights):
+    for name, plate, seed, ctrl, log, analysis in quick_flights:
+        assert not log.status.crashed, (name, plate, seed)
+        np.testing.assert_array_equal(analysis.replay.a_hat, ctrl.history()["a"])
+
+
+def test_eq_6_13_is_exact_and_V_stays_under_both_envelopes(quick_flights):
+    for name, plate, seed, ctrl, log, an in quick_flights:
+        label = (name, plate, seed)
+        assert an.maps.identity_error() < 1e-12, label
+        np.testing.assert_allclose(an.V, an.maps.V, rtol=1e-10)
+        assert np.all(np.sqrt(an.V) <= an.envelope * (1 + 1e-12)), label  # eq. 6.14
+        bound = an.ultimate_bound()  # eq. 6.12 from the gains and the flight's disturbance bounds
+        assert bound.alpha == st.rate_from_gains(an.gains).alpha
+        assert np.all(np.sqrt(an.V) <= bound.envelope(an.t, an.V[0]) * (1 + 1e-12)), label
+        assert np.all(np.linalg.norm(an.s, axis=1) <= an.cascade_bound() * (1 + 1e-12)), label
+
+
+def test_the_rate_from_the_gains_is_never_faster_than_the_realized_one(quick_flights):
+    for name, plate, seed, ctrl, log, an in quick_flights:
+        rate = st.rate_from_gains(an.gains)
+        assert rate.holds
+        realized = an.maps.realized_rate()[-1]
+        assert realized >= rate.alpha, (name, plate, seed, realized, rate.alpha)
+        if name == "NF-C":  # the constant feature is always excited: the feedback K/m is the slowest part
+            assert realized == pytest.approx(rate.alpha_s, rel=0.05)
+
+
+def test_P_stays_between_the_bounds_of_eq_6_9(quick_flights):
+    for name, plate, seed, ctrl, log, an in quick_flights:
+        rate = st.rate_from_gains(an.gains)
+        P = an.replay.P
+        assert np.max(np.linalg.eigvalsh(P - np.diag(rate.p_bar))) < 1e-15
+        p_min = st.p_min_bound(an.gains, an.disturbance_bounds()["phi_max"])
+        assert np.min(np.linalg.eigvalsh(P)) >= p_min
+    # the continuous-time bound does not hold for the discrete filter's P (the chapter says so)
+    nfc = next(an for name, *_, an in quick_flights if name == "NF-C")
+    continuous = st.p_min_bound(nfc.gains, 1.0, discrete=False)
+    assert np.min(np.linalg.eigvalsh(nfc.replay.P)) < continuous
+
+
+def test_the_rate_formula_of_eq_6_10():
+    nfc, hmac = (st.loop_gains(make_controller(n, features=smooth_features() if n == "HMAC" else None))
+                 for n in ("NF-C", "HMAC"))
+    # gains.py sets P0 = Q / (2 lambda) in every block, so alpha = min(K/m, lambda_min)
+    assert st.rate_from_gains(nfc).alpha == pytest.approx(MANAGEABLE.forgetting)
+    assert st.rate_from_gains(hmac).alpha == pytest.approx(LATENT.forgetting)
+    # a prior larger than the stationary variance sets P_bar = P0 and alpha = Q / (2 P0)
+    wide = st.LoopGains(**{**vars(nfc), "prior_variance": 4.0 * nfc.prior_variance})
+    expected = MANAGEABLE.process_noise / (2 * 4.0 * MANAGEABLE.prior_variance)
+    assert st.rate_from_gains(wide).alpha == pytest.approx(expected)
+    # feedback slower than the estimator
+    slow = st.LoopGains(**{**vars(nfc), "K": 0.05 * nfc.mass})
+    assert st.rate_from_gains(slow).alpha == pytest.approx(0.05)
+
+
+def test_a_flipped_feedback_gain_fails_the_condition_and_V_grows(quick_flights):
+    good = next(an for name, plate, seed, *_, an in quick_flights if (name, plate, seed) == ("HMAC", "type1", 1))
+    ctrl = make_controller("HMAC", features=smooth_features(), record=True)
+    ctrl.K = -ctrl.K
+    log = Simulator(Scenario("wind3", "type1")).fly(ctrl, make_trajectory("figure8"), 6.0, seed=1)
+    an = st.analyse_flight(ctrl, log)
+    rate = st.rate_from_gains(an.gains)
+    assert not rate.conditions["K > 0"] and rate.alpha < 0
+    with pytest.raises(ValueError, match="no ultimate bound"):
+        an.ultimate_bound()
+    assert log.status.crashed
+    assert an.maps.realized_rate()[-1] < -0.5 * abs(ctrl.K) / ctrl.mass  # the loop diverges at about |K|/m
+    assert an.V_s.max() > 100 * good.V_s.max()
+    assert an.maps.identity_error() < 1e-12  # eq. 6.13 still describes it exactly
+
+
+def test_the_papers_printed_reference_velocity_breaks_only_the_lambda_condition():
+    ctrl = make_controller("HMAC", features=smooth_features(), record=True)
+    ctrl.Lambda = -ctrl.Lambda
+    rate = st.rate_from_gains(st.loop_gains(ctrl))
+    failed = [k for k, v in rate.conditions.items() if not v]
+    assert failed == ["Lambda > 0 (s bounded => q~ bounded)"] and rate.alpha > 0
+    log = Simulator(Scenario("wind3", "type1")).fly(ctrl, make_trajectory("figure8"), 6.0, seed=1)
+    assert log.status.crashed
+
+
+def test_small_gain_margin_of_eq_6_15_is_the_definiteness_of_the_quadratic_form():
+    """Without the tracking term, V' <= -[|sqrt(m) s|, |P^-1/2 a~|] S [.,.]^T with
+    S = [[2K/m, -b], [-b, c]], b = phi_max sqrt(p_max) / sqrt(m): S > 0 exactly when the margin > 1."""
+    nfc = st.loop_gains(make_controller("NF-C"))
+    rate = st.rate_from_gains(nfc)
+    assert st.small_gain_margin(nfc, 1.0) > 1.0  # the book's NF-C gains
+    for phi_max in (1.0, 5.0, 8.0, 12.0):
+        margin = st.small_gain_margin(nfc, phi_max)
+        b = phi_max * math.sqrt(rate.p_max) / math.sqrt(nfc.mass)
+        S = np.array([[2 * nfc.K / nfc.mass, -b], [-b, 2 * rate.alpha_a]])
+        assert (np.linalg.eigvalsh(S).min() > 0) == (margin > 1.0), phi_max
+    assert st.small_gain_margin(nfc, 12.0) < 1.0 < st.small_gain_margin(nfc, 5.0)  # the sweep crosses the line
+
+
+def test_tracking_off_replay_is_filterpy_on_a_flights_own_data(quick_flights):
+    name, plate, seed, ctrl, log, an = next(f for f in quick_flights if f[0] == "HMAC")
+    off = st.replay_adaptation(ctrl, log, tracking=False)
+    kf = st.kalman_filter_like(st.clone_adaptation(ctrl.adaptation, tracking=False))
+    for k in range(1, len(log)):
+        kf.predict()
+        kf.update(off.label[k], H=off.phi_f[k])
+        np.testing.assert_allclose(kf.x, off.a_hat[k], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(kf.P, off.P[-1], rtol=1e-11, atol=0)
+
+
+# --- the linear part with python-control ---------------------------------------------------------
+@pytest.mark.parametrize("k_over_m, lam", [(4.5, 4.5), (2.0, 6.0), (9.0, 3.0)])
+def test_the_lyap_certificate_exists_exactly_up_to_the_eigenvalue_rate(k_over_m, lam):
+    import control
+
+    mass = 0.041
+    system = st.tracking_error_system(k_over_m * mass, lam, mass)
+    poles = np.sort(control.poles(system).real)
+    np.testing.assert_allclose(poles, np.sort([-lam, -k_over_m]), rtol=1e-12)
+    rate = min(lam, k_over_m)
+    below = st.quadratic_certificate(system.A, 0.98 * rate)
+    above = st.quadratic_certificate(system.A, 1.02 * rate)
+    assert np.all(np.linalg.eigvalsh(0.5 * (below + below.T)) > 0)
+    assert np.any(np.linalg.eigvalsh(0.5 * (above + above.T)) < 0)
+    # the certificate's promise: |x(t)| <= sqrt(cond X) exp(-sigma t) |x0| along x' = A x
+    sigma = 0.98 * rate
+    t = np.linspace(0.0, 3.0, 601)
+    for x0 in ([0.01, 0.0], [0.0, 0.05], [0.01, -0.05]):
+        states = control.initial_response(system, T=t, X0=x0).states
+        eig = np.linalg.eigvalsh(below)
+        bound = math.sqrt(eig[-1] / eig[0]) * np.exp(-sigma * t) * np.linalg.norm(x0)
+        assert np.all(np.linalg.norm(states, axis=0) <= bound * (1 + 1e-6))
+
+
+# --- the chapter ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def chapter6(tmp_path_factory):
+    return run_chapter("06_stability", tmp_path_factory.mktemp("ch6"))
+
+
+def test_chapter6_derivation_claims(chapter6):
+    r = chapter6["RESULTS"]
+    assert r["symbolic_residual"] == "0"
+    m = r["matrix_check"]
+    assert m["residual"] < 1e-10 and m["paper_vdot_difference"] < 1e-10  # same V', ...
+    assert m["paper_asymmetry"] > 0.1  # ... but the printed -2 lambda P is not symmetric
+    cl = r["closed_loop_rms_mN"]
+    for i in range(2):
+        assert cl["rest"][i] < 0.2 * cl["d_bar"][i]  # d + e_u + n_u account for d_bar
+        assert cl["n_u"][i] == pytest.approx(r["n_u_predicted_mN"], rel=0.2)
+    assert cl["e_u"][0] > cl["d"][0]  # "on the horizontal axis the inner loop's error is larger"
+    windows = sorted(r["window_table"], key=float)
+    d_rms = [r["window_table"][w]["d_rms_mN"] for w in windows]
+    drift = [r["window_table"][w]["drift_rms"] for w in windows]
+    assert d_rms == sorted(d_rms) and drift == sorted(drift, reverse=True)  # the trade of the window
+    assert r["gain_rates"]["HMAC"]["alpha"] == pytest.approx(LATENT.forgetting)
+    assert r["gain_rates"]["NF-C"]["alpha"] == pytest.approx(MANAGEABLE.forgetting)
+
+
+def test_chapter6_flight_claims(chapter6):
+    r = chapter6["RESULTS"]
+    assert len({(f["plate"], f["seed"]) for f in r["flights"]}) >= 4  # several seeds, both plates
+    for name, s in r["summaries"].items():
+        assert s["crashed"] == 0
+        assert s["identity_error_max"] < 1e-12
+        assert s["envelope_holds"] and s["a_priori_holds"] and s["cascade_holds"]
+        assert s["realized_rate_min"] >= s["alpha"]
+        assert s["P_below_P_bar_max"] < 1e-15 and s["P_min_eig_min"] >= s["p_min_bound"]
+        assert 0.5 < s["nees_per_parameter"][0] and s["nees_per_parameter"][1] < 4.0
+        assert s["cascade_over_s_after_ramp"][1] < 3.0
+        assert s["a_priori_ball_V_min"] > 1e4 * s["V_max"]  # "astronomically conservative"
+    nfc, hmac = r["summaries"]["NF-C"], r["summaries"]["HMAC"]
+    assert nfc["V_max_over_envelope_max"][0] > 0.5  # tight for NF-C
+    assert hmac["V_max_over_envelope_max"][1] < 1e-3  # loose by orders of magnitude for HMAC
+    assert nfc["P_min_eig_min"] < nfc["p_min_continuous"]  # the continuous p_min fails for the code
+    for name, s in r["start"].items():  # the confident wrong start
+        assert not s["crashed"] and s["envelope_holds"]
+        assert s["V0_over_normal_median"] > 30 and s["V_half_s"] < 0.2 * s["V0"]  # "tens to hundreds", "several-fold"
+        assert s["q_max_mm"] <= r["summaries"][name]["q_max_mm"]  # no larger than a normal start-up
+    nfc, hmac = r["start"]["NF-C"], r["start"]["HMAC"]
+    assert nfc["V_half_s"] < 0.01 * nfc["V0"]  # "NF-C's by a factor of hundreds"
+    assert nfc["excess_1_2s"] < 2.0 < 3.0 < hmac["excess_1_2s"]  # NF-C back at the normal level, HMAC not
+    assert nfc["envelope_half_s"] < 0.01 * nfc["V0"]  # NF-C's envelope comes down with V
+    assert hmac["envelope_half_s"] > hmac["V0"]  # HMAC's rises
+
+
+def test_chapter6_bad_gains_kalman_and_linear_claims(chapter6):
+    r = chapter6["RESULTS"]
+    k_neg, paper = r["bad"]["K<0"], r["bad"]["paper q_r"]
+    assert not k_neg["conditions"]["K > 0"] and k_neg["alpha"] < 0 and k_neg["crashed"]
+    assert k_neg["realized_rate"] < 0 and k_neg["V_s_at_10cm_over_good_max"] > 10
+    assert [k for k, v in paper["conditions"].items() if not v] == ["Lambda > 0 (s bounded => q~ bounded)"]
+    assert paper["crashed"] and paper["V_s_at_10cm_over_good_max"] < 1.0  # V blind to it
+    assert k_neg["crash_time"] < 2.0 and paper["crash_time"] < 2.0
+    assert r["bad_same_flight_mm"] < 1.0  # the same flight
+    kal = r["kalman"]
+    assert kal["a_max_abs_difference"] < 1e-12 * max(1.0, kal["a_max_abs"]) and kal["P_max_relative_difference"] < 1e-10
+    assert kal["tracking_effect_max_N"] < 1e-6
+    assert kal["rmse_off_mm"] == pytest.approx(kal["rmse_on_mm"], rel=0.01)
+    assert kal["small_gain_margin"]["NF-C"] > 1.0 > kal["small_gain_margin"]["HMAC"]
+    lin = r["linear"]
+    assert lin["certified_rate"] == pytest.approx(lin["eigen_rate"], rel=1e-6)
+    assert min(lin["certificate_eigs"]) > 0 and max(lin["above_rate_eigs"]) < 0
+    assert lin["certificate_envelope_holds"]
+    assert lin["step_final_mm"] == pytest.approx(lin["step_predicted_mm"], rel=1e-3)
+    assert min(lin["frozen_correlation"]) > 0.99
+    assert all(e < 0.1 * q for e, q in zip(lin["frozen_prediction_error_mm"], lin["frozen_rms_mm"]))
+
+
+def test_chapter6_recording(chapter6):
+    r = chapter6["RESULTS"]
+    path = r["recording"]
+    entities = entity_paths(path)
+    seeds = r["seeds"]
+    needed = ["/world/reference/figure8", "/world/flights/bad_K_negative/path", "/world/flights/bad_paper_q_r/path",
+              "/plots/parts/V_s", "/plots/parts/V_a", "/plots/closed_loop/d_bar", "/plots/closed_loop/e_u",
+              "/plots/bad/K_negative/V_s", "/plots/bad/paper_q_r/q_err", "/plots/kalman/a_difference",
+              "/plots/kalman/tracking_effect", "/plots/linear/step", "/plots/linear/free", "/plots/linear/frozen",
+              "/plots/rate/HMAC/realized", "/plots/start/HMAC/V", "/plots/start/NF-C/envelope"]
+    for plate in ("type1", "type2"):
+        needed += [f"/plots/V/{plate}/seed{s}" for s in seeds]
+        needed += [f"/plots/V/{plate}/envelope", f"/plots/V/{plate}/a_priori", f"/plots/V_nfc/{plate}/V"]
+    needed += [f"/world/flights/HMAC_type1_s{s}/path" for s in seeds]
+    for entity in needed:
+        assert entity in entities, entity
+    # The recorded V is the one the table reports, and it lies under the recorded envelope.
+    flight = next(f for f in r["flights"] if (f["controller"], f["plate"], f["seed"]) == ("HMAC", "type1", seeds[0]))
+    _, log_v = read_scalars(path, f"/plots/V/type1/seed{seeds[0]}")
+    _, log_e = read_scalars(path, "/plots/V/type1/envelope")
+    assert 10 ** log_v[:, 0].max() == pytest.approx(flight["V_max"], rel=1e-9)
+    assert np.all(log_v[:, 0] <= log_e[:, 0] + 1e-12)
+    _, diff = read_scalars(path, "/plots/kalman/a_difference")
+    assert diff.max() == pytest.approx(r["kalman"]["a_max_abs_difference"], rel=1e-9)
