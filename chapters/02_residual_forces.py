@@ -99,6 +99,18 @@ for dt in (0.04, 0.02, 0.01):
 # with $T$ the *commanded* total thrust: whatever the rotors really do differently (a
 # tired battery, the air plate's download) is part of the residual. The simulator knows
 # the true force, so we can ask how good the label is.
+#
+# The learned features will see the planar analogue of the paper's network input
+# $x = [v, q, u]$ (Sec. IV-C):
+#
+# $$ x = [v_x,\ v_z,\ \cos\theta,\ \sin\theta,\ T_\text{left}/T_\text{hover},\ T_\text{right}/T_\text{hover}], $$
+#
+# with the rotor commands of the *previous* tick, the ones in force when the state was
+# measured: online, the features then never depend on the command they help compute, so
+# there is no algebraic loop. Dividing by the hover thrust per rotor keeps every input of
+# order one (the paper divides its PWM by 1000 for the same reason). Both equations live
+# in `hmac_mini/data/residual.py`, written once, in the per-sample form the controller
+# calls every tick.
 
 # %%
 error = np.concatenate([d.y - (d.truth_m + d.truth_r) for d in training])

@@ -1,39 +1,12 @@
 """The adaptive controller: eq. 6's control law with the composite adaptation of eqs. 7-8.
 
-    u = M q_r'' + C q_r' + g - K s - Phi(x) a^                                    (eq. 6)
+    u = m q_r'' + g - K s - Phi(x) a^,   q_r' = q_d' - Lambda q~,  q~ = q - q_d   (paper eq. 6, chapter 5)
 
-on the nominal structure of Sec. IV-A: M = m I, C = 0, and g(q) = (0, m g) the force
-that holds the weight (eq. 1 puts g(q) on the left, m q'' + g(q) = u + f, and eq. 10
-has m v' = m g_vec + R f_u + f with g_vec = (0, -g), so g(q) = -m g_vec). The returned
-u is the world force u_d the rotors must produce, as :mod:`hmac_mini.control.pid` returns.
-
-**Reference velocity (the paper's sign slip).** With q~ = q - q_d we want the composite
-error s = q' - q_r' to be s = q~' + Lambda q~ (the paper's own words), a stable filter of
-q~: s = 0 gives q~' = -Lambda q~. Solving for q_r' gives
-
-    q_r' = q_d' - Lambda q~ = q_d' - Lambda (q - q_d),     q_r'' = q_d'' - Lambda q~'.
-
-The paper prints q_r' = q_d' - Lambda (q_d - q), which would make s = q~' - Lambda q~,
-an unstable filter. With u from eq. 6 and f = Phi a the closed loop is m s' + K s = -Phi a~
-(a~ = a^ - a): with a perfect estimate, s decays at K/m and q~ at Lambda.
-
-**The measured residual y** (:class:`ResidualMeasurement`) uses only what the controller
-knows: the backward difference of its own measured velocities, (v_k - v_{k-1}) / dt, the
-mean acceleration over the last control interval, and the rotor force in that interval
-from the commanded thrust and the mean of the two measured attitudes,
-
-    y = m a - m g_vec - T b(theta)        (:func:`hmac_mini.data.residual.residual_force`),
-
-both low-pass filtered by the same first-order filter (cut-off in :mod:`hmac_mini.control.gains`),
-so that they are delayed equally. The regressor that belongs to y is the one of that
-interval, Phi(x_{k-1}), filtered by the same filter: for a constant a, filtering
-f = Phi a gives exactly (filtered Phi) a, so the pair stays consistent (the "filtered
-regressor" of Slotine and Li's composite adaptation). The control law uses the current
-Phi(x_k). Features see x_k with the *previous* rotor commands (no algebraic loop).
-
-One class serves three controllers by the features it is given (:mod:`hmac_mini.control.factory`):
-NF-C (one block, phi = 1 per axis: adaptation without learning), NF (phi_m), HMAC
-(phi_m and phi_r).
+on the nominal structure M = m I, C = 0, g(q) = (0, m g) of Sec. IV-A (the paper's printed
+sign of q_r' is corrected; chapter 5 derives it). The label y is the controller's own,
+causal, low-pass-filtered measurement (:class:`ResidualMeasurement`), paired with the
+equally filtered regressor of the same interval; the control law uses the current Phi(x_k).
+One class serves NF-C, NF and HMAC by the features it is given (:mod:`hmac_mini.control.factory`).
 """
 
 from __future__ import annotations
@@ -46,7 +19,7 @@ import numpy as np
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains, FeedbackGains
 from hmac_mini.world.params import GRAVITY, RateParams, SensorParams, VehicleParams
-from hmac_mini.data.residual import D_IN, network_input
+from hmac_mini.data.residual import D_IN, network_input_row, residual_force_row, rotor_force_row
 from hmac_mini.flight.signals import Measurement, Reference
 
 FeatureFunction = Callable[[np.ndarray], np.ndarray]
@@ -62,14 +35,16 @@ def constant_feature(x: np.ndarray) -> np.ndarray:
 
 
 class ResidualMeasurement:
-    """The controller's own, causal, low-pass-filtered measurement of the disturbance force.
+    """The controller's own, causal, low-pass-filtered measurement of the disturbance force
+    (paper eqs. 1 and 10 online, chapter 5).
 
     Call :meth:`update` once per control tick. From the second tick on it holds, for the
-    interval that just ended, the filtered acceleration ``acceleration``, the filtered
-    rotor force ``rotor_force`` and the label ``label`` = m a_f - m g_vec - (T b)_f, all
-    (x, z) tuples of floats. The filter is y_k = alpha y_{k-1} + (1 - alpha) x_k with
-    alpha = exp(-2 pi f_c dt) (the pole of 1 / (1 + s / (2 pi f_c)) mapped exactly),
-    started at its first input.
+    interval that just ended, the filtered acceleration ``acceleration`` (the backward
+    difference of the measured velocity), the filtered rotor force ``rotor_force`` (the
+    commanded thrust along the mean of the interval's two measured attitudes) and the
+    label ``label`` = y(a_f, (R f_u)_f), all (x, z) tuples of floats. The filter is
+    y_k = alpha y_{k-1} + (1 - alpha) x_k with alpha = exp(-2 pi f_c dt), started at its
+    first input.
     """
 
     def __init__(self, vehicle: VehicleParams, dt: float, cutoff_hz: float):
@@ -93,19 +68,15 @@ class ResidualMeasurement:
         if previous is None:
             return False
         pvx, pvz, ptheta = previous
-        # The interval's mean acceleration, and the rotor force that acted over it: the
-        # thrust commanded for the interval along the mean of the two measured attitudes.
         ax, az = (vx - pvx) / self.dt, (vz - pvz) / self.dt
-        mid = 0.5 * (theta + ptheta)
-        fx, fz = -math.sin(mid) * thrust, math.cos(mid) * thrust
+        fx, fz = rotor_force_row(0.5 * (theta + ptheta), thrust)
         if self.ready:
             k, a_old, f_old = self.alpha, self.acceleration, self.rotor_force
             ax, az = k * a_old[0] + (1 - k) * ax, k * a_old[1] + (1 - k) * az
             fx, fz = k * f_old[0] + (1 - k) * fx, k * f_old[1] + (1 - k) * fz
         self.ready = True
         self.acceleration, self.rotor_force = (ax, az), (fx, fz)
-        m = self.mass
-        self.label = (m * ax - fx, m * (az + GRAVITY) - fz)
+        self.label = residual_force_row(self.mass, ax, az, fx, fz)
         return True
 
 
@@ -133,7 +104,7 @@ class CompositeAdaptiveController:
         self.name = name
         self.vehicle, self.dt = vehicle, rates.control_dt
         self.mass = vehicle.mass
-        self._inv_hover = 1.0 / vehicle.hover_thrust_per_rotor
+        self._hover = vehicle.hover_thrust_per_rotor
         self.features = features
         dims = [_probe_feature(phi, i, vehicle) for i, phi in enumerate(features)]
         feedback: FeedbackGains = gains.feedback
@@ -193,8 +164,7 @@ class CompositeAdaptiveController:
 
         # The network input x_k (with the previous rotor commands: no algebraic loop) and
         # this tick's regressor blockdiag(phi_m(x_k)) | blockdiag(phi_r(x_k)) (eq. 14).
-        h = self._inv_hover
-        self._x[:] = (vx, vz, math.cos(theta), math.sin(theta), tl * h, tr * h)
+        self._x[:] = network_input_row(vx, vz, theta, tl, tr, self._hover)
         rows = [phi(self._x) for phi in self.features]
         phi_now, slots = self._buffers[self._now]
         for block, view in slots:
@@ -231,18 +201,12 @@ class CompositeAdaptiveController:
             self._history.append((meas.t, self.adaptation.a.copy(), (cx, cz), label))
         return np.array((ux, uz))
 
-    @property
-    def estimated_force(self) -> np.ndarray:
-        """Phi(x) a^ of the last control step [N] (the disturbance the controller cancelled)."""
-        return self._cancel.copy()
-
-
 def _probe_feature(phi: FeatureFunction, index: int, vehicle: VehicleParams) -> int:
     """Evaluate a feature function once at hover; return its dimension or say what is wrong."""
     if not callable(phi):
         raise TypeError(f"feature block {index} must be a function phi(x) -> (dim,), got {type(phi).__name__}")
     hover = vehicle.hover_thrust_per_rotor
-    x = network_input(np.zeros(2), 0.0, np.array([hover, hover]), vehicle)
+    x = np.array(network_input_row(0.0, 0.0, 0.0, hover, hover, hover))
     try:
         out = np.asarray(phi(x), dtype=float)
     except Exception as error:  # noqa: BLE001 (re-raised with the context a reader needs)

@@ -1,16 +1,8 @@
-"""The five-point stencil: acceleration from sampled velocity (paper Sec. IV-B).
+"""The five-point stencil: acceleration from sampled velocity (paper Sec. IV-B, chapter 2).
 
-The central difference of order four (Burden & Faires, *Numerical Analysis*):
+    a_k = (v_{k-2} - 8 v_{k-1} + 8 v_{k+1} - v_{k+2}) / (12 dt)  +  O(dt^4)
 
-    a_k = (v_{k-2} - 8 v_{k-1} + 8 v_{k+1} - v_{k+2}) / (12 dt)  +  O(dt^4).
-
-Halving dt divides the error on a smooth signal by about 2^4 = 16 (tested). On noisy
-velocity samples with standard deviation sigma_v, the stencil's output has standard
-deviation sigma_v sqrt(1 + 64 + 64 + 1) / (12 dt) = 0.950 sigma_v / dt: differentiation
-amplifies noise, which is why labels are noisy and why the online controller filters.
-
-The two samples at each end have no centred stencil and are returned as NaN; callers
-drop them.
+The two samples at each end have no centred stencil and are returned as NaN.
 """
 
 from __future__ import annotations
@@ -19,7 +11,9 @@ import math
 
 import numpy as np
 
-NOISE_GAIN = math.sqrt(130.0) / 12.0  # output std = NOISE_GAIN * sigma_v / dt
+NOISE_GAIN = math.sqrt(130.0) / 12.0
+"""White velocity noise sigma_v comes out with standard deviation NOISE_GAIN sigma_v / dt
+(the root of the sum of the squared weights over 12; chapter 2)."""
 
 
 def five_point_derivative(values: np.ndarray, dt: float) -> np.ndarray:

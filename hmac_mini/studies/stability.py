@@ -57,6 +57,7 @@ from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, R
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.flight.simulator import FlightLog
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
+from hmac_mini.data.residual import D_IN, network_input_row
 from hmac_mini.world.params import GRAVITY
 
 
@@ -154,7 +155,7 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     residual = ResidualMeasurement(controller.vehicle, controller.dt, gains.filter_cutoff_hz)
     if residual.alpha != controller.residual.alpha:
         raise ValueError("the controller's label filter differs from gains.filter_cutoff_hz: pass its gains")
-    inv_hover = 1.0 / controller.vehicle.hover_thrust_per_rotor
+    hover = controller.vehicle.hover_thrust_per_rotor
     lam, alpha = controller.Lambda, residual.alpha
     n, big_n = ad.n, len(log)
     out = {key: np.full(shape, np.nan) for key, shape in (
@@ -164,11 +165,11 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     p_m, v_m, th_m, thrust = log.p_meas, log.v_meas, log.theta_meas, log.thrust_prev
     s_meas = (v_m - log.v_d) + lam * (p_m - log.p_d)  # eq. 6.1 with the measured state
     phi_f, previous, started = ad.new_regressor(), None, False
-    x = np.empty(6)
+    x = np.empty(D_IN)
     for k in range(big_n):
         theta = float(th_m[k])
-        x[:] = (v_m[k, 0], v_m[k, 1], math.cos(theta), math.sin(theta), thrust[k, 0] * inv_hover,
-                thrust[k, 1] * inv_hover)
+        x[:] = network_input_row(float(v_m[k, 0]), float(v_m[k, 1]), theta, float(thrust[k, 0]),
+                                 float(thrust[k, 1]), hover)
         phi = ad.regressor([feature(x) for feature in controller.features])
         if residual.update(float(v_m[k, 0]), float(v_m[k, 1]), theta, float(thrust[k, 0] + thrust[k, 1])):
             if started:  # phi_f <- alpha phi_f + (1 - alpha) phi_{k-1}, in the controller's order
