@@ -77,10 +77,9 @@ print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seeds {SE
 # that is a sign slip (`hmac_mini/adaptive_controller.py` explains it, and we fly the
 # printed version below to see what it does). Throughout this chapter
 #
-# $$ \tilde q = p - p_d, \qquad s = \dot{\tilde q} + \Lambda\tilde q, \qquad \tilde a = a - \hat a. \tag{6.1}$$
+# $$ \tilde q = p - p_d, \qquad s = \dot{\tilde q} + \Lambda\tilde q, \qquad \tilde a = \hat a - a, \tag{6.1}$$
 #
-# (`hmac_mini/composite.py` writes $\tilde a = \hat a - a$; the sign of $\tilde a$ flips
-# some signs below and none of the conclusions.) The gains are the book's
+# the same $\tilde a$ as in chapter 5 and in the code. The gains are the book's
 # (`hmac_mini/gains.py`): $K = m\Lambda$ with $\Lambda = 4.5$ rad/s, and for each feature
 # block a forgetting $\lambda$, a process noise $Q$ and a prior $P_0$; the label noise $R$
 # comes from the sensors.
@@ -107,18 +106,18 @@ print(f"label noise: R_d = {g_hmac.label_variance} N^2 per sample, R = R_d dt = 
 #
 # put eq. 6 into $m\ddot q + g = u + f$ and use $m\ddot q - m\ddot q_r = m\dot s$:
 #
-# $$ m\dot s + K s = \Phi\tilde a + d. \tag{6.3}$$
+# $$ m\dot s + K s = -\Phi\tilde a + d. \tag{6.3}$$
 #
 # Intuition: with a perfect estimate ($\tilde a = 0$) and perfect features ($d = 0$), $s$
 # decays at $K/m$, and $s = 0$ means $\dot{\tilde q} = -\Lambda\tilde q$: the position error
-# decays at $\Lambda$. The force the estimate gets wrong, $\Phi\tilde a + d$, is the only
+# decays at $\Lambda$. The force the estimate gets wrong, $d - \Phi\tilde a = f - \Phi\hat a$, is the only
 # thing that pushes $s$ away from zero.
 #
 # Eq. 6.3 assumes what the paper's model assumes: the rotors deliver exactly the $u$ that
 # eq. 6 asks for, and the controller knows the state exactly. The simulator does neither:
 # the attitude loop needs time to turn the thrust, and motion capture is noisy. So we
 # *measure* what eq. 6.3 leaves over along a flight,
-# $\bar d_k = m(s_{k+1}-s_k)/\Delta t + K s_k - \Phi_k\tilde a_k$, and take it apart: the
+# $\bar d_k = m(s_{k+1}-s_k)/\Delta t + K s_k + \Phi_k\tilde a_k$, and take it apart: the
 # representation error $d$ of eq. 6.2, the inner loop's error $e_u$ (the force the rotors
 # did not deliver), and the sensor noise that the feedback feeds into the force,
 # $n_u = -(K + m\Lambda)\,\delta v - K\Lambda\,\delta p$ with $\delta v, \delta p$ the
@@ -203,11 +202,11 @@ for window in (0.5, 1.0, 2.0):
 # $$ y = \Phi_f a + \varepsilon, \tag{6.4}$$
 #
 # ($\varepsilon$: sensor noise, the filtered representation error, and the mismatch of
-# filtering a changing $a$). Then $\dot{\tilde a} = \dot a - \dot{\hat a}$, and with
-# $-\lambda\hat a = -\lambda a + \lambda\tilde a$:
+# filtering a changing $a$). Then $\dot{\tilde a} = \dot{\hat a} - \dot a$, and with
+# $-\lambda\hat a = -\lambda a - \lambda\tilde a$:
 #
-# $$ \dot{\tilde a} = -(\lambda + P\Phi_f^\top R^{-1}\Phi_f)\,\tilde a - P\Phi^\top s
-#    + (\dot a + \lambda a) - P\Phi_f^\top R^{-1}\varepsilon . \tag{6.5}$$
+# $$ \dot{\tilde a} = -(\lambda + P\Phi_f^\top R^{-1}\Phi_f)\,\tilde a + P\Phi^\top s
+#    - (\dot a + \lambda a) + P\Phi_f^\top R^{-1}\varepsilon . \tag{6.5}$$
 #
 # **The change of the true $a$ enters as $\dot a + \lambda a$**: the drift of $a$ itself,
 # and the forgetting, which pulls $\hat a$ toward 0 rather than toward $a$. A filter that
@@ -233,14 +232,14 @@ for window in (0.5, 1.0, 2.0):
 #
 # the kinetic energy of the composite error plus the estimation error measured in units of
 # its own covariance. Differentiate, use 6.3, 6.5 and 6.6, and two things happen. The
-# cross terms $2 s^\top\Phi\tilde a$ (from 6.3) and $-2\tilde a^\top\Phi^\top s$ (from the
+# cross terms $-2 s^\top\Phi\tilde a$ (from 6.3) and $2\tilde a^\top\Phi^\top s$ (from the
 # tracking term in 6.5) **cancel**: that is what the tracking term $P\Phi^\top s$ is for.
 # And the forgetting terms $-2\tilde a^\top P^{-1}\lambda\tilde a$ (from 6.5) and
 # $\tilde a^\top(P^{-1}\lambda + \lambda P^{-1})\tilde a$ (from 6.6) cancel too. What is left:
 #
 # $$ \dot V = -2 s^\top K s - \tilde a^\top\left(P^{-1}QP^{-1} + \Phi_f^\top R^{-1}\Phi_f\right)\tilde a
-#    + 2 s^\top d + 2\tilde a^\top P^{-1}(\dot a + \lambda a)
-#    - 2\tilde a^\top\Phi_f^\top R^{-1}\varepsilon . \tag{6.8}$$
+#    + 2 s^\top d - 2\tilde a^\top P^{-1}(\dot a + \lambda a)
+#    + 2\tilde a^\top\Phi_f^\top R^{-1}\varepsilon . \tag{6.8}$$
 #
 # The first two terms are negative: the feedback $K$ damps $s$, the process noise $Q$ and
 # the data $\Phi_f^\top R^{-1}\Phi_f$ damp $\tilde a$. The last three are the disturbances:
@@ -250,14 +249,14 @@ for window in (0.5, 1.0, 2.0):
 # %%
 m_, K_, phi_, phif_, lam_, Q_, R_, P_ = sp.symbols("m K phi phi_f lambda Q R P", positive=True)
 s_, at_, a_, adot_, d_, eps_ = sp.symbols("s atilde a adot d epsilon", real=True)
-ahat_ = a_ - at_
+ahat_ = a_ + at_
 y_ = phif_ * a_ + eps_                                                     # (6.4)
-sdot_ = (-K_ * s_ + phi_ * at_ + d_) / m_                                  # (6.3)
+sdot_ = (-K_ * s_ - phi_ * at_ + d_) / m_                                  # (6.3)
 ahatdot_ = -lam_ * ahat_ - P_ * phif_ / R_ * (phif_ * ahat_ - y_) + P_ * phi_ * s_   # eq. 7
 Pdot_ = -2 * lam_ * P_ + Q_ - P_ * phif_**2 / R_ * P_                      # eq. 8 (scalar)
-Vdot_ = 2 * m_ * s_ * sdot_ + 2 * at_ * (adot_ - ahatdot_) / P_ - at_**2 * Pdot_ / P_**2
+Vdot_ = 2 * m_ * s_ * sdot_ + 2 * at_ * (ahatdot_ - adot_) / P_ - at_**2 * Pdot_ / P_**2
 claimed_ = (-2 * K_ * s_**2 - at_**2 * (Q_ / P_**2 + phif_**2 / R_) + 2 * s_ * d_
-            + 2 * at_ * (adot_ + lam_ * a_) / P_ - 2 * at_ * phif_ * eps_ / R_)  # (6.8)
+            - 2 * at_ * (adot_ + lam_ * a_) / P_ + 2 * at_ * phif_ * eps_ / R_)  # (6.8)
 symbolic_residual = sp.simplify(sp.expand(Vdot_ - claimed_))
 print("dV/dt - (6.8) =", symbolic_residual)
 
@@ -282,19 +281,19 @@ for _ in range(20):
     P = root @ root.T + 1e-5 * np.eye(n_par)  # couples the blocks, as P does after one measurement
     s_vec, at, a_true, adot, d_vec, eps = (rng.standard_normal(k) for k in (2, n_par, n_par, n_par, 2, 2))
     Rinv, Pinv = np.linalg.inv(R_mat), np.linalg.inv(P)
-    ahat = a_true - at
+    ahat = a_true + at
     y_vec = Phi_f @ a_true + eps                                                           # (6.4)
-    sdot = (-g_hmac.K * s_vec + Phi @ at + d_vec) / g_hmac.mass                            # (6.3)
+    sdot = (-g_hmac.K * s_vec - Phi @ at + d_vec) / g_hmac.mass                            # (6.3)
     ahatdot = -lam_mat @ ahat - P @ Phi_f.T @ Rinv @ (Phi_f @ ahat - y_vec) + P @ Phi.T @ s_vec   # eq. 7
     Pdot = -lam_mat @ P - P @ lam_mat.T + Q_mat - P @ Phi_f.T @ Rinv @ Phi_f @ P          # eq. 8
     Pdot_paper = -2 * lam_mat @ P + Q_mat - P @ Phi_f.T @ Rinv @ Phi_f @ P                # as printed
-    atdot = adot - ahatdot
+    atdot = ahatdot - adot
 
     def vdot(Pd):
         return 2 * g_hmac.mass * s_vec @ sdot + 2 * at @ Pinv @ atdot - at @ Pinv @ Pd @ Pinv @ at
 
     claimed = (-2 * g_hmac.K * s_vec @ s_vec - at @ (Pinv @ Q_mat @ Pinv + Phi_f.T @ Rinv @ Phi_f) @ at
-               + 2 * s_vec @ d_vec + 2 * at @ Pinv @ (adot + lam_mat @ a_true) - 2 * at @ Phi_f.T @ Rinv @ eps)  # (6.8)
+               + 2 * s_vec @ d_vec - 2 * at @ Pinv @ (adot + lam_mat @ a_true) + 2 * at @ Phi_f.T @ Rinv @ eps)  # (6.8)
     scale = abs(claimed) + abs(vdot(Pdot))
     matrix_check["residual"] = max(matrix_check["residual"], abs(vdot(Pdot) - claimed) / scale)
     matrix_check["paper_vdot_difference"] = max(matrix_check["paper_vdot_difference"],
@@ -533,9 +532,9 @@ for name, sm in summaries.items():
 #   order one, mostly between 1 and 2.5: the filter is somewhat overconfident, because the
 #   labels' noise is low-passed (not white) and the true $a$ is not a random walk.
 # * **The bound on $s$ that is worth having** comes from eq. 6.3 alone: $s$ is a
-#   first-order filter of the force error, so $\lVert s\rVert \le \sup\lVert\Phi\tilde a + \bar d\rVert / K$
+#   first-order filter of the force error, so $\lVert s\rVert \le \sup\lVert\bar d - \Phi\tilde a\rVert / K$
 #   and $\lVert\tilde q\rVert \le \sup\lVert s\rVert/\Lambda$. Note that
-#   $\Phi\tilde a + d = f - \Phi\hat a$ does not depend on how we chose the true $a$.
+#   $d - \Phi\tilde a = f - \Phi\hat a$ does not depend on how we chose the true $a$.
 #   `FlightAnalysis.cascade_bound` runs it along the flight: at the start-up peak it is
 #   within a few per cent of $\lVert s\rVert$, after the ramp within a factor of about 1.5 of
 #   the largest $\lVert s\rVert$. The $V$-based bound on $s$ is useless here, for a reason of
@@ -700,7 +699,7 @@ print(f"filterpy vs hmac_mini over {len(log) - 1} steps: max |a^ difference| = {
 # composite.py in the short form; they are equal in exact arithmetic).
 #
 # **What the tracking term adds.** In the proof, everything: without it the cross term
-# $2s^\top\Phi\tilde a$ stays in 6.8, and $\dot V < 0$ then needs a small-gain condition,
+# $-2s^\top\Phi\tilde a$ stays in 6.8, and $\dot V < 0$ then needs a small-gain condition,
 # which in the coordinates of $V$ reads
 #
 # $$ 2K\,c > \lVert\Phi P^{1/2}\rVert^2,\qquad c = \min_i Q_i/\bar P_i . \tag{6.15}$$
@@ -742,11 +741,13 @@ for name, margin in margins.items():
 # ## The linear part, with python-control
 #
 # Freeze $\hat a$ and eq. 6.3 with 6.1 is a linear system driven by the force error
-# $u = \Phi\tilde a + d$, one per axis:
+# $u = d - \Phi\tilde a = f - \Phi\hat a$, one per axis:
 #
-# $$ \frac{d}{dt}\begin{pmatrix}\tilde q\\ s\end{pmatrix} =
+# \begin{equation}
+# \frac{d}{dt}\begin{pmatrix}\tilde q\\ s\end{pmatrix} =
 #    \underbrace{\begin{pmatrix}-\Lambda & 1\\ 0 & -K/m\end{pmatrix}}_{A}\begin{pmatrix}\tilde q\\ s\end{pmatrix}
-#    + \begin{pmatrix}0\\ 1/m\end{pmatrix} u . \tag{6.16}$$
+#    + \begin{pmatrix}0\\ 1/m\end{pmatrix} u . \tag{6.16}
+# \end{equation}
 #
 # Its eigenvalues are $-\Lambda$ and $-K/m$ (a double pole at $-4.5$ with the book's gains),
 # and a constant force error $u$ leaves $\tilde q = u/(K\Lambda)$. A quadratic certificate
@@ -927,8 +928,8 @@ print(f"Recording saved: {rec.path}")
 # %% [markdown]
 # ## Summary
 #
-# * With $\tilde a = a - \hat a$ and any split $f = \Phi a + d$, eq. 6 gives the closed loop
-#   $m\dot s + Ks = \Phi\tilde a + d$; the adaptation law gives 6.5, in which the change of
+# * With $\tilde a = \hat a - a$ and any split $f = \Phi a + d$, eq. 6 gives the closed loop
+#   $m\dot s + Ks = -\Phi\tilde a + d$; the adaptation law gives 6.5, in which the change of
 #   the true $a$ and the forgetting enter as $\dot a + \lambda a$.
 # * In $\dot V$ the tracking term cancels the coupling and the symmetric eq. 8 cancels the
 #   forgetting terms; what is left is 6.8. The paper's $-2\Lambda P$ has the same symmetric
@@ -941,7 +942,7 @@ print(f"Recording saved: {rec.path}")
 #   stays under its envelope, the realized rate is never below $\alpha$, NF-C's envelope is
 #   tight and HMAC's is loose by orders of magnitude (the slow direction), and the a priori
 #   ball is a guarantee, not an estimate. What bounds the tracking error usefully is the
-#   cascade $\lVert s\rVert \le \sup\lVert\Phi\tilde a + \bar d\rVert/K$.
+#   cascade $\lVert s\rVert \le \sup\lVert\bar d - \Phi\tilde a\rVert/K$.
 # * Flip $K$ and $V$ grows; fly the paper's printed $\dot q_r$ and the vehicle leaves the
 #   room while $V$ stays small: the same flight, two different failures of a condition.
 # * Without the tracking term the law is a Kalman filter (filterpy agrees to rounding); the

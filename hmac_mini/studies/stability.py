@@ -1,17 +1,17 @@
 """The stability argument of chapter 6, as functions of a logged flight and of the gains.
 
 The chapter derives, for the control law of eq. 6 and the adaptation law of eqs. 7-8 on
-the nominal structure M = m I, C = 0 (paper Sec. IV-A), with a~ = a - a^:
+the nominal structure M = m I, C = 0 (paper Sec. IV-A), with a~ = a^ - a:
 
     (6.1)  q~ = p - p_d,   s = q~' + Lambda q~                    (the paper's sign slip corrected)
     (6.2)  f = Phi(x) a + d                                       (any split; we pick one, see below)
-    (6.3)  m s' + K s = Phi a~ + d                                (closed loop of eq. 6)
+    (6.3)  m s' + K s = -Phi a~ + d                               (closed loop of eq. 6)
     (6.4)  y = Phi_f a + eps                                      (the label and its error)
-    (6.5)  a~' = -(lambda + P Phi_f^T R^-1 Phi_f) a~ - P Phi^T s + (a' + lambda a) - P Phi_f^T R^-1 eps
+    (6.5)  a~' = -(lambda + P Phi_f^T R^-1 Phi_f) a~ + P Phi^T s - (a' + lambda a) + P Phi_f^T R^-1 eps
     (6.6)  (P^-1)' = P^-1 lambda + lambda P^-1 - P^-1 Q P^-1 + Phi_f^T R^-1 Phi_f
     (6.7)  V = s^T M s + a~^T P^-1 a~
     (6.8)  V' = -2 s^T K s - a~^T (P^-1 Q P^-1 + Phi_f^T R^-1 Phi_f) a~
-                + 2 s^T d + 2 a~^T P^-1 (a' + lambda a) - 2 a~^T Phi_f^T R^-1 eps
+                + 2 s^T d - 2 a~^T P^-1 (a' + lambda a) + 2 a~^T Phi_f^T R^-1 eps
     (6.9)  P <= P_bar = diag(max(P0_i, Q_i / (2 lambda_i))),   P >= p_min I
            (p_min: continuous-time root w*, or for the code's discrete P (1/q_d,min + phi_max^2/r_d)^-1)
     (6.10) alpha = min(K / m, min_i Q_i / (2 P_bar_i))
@@ -22,7 +22,7 @@ the nominal structure M = m I, C = 0 (paper Sec. IV-A), with a~ = a - a^:
            z = (sqrt(m) s, P^-1/2 a~),  so V_k = |z_k|^2
     (6.14) sqrt V_{k+1} <= |T_k| sqrt V_k + |w_k|
     (6.15) without the tracking term: stable if 2 K c > |Phi P^1/2|^2,  c = min_i Q_i / P_bar_i
-    (6.16) the linear part for fixed a^: (q~, s)' = A (q~, s) + B (Phi a~ + d),
+    (6.16) the linear part for fixed a^: (q~, s)' = A (q~, s) + B (d - Phi a~),
            A = [[-Lambda, 1], [0, -K/m]],  B = [0, 1/m]
     (6.17) (A + sigma I)^T X + X (A + sigma I) = -I has X > 0 exactly when sigma < min(Lambda, K/m)
 
@@ -218,10 +218,10 @@ def representation_error(phi: np.ndarray, force: np.ndarray, a: np.ndarray) -> n
 # --- (6.3): the closed loop, measured ------------------------------------------------------------
 def closed_loop_residual(s: np.ndarray, a_tilde: np.ndarray, phi: np.ndarray, K: float, mass: float,
                          dt: float) -> np.ndarray:
-    """d_bar_k = m (s_{k+1} - s_k) / dt + K s_k - Phi_k a~_k: what eq. 6.3 leaves over
+    """d_bar_k = m (s_{k+1} - s_k) / dt + K s_k + Phi_k a~_k: what eq. 6.3 leaves over
     interval k, (N-1, 2) [N]. It is the representation error d plus everything the paper's
     model leaves out (the attitude loop's lag, the sensor noise through K, the 10 ms hold)."""
-    return mass * np.diff(s, axis=0) / dt + K * s[:-1] - np.einsum("kij,kj->ki", phi[:-1], a_tilde[:-1])
+    return mass * np.diff(s, axis=0) / dt + K * s[:-1] + np.einsum("kij,kj->ki", phi[:-1], a_tilde[:-1])
 
 
 def inner_loop_error(log: FlightLog, mass: float) -> np.ndarray:
@@ -263,8 +263,8 @@ class StepMaps:
     """The exact one-tick closed loop z_{k+1} = T_k z_k + w_k of eq. 6.13.
 
     z (N, 2+n): (sqrt(m) s_k, P_k^-1/2 a~_k); T (N-1, 2+n, 2+n); w (N-1, 2+n), and w's
-    parts in the a~-rows: ``w_drift`` (the change of the true a, P^-1/2 L delta),
-    ``w_label`` (the label error, -P^-1/2 G eps) and ``w_noise`` (the sensor noise in the
+    parts in the a~-rows: ``w_drift`` (the change of the true a, -P^-1/2 L delta),
+    ``w_label`` (the label error, P^-1/2 G eps) and ``w_noise`` (the sensor noise in the
     tracking term and the O(dt^2) rest); ``w_s`` is the s-row, (dt / sqrt m) d_bar.
     """
 
@@ -343,19 +343,19 @@ def step_maps(log: FlightLog, replay: AdaptationReplay, a: np.ndarray, gains: Lo
     With sigma = sqrt(m) s, zeta = P^-1/2 a~, L = I - G Phi_f, delta_k = a_{k+1} - F a_k,
     eps = y - Phi_f a, nu = s_meas - s and d_bar from :func:`closed_loop_residual`:
 
-        T_k = [[(1 - dt K/m) I,                          (dt/sqrt m) Phi_k P_k^1/2                        ],
-               [-(dt/sqrt m)(1 - dt K/m) P+^1/2 Phi+^T,  P+^-1/2 (L F - (dt^2/m) P+ Phi+^T Phi_k) P_k^1/2]]
-        w_k = [(dt/sqrt m) d_bar_k;  P+^-1/2 (L delta_k - G eps - dt P+ Phi+^T ((dt/m) d_bar_k + nu))]
+        T_k = [[(1 - dt K/m) I,                         -(dt/sqrt m) Phi_k P_k^1/2                        ],
+               [(dt/sqrt m)(1 - dt K/m) P+^1/2 Phi+^T,   P+^-1/2 (L F - (dt^2/m) P+ Phi+^T Phi_k) P_k^1/2]]
+        w_k = [(dt/sqrt m) d_bar_k;  P+^-1/2 (-L delta_k + G eps + dt P+ Phi+^T ((dt/m) d_bar_k + nu))]
 
     (+ marks tick k+1; the P Phi^T s terms vanish with the tracking term off). The two
     off-diagonal blocks are each other's negative transpose up to O(dt^2): that skew
-    symmetry is the discrete image of the cancellation of 2 s^T Phi a~ in eq. 6.8.
+    symmetry is the discrete image of the cancellation of -2 s^T Phi a~ in eq. 6.8.
     """
     if not replay.labelled[1:].all():
         raise ValueError("every tick after the first must have a label")
     dt, m, K = gains.dt, gains.mass, gains.K
     _, s = tracking_errors(log, gains.Lambda)
-    a_tilde = a - replay.a_hat
+    a_tilde = replay.a_hat - a
     d_bar = closed_loop_residual(s, a_tilde, replay.phi, K, m, dt)
     nu = replay.s_meas - s
     root, inv_root = _sym_sqrt(replay.P)
@@ -371,18 +371,18 @@ def step_maps(log: FlightLog, replay: AdaptationReplay, a: np.ndarray, gains: Lo
     track = 1.0 if gains.tracking else 0.0
     T = np.zeros((big_n - 1, 2 + n, 2 + n))
     T[:, :2, :2] = keep * np.eye(2)
-    T[:, :2, 2:] = dt / math.sqrt(m) * phi_k @ root[:-1]
-    T[:, 2:, :2] = -track * dt / math.sqrt(m) * keep * root[nxt] @ np.swapaxes(phi_n, 1, 2)
+    T[:, :2, 2:] = -dt / math.sqrt(m) * phi_k @ root[:-1]
+    T[:, 2:, :2] = track * dt / math.sqrt(m) * keep * root[nxt] @ np.swapaxes(phi_n, 1, 2)
     inner = L * decay[None, None, :] - track * dt**2 / m * P_n @ np.swapaxes(phi_n, 1, 2) @ phi_k
     T[:, 2:, 2:] = inv_root[nxt] @ inner @ root[:-1]
 
     delta = a[1:] - decay * a[:-1]
     eps = replay.label[nxt] - np.einsum("kij,kj->ki", phi_f, a[1:])
     w_s = dt / math.sqrt(m) * d_bar
-    w_drift = np.einsum("kij,kj->ki", inv_root[nxt] @ L, delta)
-    w_label = -np.einsum("kij,kj->ki", inv_root[nxt] @ G, eps)
+    w_drift = -np.einsum("kij,kj->ki", inv_root[nxt] @ L, delta)
+    w_label = np.einsum("kij,kj->ki", inv_root[nxt] @ G, eps)
     push = dt**2 / m * d_bar + dt * nu[1:]
-    w_noise = -track * np.einsum("kij,kj->ki", root[nxt] @ np.swapaxes(phi_n, 1, 2), push)
+    w_noise = track * np.einsum("kij,kj->ki", root[nxt] @ np.swapaxes(phi_n, 1, 2), push)
     w = np.concatenate([w_s, w_drift + w_label + w_noise], axis=1)
     return StepMaps(z=z, T=T, w=w, w_s=w_s, w_drift=w_drift, w_label=w_label, w_noise=w_noise, dt=dt)
 
@@ -511,7 +511,7 @@ def ultimate_bound(gains: LoopGains, d_max: float, drift_max: float, label_error
 
 
 def small_gain_margin(gains: LoopGains, phi_max: float) -> float:
-    """Eq. 6.15 without the tracking term: the cross term 2 s^T Phi a~ stays in V', and V' < 0
+    """Eq. 6.15 without the tracking term: the cross term -2 s^T Phi a~ stays in V', and V' < 0
     needs 2 K c > |Phi P^1/2|^2 with c = min_i Q_i / P_bar_i; returns 2 K c / (phi_max^2 p_max)
     (> 1: the Kalman filter alone keeps the loop stable, by that factor)."""
     rate = rate_from_gains(gains)
@@ -536,7 +536,7 @@ def kalman_filter_like(ad: CompositeAdaptation):
 # --- (6.16)-(6.17): the linear part with python-control -------------------------------------
 def tracking_error_system(K: float, Lambda: float, mass: float):
     """Eq. 6.16 for one axis as ``control.ss``: state (q~, s), input the force error
-    Phi a~ + d [N], outputs (q~ [m], s [m/s])."""
+    d - Phi a~ = f - Phi a^ [N], outputs (q~ [m], s [m/s])."""
     import control
 
     A = np.array([[-Lambda, 1.0], [0.0, -K / mass]])
@@ -569,7 +569,7 @@ method's floor. (The chapter shows 0.5 s and 2 s as well: the split moves, the t
 class FlightAnalysis:
     """Everything chapter 6 computes along one flight (rows: control ticks).
 
-    q_err, s: eq. 6.1 (true state); a: eq. 6.2's true a; a_tilde = a - a^; d: the
+    q_err, s: eq. 6.1 (true state); a: eq. 6.2's true a; a_tilde = a^ - a; d: the
     representation error f - Phi a; d_bar: eq. 6.3's residual; V_s, V_a: the two terms of
     eq. 6.7; maps: eq. 6.13; envelope: sqrt V's bound from eq. 6.14 (block form).
     """
@@ -612,12 +612,12 @@ class FlightAnalysis:
         return ultimate_bound(self.gains, **self.disturbance_bounds())
 
     def force_error(self) -> np.ndarray:
-        """Phi a~ + d_bar per interval (N-1, 2) [N]: everything that drives s in eq. 6.3."""
-        return np.einsum("kij,kj->ki", self.replay.phi[:-1], self.a_tilde[:-1]) + self.d_bar
+        """d_bar - Phi a~ per interval (N-1, 2) [N]: everything that drives s in eq. 6.3."""
+        return self.d_bar - np.einsum("kij,kj->ki", self.replay.phi[:-1], self.a_tilde[:-1])
 
     def cascade_bound(self) -> np.ndarray:
         """|s_k| <= b_k from eq. 6.3 alone (N,) [m/s]: s_{k+1} = (1 - dt K/m) s_k + (dt/m) u_k
-        with u = Phi a~ + d_bar, so b_{k+1} = (1 - dt K/m) b_k + (dt/m) |u_k|, b_0 = |s_0|; the
+        with u = d_bar - Phi a~, so b_{k+1} = (1 - dt K/m) b_k + (dt/m) |u_k|, b_0 = |s_0|; the
         ultimate value is sup |u| / K, and |q~| follows with 1/Lambda (s = q~' + Lambda q~)."""
         g = self.gains
         keep = abs(1.0 - g.dt * g.K / g.mass)
@@ -640,7 +640,7 @@ def analyse_flight(controller: CompositeAdaptiveController, log: FlightLog, wind
     replay = replay_adaptation(controller, log, gains=gains, a0=a0, P0=P0)
     a = true_coefficients(replay.phi, log.f_true, window, g.dt, g.prior_variance, g.label_variance)
     q_err, s = tracking_errors(log, g.Lambda)
-    a_tilde = a - replay.a_hat
+    a_tilde = replay.a_hat - a
     v_s, v_a = lyapunov_parts(s, a_tilde, replay.P, g.mass)
     maps = step_maps(log, replay, a, g)
     blocks = maps.block_envelope()
