@@ -59,7 +59,7 @@ print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seed {SEE
 # The paper moves the first equation into the robot form $M\ddot q + C\dot q + g(q) = u + f$
 # (its eq. 1) with $M = mI$, $C = 0$ and $u = R f_u$. The simulator integrates the rigid
 # body with pymunk at 1 kHz. Here are the numbers, each with its source in
-# `hmac_mini/params.py`:
+# `hmac_mini/world/params.py`:
 
 # %%
 vehicle, rates, attitude = VehicleParams(), RateParams(), AttitudeGains()
@@ -100,7 +100,7 @@ print(f"|u_d| = {np.linalg.norm(u_d):.3f} N: once tilted, T = u_d . b(theta_d) =
 #
 # $$ u_d = m\,(a_d + K_p e + K_d \dot e + K_i \textstyle\int e) + m g_{\uparrow}, \qquad e = p_d - p, $$
 #
-# with the gains from a triple closed-loop pole at $-3$ rad/s (see `hmac_mini/pid.py`).
+# with the gains from a triple closed-loop pole at $-3$ rad/s (see `hmac_mini/control/pid.py`).
 # It knows nothing about wind: the integrator slowly removes the *constant* part of $f$.
 # First, still air. (The latent disturbances of chapter 2, a sagging battery and the air
 # plate among them, are always on, as they are in a real lab.)

@@ -34,6 +34,7 @@ from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import quick_mode
 from hmac_mini.data.residual import INPUT_NAMES
 from hmac_mini.data.stencil import NOISE_GAIN, five_point_derivative
+from hmac_mini.flight.metrics import rms
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TRAINING_CONDITIONS
 
@@ -49,7 +50,7 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # and *wind 2*, three random smooth paths and one figure-8, a minute each. Each flight
 # is one sub-dataset $D_{w_k}$ with its condition label $k$. Every flight draws its own
 # latent realisation: its own battery, its own draft, its own plate flutter. (The
-# definition lives in `hmac_mini/book_data.py`; later chapters load the same files.)
+# definition lives in `hmac_mini/studies/book_data.py`; later chapters load the same files.)
 
 # %%
 training = book_data.book_dataset("training", progress=not QUICK)
@@ -129,7 +130,7 @@ label_noise_ratio = error.std(0) / predicted_noise
 # The simulator splits its true force into a **manageable** part $f_m$ (the drag in the
 # fans' wind, which the labelled condition determines) and a **latent** part $f_r$ (the
 # draft, the plate, the battery: everything nobody labels); see
-# `hmac_mini/environment.py`. How big is each, and how fast does each change?
+# `hmac_mini/world/environment.py`. How big is each, and how fast does each change?
 
 # %%
 f_m = np.concatenate([d.truth_m for d in training])
@@ -234,12 +235,8 @@ def hand_features(x):
 
 
 # The least squares a = argmin sum ||y - phi a||^2 (with a small ridge) is the package's,
-# the same one DAIML and SSML use in chapters 3 and 4 (`hmac_mini/lstsq.py`).
+# the same one DAIML and SSML use in chapters 3 and 4 (`hmac_mini/learning/lstsq.py`).
 from hmac_mini.learning.lstsq import fit_coefficients as lstsq
-
-
-def rms(a):
-    return float(np.sqrt(np.mean(np.asarray(a) ** 2)))
 
 
 train_x = {k: np.concatenate([d.x for d in training if d.condition_index == k]) for k in range(3)}
@@ -265,7 +262,7 @@ for d in heldout:
         a = lstsq(phi[start - window:start], d.y[start - window:start])
         windowed[start:start + 100] = truth[start:start + 100] - phi[start:start + 100] @ a
     fits["a per 5 s window"].append(windowed[window:])
-fit_rmse = {name: rms(np.concatenate(parts)) for name, parts in fits.items()}
+fit_rmse = {name: float(rms(np.concatenate(parts))) for name, parts in fits.items()}
 for name, value in fit_rmse.items():
     print(f"{name:17s}: RMSE against the true force {1000 * value:5.1f} mN")
 latent_corr = np.mean(latent_corr, axis=0)

@@ -37,9 +37,11 @@ from scipy import signal
 
 from hmac_mini import views
 from hmac_mini.studies.book_models import book_features
+from hmac_mini.control.adaptive_controller import RecordCovariance
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.metrics import rms
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
 from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
@@ -91,13 +93,13 @@ poles = {}
 for sigma, label in ((+1, "derived: q_r' = q_d' - Lambda (q - q_d)"), (-1, "printed: q_r' = q_d' - Lambda (q_d - q)")):
     poles[label] = np.sort(np.linalg.eigvals(error_dynamics(sigma)).real)
     print(f"{label:42s} poles {poles[label].round(3)} rad/s")
-print(f"(Lambda = {Lambda} rad/s, K/m = {K / m} rad/s: hmac_mini/gains.py)")
+print(f"(Lambda = {Lambda} rad/s, K/m = {K / m} rad/s: hmac_mini/control/gains.py)")
 
 # %% [markdown]
 # With the derived sign the poles are $-\Lambda$ and $-K/m$: the error decays. With the
 # printed sign one pole sits at $+\Lambda$: driving $s$ to zero would make the error grow
 # like $e^{4.5 t}$. It is a typo (the paper's own definition of $s$ fixes it), and the
-# library uses the derived sign (`hmac_mini/adaptive_controller.py`). With an imperfect
+# library uses the derived sign (`hmac_mini/control/adaptive_controller.py`). With an imperfect
 # estimate, $\tilde a = \hat a - a$, the same algebra gives the closed loop
 #
 # $$ m\dot s + K s = -\phi\,\tilde a , $$
@@ -132,14 +134,14 @@ print(f"(Lambda = {Lambda} rad/s, K/m = {K / m} rad/s: hmac_mini/gains.py)")
 blocks = (MANAGEABLE, LATENT)
 hmac_filter = CompositeAdaptation((3, 2), [b.forgetting for b in blocks], [b.process_noise for b in blocks],
                                   [b.prior_variance for b in blocks], ADAPTIVE_GAINS.label_variance(), dt)
-lam = np.diag(hmac_filter.forgetting)  # per parameter: [a_m,x (3), a_m,z (3), a_r,x (2), a_r,z (2)]
+lam = np.diag(hmac_filter.forgetting)  # per parameter, laid out [a_m,x; a_m,z; a_r,x; a_r,z]
 rng = np.random.default_rng(1)
 root = rng.standard_normal((10, 10))
 P = root @ root.T / 10  # some symmetric positive definite P
 
 derived = -lam @ P - P @ lam.T
 printed = -2.0 * lam @ P
-cross = slice(0, 6), slice(6, 10)  # the a_m-a_r block
+cross = tuple(hmac_filter.block_slices())  # the a_m-a_r block of P
 print(f"asymmetry of the derived rate: {np.abs(derived - derived.T).max():.1e}; "
       f"of the printed one: {np.abs(printed - printed.T).max():.1e}")
 print(f"decay rate of the a_m-a_r block, derived: {np.unique((-derived[cross] / P[cross]).round(6))} 1/s "
@@ -149,7 +151,7 @@ print(f"                                 printed: {np.unique((-printed[cross] / 
 
 # %% [markdown]
 # **The discrete update.** The controller runs every $\Delta t = 10$ ms. The library
-# (`hmac_mini/composite.py`) discretises the Kalman part *exactly*: over one period the
+# (`hmac_mini/control/composite.py`) discretises the Kalman part *exactly*: over one period the
 # model $\dot a = -\lambda a + w$ has $F = e^{-\lambda\Delta t}$ and process noise
 # $Q_d = Q(1 - e^{-2\lambda\Delta t})/(2\lambda)$, and then it runs the discrete Kalman
 # filter, predict then correct:
@@ -159,9 +161,39 @@ print(f"                                 printed: {np.unique((-printed[cross] / 
 #
 # with $R_d = R/\Delta t$ the per-sample label variance and $\mathrm{sym}(M) = (M +
 # M^\top)/2$, which keeps $P$ exactly symmetric; the tracking term is added after, by
-# explicit Euler. The prediction step is the exact solution of the derived $\dot P$
-# without the measurement term, entry by entry $P_{ij} e^{-(\lambda_i+\lambda_j)\Delta t}$
-# plus $Q_d$ on the diagonal:
+# explicit Euler. As $\Delta t \to 0$ these steps tend to eqs. 7-8: $Q_d \to Q\Delta t$
+# (exactly so for $\lambda = 0$), $P^- - P = \Delta t(-\lambda P - P\lambda^\top + Q) +
+# O(\Delta t^2)$, and the correction subtracts $\Delta t\,P\phi^\top R^{-1}\phi P +
+# O(\Delta t^2)$. Without the tracking term one step is a textbook discrete Kalman filter's
+# predict and update with $F$, $Q_d$, $R_d$ from `CompositeAdaptation.discrete_model()` and
+# $H = \phi$ (chapter 6 checks it against filterpy).
+#
+# **Why $P$ stays symmetric positive definite.** Symmetric: $FPF^\top$ is an element-wise
+# product with the symmetric $ff^\top$ ($F = \mathrm{diag}(f)$), $Q_d$ is diagonal, and the
+# subtracted $\mathrm{sym}(\cdot)$ is symmetric bit for bit, so $P$ stays *exactly* symmetric,
+# never just nearly. Positive definite: in exact arithmetic the corrected
+# $P = \big((P^-)^{-1} + \phi^\top R_d^{-1}\phi\big)^{-1}$ is the inverse of a positive
+# definite matrix. In floating point the subtraction can only go wrong where it cancels
+# $P^-$ down to rounding, about $10^{-16}\lVert P^-\rVert$, in some direction; the correction
+# leaves at least about $R_d/\lVert\phi\rVert^2$ in every measured direction and the
+# prediction adds $Q_d$ every step, both many orders of magnitude above that with the
+# book's gains. The Joseph form $(I - G\phi)P^-(I - G\phi)^\top + GR_dG^\top$ would
+# guarantee it for any data, at the price of four more $n\times n$ products per step; the
+# tests check positive definiteness over long random runs instead. One limit holds for every
+# covariance form, the Joseph form included: with $Q = 0$ (pure least squares) $P$ shrinks
+# like $1/N$ in the excited directions only, and a long, very informative run can push its
+# condition number past $10^{16}$, where no float64 matrix is reliably positive definite.
+# Keep $Q > 0$ in every block, as eq. 8 does, or use a square-root filter.
+#
+# The parameter vector is laid out block by block and, within a block, axis by axis:
+# $\hat a = [\hat a_{m,x};\ \hat a_{m,z};\ \hat a_{r,x};\ \hat a_{r,z}]$, the same feature row
+# $\phi_b(x)$ serving both axes of block $b$ (eq. 14's block-diagonal regressor).
+# `CompositeAdaptation.block_slices()` says where each block lies, `blocks()` and
+# `block_forces()` split a coefficient history by block.
+#
+# The prediction step is the exact solution of the derived $\dot P$ without the
+# measurement term, entry by entry $P_{ij} e^{-(\lambda_i+\lambda_j)\Delta t}$ plus $Q_d$ on
+# the diagonal:
 
 # %%
 hmac_filter.P[:] = P
@@ -187,26 +219,11 @@ prediction_error = float(np.abs(hmac_filter.P - exact).max())
 # low-pass from $y$ to $\hat a$ with pole $-\omega_a$. So the gain ends where process noise
 # $Q$ (how fast the truth may change) and label noise $R$ balance. It *starts* much
 # higher: $p(0) = P_0$ is the prior variance, large, so the first labels move $\hat a$
-# fast, and $p$ shrinks as evidence accumulates. Fly NF-C and record $P$ at every tick:
+# fast, and $p$ shrinks as evidence accumulates. Fly NF-C and record $P$ at every tick
+# (`RecordCovariance` keeps a copy after each control step):
 
 # %%
-class RecordP:
-    """An adaptive controller that also keeps a copy of its P after every control step."""
-
-    def __init__(self, inner):
-        self.inner, self.name, self.P = inner, inner.name, []
-
-    def reset(self):
-        self.inner.reset()
-        self.P = []
-
-    def force(self, meas, ref):
-        u = self.inner.force(meas, ref)
-        self.P.append(self.inner.adaptation.P.copy())
-        return u
-
-
-nfc = RecordP(make_controller("NF-C"))
+nfc = RecordCovariance(make_controller("NF-C"))
 nfc_log = Simulator(Scenario("wind3", "type1")).fly(nfc, make_trajectory("figure8"), 10.0, seed=SEED)
 p_nfc = np.array(nfc.P)[:, 0, 0]  # the x axis' variance (the axes are independent for NF-C)
 
@@ -235,13 +252,16 @@ print(f"the discrete filter flown: gain {g:.3f} per tick, i.e. a pole at {omega_
 # not small and the flown $P$ is the one *after* each correction; the bandwidths, the
 # quantity that matters, agree.) For NF-C this is fast: faster than the 5 Hz filter that
 # makes the label $y$, so NF-C's estimate is close to "the filtered label, a little
-# later". INDI (`hmac_mini/indi.py`) cancels the filtered label itself, without the extra
-# lag. In this simulator, where the label's noise is small, that makes INDI the better of
+# later". INDI (`hmac_mini/control/indi.py`) cancels the filtered label itself, without the
+# extra lag: it commands $u = u_f + m(a_\text{cmd} - a_f)$ from the filtered acceleration $a_f$
+# and the filtered rotor force $u_f$ that produced it, and since $m a = u_\text{rotor} + m\bar g + f$
+# with $\bar g = (0, -9.81)$ m/s², that is $u = m(a_\text{cmd} - \bar g) - y_f$: the filtered
+# label, cancelled directly. In this simulator, where the label's noise is small, that makes INDI the better of
 # the two; chapter 7 measures it.
 #
 # "Automatic" means this: if the sensors were noisier, $R$ would grow and the gain would
 # fall, without anyone retuning it. $R$ is computed from the sensor noise
-# (`hmac_mini/gains.py`), so four times the velocity noise gives:
+# (`hmac_mini/control/gains.py`), so four times the velocity noise gives:
 
 # %%
 noisy = SensorParams(velocity_noise=4 * SensorParams().velocity_noise)
@@ -256,7 +276,7 @@ print(f"label noise {1e3 * label_noise_std()[0]:.1f} mN -> {1e3 * label_noise_st
 # HMAC's $\hat a$ has two blocks with their own $\lambda$ and $Q$ (Sec. III-D:
 # $\Lambda = \mathrm{diag}(\lambda_m, \lambda_r)$, $Q = \mathrm{diag}(Q_m, Q_r)$). The paper
 # gives only the reason for their ratio: "$w_m$ exerts a more substantial influence and more
-# frequent changes". The book's gains (`hmac_mini/gains.py`, fixed from the simulator's
+# frequent changes". The book's gains (`hmac_mini/control/gains.py`, fixed from the simulator's
 # physics before any flight) turn that into three physical numbers per block: the size of
 # the coefficient (its prior standard deviation), how much it changes, and over what time.
 # Then $Q = \text{change}^2/\text{time}$ and $\lambda = Q/(2\,\text{size}^2)$, so that the
@@ -288,28 +308,24 @@ print(f"ratios: Q_m/Q_r = {MANAGEABLE.process_noise / LATENT.process_noise:.0f},
 
 # %%
 features = book_features("HMAC")
-hmac = RecordP(make_controller("HMAC", features=features, record=True))
+hmac = RecordCovariance(make_controller("HMAC", features=features, record=True))
 sim = Simulator(Scenario("wind3", "type1"))
 log = sim.fly(hmac, make_trajectory("figure8"), DURATION, seed=SEED)
-history = hmac.inner.history()
-a_hat = history["a"]  # (N, 10): [a_m,x (3), a_m,z (3), a_r,x (2), a_r,z (2)]
-a_m, a_r = a_hat[:, :6], a_hat[:, 6:]
+history = hmac.controller.history()
+adaptation = hmac.controller.adaptation
+a_hat = history["a"]  # (N, 10), laid out [a_m,x; a_m,z; a_r,x; a_r,z]
+m_part, r_part = adaptation.block_slices()  # where a_m and a_r lie in a^ (and in P)
+a_m, a_r = a_hat[:, m_part], a_hat[:, r_part]
 keep = log.t >= TRANSIENT
 
 # The two blocks' contributions phi_m a^_m and phi_r a^_r to the cancelled force, per axis.
 x_in = network_input(log.v_meas, log.theta_meas, log.thrust_prev)  # what the features saw
 phi_m, phi_r = features["phi_m"].batch(x_in), features["phi_r"].batch(x_in)
-force_m = np.stack([(phi_m * a_hat[:, 0:3]).sum(1), (phi_m * a_hat[:, 3:6]).sum(1)], axis=1)
-force_r = np.stack([(phi_r * a_hat[:, 6:8]).sum(1), (phi_r * a_hat[:, 8:10]).sum(1)], axis=1)
+force_m, force_r = adaptation.block_forces([phi_m, phi_r], a_hat)
 assert np.allclose(force_m + force_r, history["force"], atol=1e-12), "the split must add up to Phi a^"
 
-
-def rms(v, axis=0):
-    return np.sqrt(np.mean(np.asarray(v) ** 2, axis=axis))
-
-
 tracking_rmse_mm = 1e3 * float(rms(log.position_error()[keep]))
-estimate_error = rms((history["force"] - log.f_true)[keep])
+estimate_error = rms((history["force"] - log.f_true)[keep], axis=0)
 print(f"{log.status}; tracking RMSE {tracking_rmse_mm:.2f} mm")
 print(f"true force: std {1e3 * log.f_true[keep].std(0).round(4)} mN (x, z); "
       f"estimate error RMS {1e3 * estimate_error.round(4)} mN")
@@ -321,7 +337,7 @@ for part, c in split_corr.items():
 P_end = np.array(hmac.P[-1])
 coupling = P_end / np.sqrt(np.outer(np.diag(P_end), np.diag(P_end)))
 print(f"largest |correlation| between an a_m and an a_r coefficient in P at the end: "
-      f"{np.abs(coupling[:6, 6:]).max():.2f}")
+      f"{np.abs(coupling[m_part, r_part]).max():.2f}")
 P_eigenvalues = np.linalg.eigvalsh(P_end)
 print(f"eigenvalues of P at the end [N^2]: {np.array2string(P_eigenvalues, precision=1)} "
       f"(priors: {MANAGEABLE.prior_variance:.1e} for a_m, {LATENT.prior_variance:.1e} for a_r)")
@@ -409,8 +425,8 @@ equal_gains = dataclasses.replace(ADAPTIVE_GAINS, latent=MANAGEABLE)
 equal = make_controller("HMAC", features=features, gains=equal_gains, record=True)
 equal_log = Simulator(Scenario("wind3", "type1")).fly(equal, make_trajectory("figure8"), DURATION, seed=SEED)
 a_equal = equal.history()["a"]
-_, psd_m_equal = block_spectrum(a_equal[keep, :6])
-_, psd_r_equal = block_spectrum(a_equal[keep, 6:])
+_, psd_m_equal = block_spectrum(a_equal[keep, m_part])
+_, psd_r_equal = block_spectrum(a_equal[keep, r_part])
 f50_equal = {"a_m": median_frequency(f, psd_m_equal), "a_r": median_frequency(f, psd_r_equal)}
 print(f"equal gains: a_m median frequency {f50_equal['a_m']:.3f} Hz, a_r {f50_equal['a_r']:.3f} Hz")
 print(f"book gains:  a_m median frequency {f50['a_m']:.3f} Hz, a_r {f50['a_r']:.3f} Hz")
@@ -418,8 +434,8 @@ slow_because_of_gains = f50_equal["a_r"] >= 0.8 * f50_equal["a_m"]
 print("verdict: a_r's slowness " + ("disappears with equal gains: Fig. 8 shows the gains, not the data"
                                     if slow_because_of_gains else "survives equal gains: it comes from the data"))
 x_equal = network_input(equal_log.v_meas, equal_log.theta_meas, equal_log.thrust_prev)
-phi_r_equal = features["phi_r"].batch(x_equal)
-force_r_equal = np.stack([(phi_r_equal * a_equal[:, 6:8]).sum(1), (phi_r_equal * a_equal[:, 8:10]).sum(1)], axis=1)
+_, force_r_equal = equal.adaptation.block_forces([features["phi_m"].batch(x_equal), features["phi_r"].batch(x_equal)],
+                                                 a_equal)
 latent_corr_equal = [float(np.corrcoef(force_r_equal[keep, i], equal_log.f_r[keep, i])[0, 1]) for i in range(2)]
 print(f"correlation of the latent part with the simulator's latent force (x, z): book gains "
       f"{np.round(split_corr['latent'], 2)}, equal gains {np.round(latent_corr_equal, 2)}")
@@ -481,18 +497,18 @@ with views.open_recording("05_online_adaptation") as rec:
     views.log_series(rec, "force/latent_part", log.t, force_r, names=["phi_r a^_r x", "phi_r a^_r z"])
     views.log_series(rec, "a_m/book_gains", log.t, a_m, names=[f"a_m,{ax}{i}" for ax in "xz" for i in range(1, 4)])
     views.log_series(rec, "a_r/book_gains", log.t, a_r, names=[f"a_r,{ax}{i}" for ax in "xz" for i in range(1, 3)])
-    views.log_series(rec, "a_m/equal_gains", equal_log.t, a_equal[:, :6],
+    views.log_series(rec, "a_m/equal_gains", equal_log.t, a_equal[:, m_part],
                      names=[f"a_m,{ax}{i} (equal gains)" for ax in "xz" for i in range(1, 4)])
-    views.log_series(rec, "a_r/equal_gains", equal_log.t, a_equal[:, 6:],
+    views.log_series(rec, "a_r/equal_gains", equal_log.t, a_equal[:, r_part],
                      names=[f"a_r,{ax}{i} (equal gains)" for ax in "xz" for i in range(1, 3)])
     band = f > 0  # log10 of the zero-frequency bin is meaningless after detrending
     for name, psd in (("a_m_book", psd_m), ("a_r_book", psd_r), ("a_m_equal", psd_m_equal),
                       ("a_r_equal", psd_r_equal)):
         views.log_series(rec, f"psd/{name}", f[band], np.log10(psd[band]), names=[f"log10 PSD {name}"])
     P_all = np.array(hmac.P)
-    views.log_series(rec, "gain/trace_P_m", log.t, np.trace(P_all[:, :6, :6], axis1=1, axis2=2),
+    views.log_series(rec, "gain/trace_P_m", log.t, np.trace(P_all[:, m_part, m_part], axis1=1, axis2=2),
                      names=["trace P_mm [N^2]"])
-    views.log_series(rec, "gain/trace_P_r", log.t, np.trace(P_all[:, 6:, 6:], axis1=1, axis2=2),
+    views.log_series(rec, "gain/trace_P_r", log.t, np.trace(P_all[:, r_part, r_part], axis1=1, axis2=2),
                      names=["trace P_rr [N^2]"])
     views.log_series(rec, "gain/nfc_p", nfc_log.t, p_nfc, names=["NF-C p (x) [N^2]"])
     rec.blueprint(blueprints.chapter5())
@@ -517,7 +533,7 @@ print(f"Recording saved: {rec.path}")
 # ## Exercises
 #
 # 1. Fly the latent block with `tracking=False` (build `CompositeAdaptiveController`
-#    yourself, see `hmac_mini/controllers.py`). How much does the tracking term change
+#    yourself, see `hmac_mini/control/adaptive_controller.py`). How much does the tracking term change
 #    $\hat a$? Compare with the size chapter 6's stability argument gives it.
 # 2. Quadruple the velocity noise (`Simulator(..., sensors=noisy)` and
 #    `make_controller(..., sensors=noisy)`). Predict NF-C's new bandwidth from the formula,
@@ -538,7 +554,7 @@ RESULTS = {
     "hmac_flight": {"crashed": log.status.crashed, "tracking_rmse_mm": tracking_rmse_mm,
                     "estimate_error_rms_N": estimate_error.tolist(),
                     "force_std_N": log.f_true[keep].std(0).tolist(), "split_corr": split_corr,
-                    "max_block_coupling": float(np.abs(coupling[:6, 6:]).max()),
+                    "max_block_coupling": float(np.abs(coupling[m_part, r_part]).max()),
                     "P_end_eigenvalues": P_eigenvalues.tolist()},
     "f50": f50, "f50_equal_gains": f50_equal, "coefficient_std": size, "truth_f50": truth_f50,
     "slow_because_of_gains": bool(slow_because_of_gains), "latent_corr_equal_gains": latent_corr_equal,

@@ -44,10 +44,11 @@ from filterpy.kalman import KalmanFilter
 
 from hmac_mini.studies import stability as st
 from hmac_mini import views
-from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, StartedAt
 from hmac_mini.studies.book_models import book_features
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
+from hmac_mini.flight.metrics import rms
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
 from hmac_mini.world.params import SensorParams, VehicleParams
@@ -74,13 +75,13 @@ print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seeds {SE
 #
 # with the regressor $\Phi = [\Phi_m\ \Phi_r]$ of both feature blocks (eq. 14). The paper
 # prints $\dot q_r = \dot q_d - \Lambda(q_d - q)$; with its own definition of $\tilde q$
-# that is a sign slip (`hmac_mini/adaptive_controller.py` explains it, and we fly the
+# that is a sign slip (chapter 5 derives the right sign, and we fly the
 # printed version below to see what it does). Throughout this chapter
 #
 # $$ \tilde q = p - p_d, \qquad s = \dot{\tilde q} + \Lambda\tilde q, \qquad \tilde a = \hat a - a, \tag{6.1}$$
 #
 # the same $\tilde a$ as in chapter 5 and in the code. The gains are the book's
-# (`hmac_mini/gains.py`): $K = m\Lambda$ with $\Lambda = 4.5$ rad/s, and for each feature
+# (`hmac_mini/control/gains.py`): $K = m\Lambda$ with $\Lambda = 4.5$ rad/s, and for each feature
 # block a forgetting $\lambda$, a process noise $Q$ and a prior $P_0$; the label noise $R$
 # comes from the sensors.
 
@@ -133,14 +134,10 @@ n_u = st.sensor_noise_force(log, hmac.K, hmac.Lambda, vehicle.mass)
 rest = first.d_bar - first.d[:-1] - e_u - n_u[:-1]
 
 
-def rms(x):
-    return np.sqrt(np.mean(np.asarray(x) ** 2, axis=0))
-
-
 sensors = SensorParams()
 n_u_predicted = math.hypot((hmac.K + vehicle.mass * hmac.Lambda) * sensors.velocity_noise,
                            hmac.K * hmac.Lambda * sensors.position_noise)
-closed_loop = {name: (1000 * rms(x)).round(2).tolist() for name, x in
+closed_loop = {name: (1000 * rms(x, axis=0)).round(2).tolist() for name, x in
                (("d_bar", first.d_bar), ("d", first.d), ("e_u", e_u), ("n_u", n_u), ("rest", rest))}
 for name, value in closed_loop.items():
     print(f"RMS of {name:6s} (x, z): {value} mN")
@@ -170,7 +167,7 @@ print(f"n_u predicted from the sensor noise: {1000 * n_u_predicted:.2f} mN per a
 # The prior term keeps directions that the flight does not excite at 0 instead of
 # extrapolating them. The window trades the two disturbances of the theorem: a short
 # window makes $d$ small and $\dot a$ large, a long one the opposite
-# (`hmac_mini/stability.py` gives the reason for 1 s). The true force used is the
+# (`hmac_mini/studies/stability.py` gives the reason for 1 s). The true force used is the
 # simulator's $f = f_m + f_r$, the very force the oracle controller is handed. Here is the
 # trade on one flight:
 
@@ -196,7 +193,9 @@ for window in (0.5, 1.0, 2.0):
 #
 # Two regressors appear because the label is a filtered measurement: $y$ is the low-passed
 # residual force of the last interval, and $\Phi_f$ is the regressor filtered the same way
-# (`hmac_mini/adaptive_controller.py`); the control law and the tracking term use the current $\Phi$. Write the
+# (`hmac_mini/control/adaptive_controller.py`): for a constant $a$, filtering $f = \Phi a$
+# gives exactly $\Phi_f a$, so the pair stays consistent (the "filtered regressor" of Slotine
+# and Li's composite adaptation). The control law and the tracking term use the current $\Phi$. Write the
 # label's error against the true $a$ as
 #
 # $$ y = \Phi_f a + \varepsilon, \tag{6.4}$$
@@ -548,26 +547,11 @@ for name, sm in summaries.items():
 # inside the band where $V$ lives: measured against $P_0$, even a wrong estimate is not far.
 # The case that tests the exponential part of 6.12 and 6.14 is a *confident* wrong
 # estimate. Carry the estimate and its $P$ over from a previous flight, as one would between
-# flights, but flip the sign of the estimate ("the wind now blows the other way"):
-
+# flights, but flip the sign of the estimate ("the wind now blows the other way").
+# (`StartedAt`, in `hmac_mini/control/adaptive_controller.py`, starts every flight's
+# adaptation at a given $(\hat a, P)$.)
 
 # %%
-class StartedAt:
-    """A controller whose adaptation starts at (a^, P) = (a0, P0) instead of (0, the prior)."""
-
-    def __init__(self, controller: CompositeAdaptiveController, a0: np.ndarray, P0: np.ndarray):
-        self.controller, self.name = controller, controller.name
-        self.a0, self.P0 = np.asarray(a0, dtype=float), np.asarray(P0, dtype=float)
-
-    def reset(self):
-        self.controller.reset()
-        self.controller.adaptation.a[:] = self.a0
-        self.controller.adaptation.P[:] = self.P0
-
-    def force(self, meas, ref):
-        return self.controller.force(meas, ref)
-
-
 start = {}
 for name in ("HMAC", "NF-C"):
     base = analyses[(name, "type1", SEEDS[0])][0]
@@ -834,8 +818,8 @@ predicted = np.stack([control.forced_response(lin, T=frozen_log.t, U=frozen_log.
                       for i in range(2)], axis=1)  # q~ per axis from eq. 6.16 driven by the true force
 linear["frozen_a_hat_max"] = float(np.max(np.abs(frozen.history()["a"])))
 linear["frozen_correlation"] = [float(np.corrcoef(q_frozen[:, i], predicted[:, i])[0, 1]) for i in range(2)]
-linear["frozen_rms_mm"] = (1000 * rms(q_frozen)).tolist()
-linear["frozen_prediction_error_mm"] = (1000 * rms(q_frozen - predicted)).tolist()
+linear["frozen_rms_mm"] = (1000 * rms(q_frozen, axis=0)).tolist()
+linear["frozen_prediction_error_mm"] = (1000 * rms(q_frozen - predicted, axis=0)).tolist()
 print(f"frozen estimate: max |a^| = {linear['frozen_a_hat_max']:.1e}; "
       f"tracking error RMS {np.round(linear['frozen_rms_mm'], 1)} mm")
 print(f"python-control's prediction from the true force: "

@@ -218,3 +218,38 @@ def _probe_feature(phi: FeatureFunction, index: int, vehicle: VehicleParams) -> 
     if not np.all(np.isfinite(out)):
         raise ValueError(f"feature block {index} returned non-finite values at hover: {out}")
     return out.size
+
+
+class RecordCovariance:
+    """An adaptive controller that also keeps a copy of its P after every control step
+    (``.P``, one (n, n) array per tick of the last flight; chapter 5)."""
+
+    def __init__(self, controller: CompositeAdaptiveController):
+        self.controller, self.name = controller, controller.name
+        self.P: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.P = []
+
+    def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
+        u = self.controller.force(meas, ref)
+        self.P.append(self.controller.adaptation.P.copy())
+        return u
+
+
+class StartedAt:
+    """An adaptive controller whose adaptation starts every flight at (a^, P) = (a0, P0)
+    instead of (0, the prior) (chapter 6)."""
+
+    def __init__(self, controller: CompositeAdaptiveController, a0: np.ndarray, P0: np.ndarray):
+        self.controller, self.name = controller, controller.name
+        self.a0, self.P0 = np.asarray(a0, dtype=float), np.asarray(P0, dtype=float)
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.controller.adaptation.a[:] = self.a0
+        self.controller.adaptation.P[:] = self.P0
+
+    def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
+        return self.controller.force(meas, ref)

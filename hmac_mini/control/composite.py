@@ -1,77 +1,17 @@
-"""The composite adaptation law (paper eqs. 7-8), discretised at the control period.
-
-Continuous time, with the regressor Phi (n_axes, n) and the label y (n_axes,):
+"""The composite adaptation law (paper eqs. 7-8, chapter 5), discretised exactly at the control period.
 
     a^' = -lambda a^ - P Phi^T R^-1 (Phi a^ - y) + P Phi^T s                  (eq. 7)
-    P'  = -lambda P - P lambda^T + Q - P Phi^T R^-1 Phi P                     (eq. 8)
+    P'  = -lambda P - P lambda^T + Q - P Phi^T R^-1 Phi P                     (eq. 8, symmetric form)
 
-(The paper writes the decay in eqs. 7-8 as Lambda, the symbol it also uses for the gain in
-q_r' = q_d' - Lambda q~, and then lists both Lambda and lambda among the gains; they are
-different gains. Here lambda is the decay of eqs. 7-8, Lambda the feedback gain of eq. 6.)
-
-The paper prints eq. 8 as -2 Lambda P: that is the same only for a scalar lambda. With
-the block-diagonal lambda = diag(lambda_m I, lambda_r I) of Sec. III-D, differentiate
-P = E[e e^T] for an error e obeying e' = -lambda e + ...: the decay acts on both factors,
-d/dt (e e^T) = -lambda e e^T - e e^T lambda^T + ..., so the cross-covariance between the
-two blocks decays at lambda_m + lambda_r, and each block at twice its own rate. P
-couples the blocks as soon as one measurement touches both, even if P(0) is
-block-diagonal.
-
-**Block structure (eq. 14).** The same feature row phi_b(x) (dim_b,) serves every axis,
-with separate coefficients per axis, so block b contributes blockdiag(phi_b, ..., phi_b)
-(n_axes, n_axes dim_b) to the regressor, and the parameter vector is
-[a_m,x; a_m,z; a_r,x; a_r,z] for HMAC (:meth:`CompositeAdaptation.regressor`).
-
-**Without the tracking term** eqs. 7-8 are exactly the Kalman-Bucy filter for the model
-
-    a' = -lambda a + w,   w white with intensity Q;      y = Phi a + v,   v white, intensity R.
-
-This module discretises that model *exactly* over one control period dt and runs the
-discrete Kalman filter on it, "predict then correct", so that a standard Kalman filter
-(e.g. ``filterpy.kalman.KalmanFilter`` with ``F, Q, H = Phi, R`` from
-:meth:`CompositeAdaptation.discrete_model`) reproduces it step by step:
-
-    a_{k+1} = F a_k + w_k,   F = exp(-lambda dt),
-                             w_k ~ N(0, Q_d),  Q_d = diag(Q_i (1 - exp(-2 lambda_i dt)) / (2 lambda_i))
-    y_k     = Phi_k a_k + v_k,   v_k ~ N(0, R_d),  R_d = R / dt      (the per-sample variance)
-
-    predict:  a^- = F a^,   P^- = F P F^T + Q_d
-    correct:  S = Phi P^- Phi^T + R_d,   G = P^- Phi^T S^-1,
-              a^ = a^- + G (y - Phi a^-),
-              P  = P^- - sym(G (P^- Phi^T)^T),    sym(M) = (M + M^T) / 2
-    track:    a^ += dt P Phi_s^T s          (eq. 7's last term, explicit Euler; optional)
-
-(Q_d -> Q dt as lambda dt -> 0, and Q_d = Q dt exactly for lambda = 0.) As dt -> 0 these
-steps tend to eqs. 7-8: P^- - P = dt(-lambda P - P lambda^T + Q) + O(dt^2), and the
-correction subtracts P Phi^T R_d^-1 Phi P + O(dt^2) = dt P Phi^T R^-1 Phi P + O(dt^2).
-With the tracking term off, one step is exactly ``filterpy.kalman.KalmanFilter``'s
-``predict()`` then ``update(y)`` with ``F, Q, R`` from :meth:`CompositeAdaptation.discrete_model`
-and ``H = Phi``; filterpy writes its covariance update in the Joseph form
-(I - G Phi) P^- (I - G Phi)^T + G R_d G^T, the same matrix in exact arithmetic, so the two
-agree to rounding (about 1e-16 relative).
-
-**Why P stays symmetric positive definite.** Symmetric: F P F^T is an element-wise product
-with the symmetric outer(f, f), Q_d is diagonal and the subtracted sym(...) is symmetric
-bit for bit, so P stays *exactly* symmetric, never just nearly. Positive definite: in exact
-arithmetic P = (P^-^-1 + Phi^T R_d^-1 Phi)^-1, the inverse of a positive definite matrix.
-In floating point the subtraction can only go wrong when it cancels P^- down to about
-1e-16 ||P^-|| in some direction; the correction leaves at least about R_d / ||Phi||^2 in
-every measured direction and the prediction adds Q_d every step, both many orders above
-that (here R_d = 3.6e-5 N^2 against ||P|| <= 2.5e-3). The Joseph form would guarantee it
-for any data at the price of four more 10x10 products per step, a sixth of the 30 us
-budget of the control step; the tests check positive definiteness over long random runs.
-One limit holds for every covariance form, the Joseph form included: with Q = 0 (pure
-least squares) P shrinks like 1/N in the excited directions only, and a long, very
-informative run can push its condition number past 1e16, where no float64 matrix is
-reliably positive definite; keep Q > 0 in every block (as eq. 8 does), or use a
-square-root filter.
-
-**The tracking term** P Phi^T s comes from the Lyapunov function s^T M s + a~^T P^-1 a~:
-it cancels the cross term -2 s^T Phi a~ of the closed loop m s' + K s = -Phi a~
-(a~ = a^ - a). Switch it off (``tracking=False``) to get the plain Kalman filter. (Its
-weight is fixed by that cancellation; in SI units, with P of order 1e-5 to 1e-3 and s of
-order 0.01 m/s, it moves Phi a^ by about 1e-9 to 1e-8 N per step in the book's flights,
-far less than the correction does.)
+lambda is the forgetting of eqs. 7-8, Lambda the feedback gain of eq. 6. Without the tracking
+term these are the Kalman-Bucy filter for a' = -lambda a + w, y = Phi a + v; one
+:meth:`CompositeAdaptation.step` is the exact discrete Kalman filter of that model
+(:meth:`CompositeAdaptation.discrete_model`: F = exp(-lambda dt), Q_d, R_d = R / dt),
+predict then correct, with the subtracted covariance term symmetrised so that P stays
+exactly symmetric, then the tracking term dt P Phi_s^T s (explicit Euler). Chapter 5 derives
+the symmetric eq. 8, the discretisation and why P stays positive definite; chapter 6 derives
+the tracking term from the Lyapunov function and checks a step against filterpy. The
+parameter vector is [a_m,x; a_m,z; a_r,x; a_r,z] for HMAC (the regressor of eq. 14).
 """
 
 from __future__ import annotations
@@ -138,7 +78,7 @@ class CompositeAdaptation:
         self.prior_variance = per_parameter(p0)
         self.label_variance = r
         self._r = r.tolist()  # plain floats for the closed-form inverse
-        # Exact discretisation of a' = -lambda a + w over dt (see the module docstring).
+        # Exact discretisation of a' = -lambda a + w over dt (chapter 5).
         self._decay = np.exp(-self.forgetting * dt)
         with np.errstate(divide="ignore", invalid="ignore"):
             qd = self.process_noise * -np.expm1(-2.0 * self.forgetting * dt) / (2.0 * self.forgetting)
@@ -173,10 +113,22 @@ class CompositeAdaptation:
         """F, Q_d and R_d of the exact discrete model this filter is optimal for (module docstring)."""
         return {"F": np.diag(self._decay), "Q": self._Qd.copy(), "R": self._Rd.copy()}
 
-    def blocks(self) -> list[np.ndarray]:
-        """a^ per block as (n_axes, dim_b) arrays (row j: the coefficients of axis j)."""
-        return [self.a[o:o + self.n_axes * d].reshape(self.n_axes, d).copy()
-                for o, d in zip(self.offsets, self.block_dims)]
+    def block_slices(self) -> list[slice]:
+        """Where each block's n_axes * dim_b coefficients lie in a^ (and in P's rows and columns)."""
+        return [slice(o, o + self.n_axes * d) for o, d in zip(self.offsets, self.block_dims)]
+
+    def blocks(self, a: np.ndarray | None = None) -> list[np.ndarray]:
+        """a^ now, or any coefficients (..., n) such as a recorded history, per block as
+        (..., n_axes, dim_b) arrays (row j: the coefficients of axis j)."""
+        a = self.a if a is None else np.asarray(a, dtype=float)
+        return [a[..., sl].reshape(a.shape[:-1] + (self.n_axes, d)).copy()
+                for sl, d in zip(self.block_slices(), self.block_dims)]
+
+    def block_forces(self, rows: Sequence[np.ndarray], a: np.ndarray | None = None) -> list[np.ndarray]:
+        """Each block's part phi_b(x) a^_b (..., n_axes) [N] of Phi a^ (eq. 14), from one feature
+        row (..., dim_b) per block and the coefficients (..., n) (default: a^ now)."""
+        return [(np.asarray(r, dtype=float)[..., None, :] * block).sum(axis=-1)
+                for r, block in zip(rows, self.blocks(a))]
 
     # --- the regressor of eq. 14 ------------------------------------------------------------------
     def new_regressor(self) -> np.ndarray:
@@ -230,7 +182,7 @@ class CompositeAdaptation:
         np.dot(G, self._innov, out=self._da)
         self.a += self._da
         # P = P^- - G S G^T = P^- - G (P^- phi^T)^T, with the subtracted matrix symmetrised so
-        # that P stays exactly symmetric (see the module docstring).
+        # that P stays exactly symmetric (chapter 5).
         np.dot(G, PHt.T, out=self._T1)
         np.add(self._T1, self._T1.T, out=self._T2)
         self._T2 *= 0.5

@@ -1,34 +1,13 @@
-"""INDI: incremental nonlinear dynamic inversion of the translational dynamics.
+"""INDI: incremental nonlinear dynamic inversion of the translational dynamics (paper Table I, chapter 5).
 
-Smeur, de Croon and Chu (J. Guid. Control Dyn. 2016 for the attitude; Control Eng.
-Practice 2018 for the cascaded position loop) and Tal and Karaman (IEEE T-CST 2021)
-command a *change* of the rotor force from the measured acceleration instead of inverting
-a model of the forces:
+    u = u_f + m (a_cmd - a_f),       a_cmd = a_d + k_p (p_d - p) + k_d (v_d - v)
 
-    u = u_f + m (a_cmd - a_f),       a_cmd = a_d + k_p (p_d - p) + k_d (v_d - v),
-
-where a_f is the measured acceleration and u_f the rotor force that produced it, both
-passed through the same low-pass filter so that they stay synchronous (as Smeur et al.
-2016 do; filtering the acceleration alone would read the filter's own lag as a
-disturbance). Here a_f comes from the backward difference of the measured velocity (the
-simulator has no accelerometer; the velocity estimate's 5 mm/s noise plays the IMU's
-part) and u_f from the commanded thrust along the measured attitude, with the filter of
-:class:`hmac_mini.control.adaptive_controller.ResidualMeasurement`: INDI sees exactly what the
-adaptive controllers see.
-
-Why it works, and its limit: since m a = u_rotor + m g_vec + f, the two filtered terms
-combine to u_f - m a_f = -(m g_vec + y_f) with y_f the filtered residual, so
-
-    u = m (a_cmd - g_vec) - y_f:
-
-INDI cancels the measured disturbance directly, delayed by the filter and with all of its
-noise; it needs no model of f at all. The adaptive controllers cancel Phi(x) a^ instead,
-a model fitted to the same y_f. The paper's remark (Sec. IV-D) that "INDI applies a
-low-pass filter to the IMU acceleration data, resulting in a notably conservative
-acceleration" is this filter's delay.
-
-Before the first acceleration sample (the first tick) there is no measurement to increment
-from; INDI then commands the nominal u = m (a_cmd - g_vec).
+(Smeur, de Croon and Chu 2016, 2018; Tal and Karaman 2021), with the filtered acceleration
+a_f and the filtered rotor force u_f that produced it both from
+:class:`hmac_mini.control.adaptive_controller.ResidualMeasurement`: INDI sees exactly what
+the adaptive controllers see. The two combine to u = m (a_cmd - g_vec) - y_f: INDI cancels
+the filtered label directly (chapter 5). On the first tick, before any acceleration sample,
+it commands the nominal u = m (a_cmd - g_vec).
 """
 
 from __future__ import annotations

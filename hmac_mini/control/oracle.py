@@ -3,11 +3,8 @@
     u = m q_r'' + g - K s - f_true,       q_r' = q_d' - Lambda q~,  s = q~' + Lambda q~
 
 It is the adaptive controller of :mod:`hmac_mini.control.adaptive_controller` with a perfect
-estimate Phi a^ = f_true, the same K and Lambda: the closed loop is then m s' + K s = 0 up
-to what no position controller can cancel (the attitude loop's lag, thrust limits, the
-force changing within the 10 ms it is held, the velocity noise). It is therefore the
-physical limit of this controller structure, a yardstick for the others, not a controller
-one could fly.
+estimate Phi a^ = f_true, the same K and Lambda: the physical limit of this controller
+structure, a yardstick for the others, not a controller one could fly (chapters 6, 7).
 
 The truth comes from a :class:`hmac_mini.flight.simulator.TruthProbe`, which only the simulator makes
 (:meth:`hmac_mini.flight.simulator.Simulator.truth_probe`) and which the constructor requires: no

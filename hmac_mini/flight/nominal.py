@@ -1,15 +1,10 @@
-"""From a desired force to an attitude and a thrust (paper Sec. IV-A).
+"""From a desired force to an attitude and a thrust (paper Sec. IV-A, chapter 1).
 
-"Our method is implemented within the position control loop, where we utilize it to
-compute a desired force u_d. Subsequently, this desired force is decomposed into the
-desired attitude R_d and desired thrust T_d using kinematics."
+    theta_d = atan2(-u_x, u_z),      T = u_d . b(theta),   b(theta) = (-sin theta, cos theta)
 
-In the plane the thrust axis is b = (-sin theta, cos theta). To point b along u_d the
-desired pitch is theta_d = atan2(-u_x, u_z). The total thrust is the projection of u_d
-on the *current* thrust axis, T = u_d . b(theta): while the attitude is still turning,
-this avoids pushing hard in a wrong direction (the usual choice in geometric control,
-Lee et al. 2010). Both are clipped: the tilt to the attitude loop's limit, the thrust
-to what the two rotors can give.
+The thrust is the projection on the *current* thrust axis (as in geometric control, Lee et
+al. 2010); the tilt is clipped to the attitude loop's limit, the thrust to what the two
+rotors can give.
 """
 
 from __future__ import annotations

@@ -130,6 +130,28 @@ def test_regressor_has_the_block_structure_of_eq_14():
                                                    phi_m @ blocks[0][1] + phi_r @ blocks[1][1]])
 
 
+
+def test_block_accessors_split_a_coefficient_history_as_the_regressor_does():
+    """block_slices, blocks(a) and block_forces(rows, a) on a history (N, n) agree with the
+    regressor of eq. 14: the blocks' forces add up to Phi a^ on every row."""
+    ad = book_filter()
+    assert ad.block_slices() == [slice(0, 6), slice(6, 10)]
+    rng = np.random.default_rng(4)
+    history = rng.standard_normal((50, 10))
+    rows = [rng.standard_normal((50, 3)), rng.standard_normal((50, 2))]
+    blocks = ad.blocks(history)
+    assert [b.shape for b in blocks] == [(50, 2, 3), (50, 2, 2)]
+    np.testing.assert_array_equal(blocks[0][:, 1], history[:, 3:6])  # a_m,z
+    np.testing.assert_array_equal(blocks[1][:, 0], history[:, 6:8])  # a_r,x
+    forces = ad.block_forces(rows, history)
+    total = np.array([ad.regressor([rows[0][k], rows[1][k]]) @ history[k] for k in range(50)])
+    np.testing.assert_allclose(forces[0] + forces[1], total, rtol=1e-13, atol=1e-14)
+    only_m = np.array([ad.regressor([rows[0][k], np.zeros(2)]) @ history[k] for k in range(50)])
+    np.testing.assert_allclose(forces[0], only_m, rtol=1e-13, atol=1e-14)
+    ad.a[:] = history[-1]  # without a: a^ now
+    np.testing.assert_array_equal(ad.blocks()[1], blocks[1][-1])
+
+
 def _lyapunov_rhs(lam: np.ndarray, q: np.ndarray):
     def rhs(_t, p_flat):
         P = p_flat.reshape(len(lam), len(lam))

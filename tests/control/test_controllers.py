@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, RecordCovariance, StartedAt
 from hmac_mini.control.factory import CONTROLLER_NAMES, make_controller
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
@@ -222,3 +222,25 @@ def test_a_control_period_mismatch_is_an_error_not_a_silent_wrong_filter():
     meas = Measurement(0.0, np.zeros(2), np.zeros(2), 0.0, 0.0, np.full(2, 0.2), dt=0.02)
     with pytest.raises(ValueError, match="control period of 0.01 s"):
         controller.force(meas, Reference(np.zeros(2), np.zeros(2), np.zeros(2)))
+
+
+def test_record_covariance_and_started_at_wrap_an_adaptive_controller():
+    """RecordCovariance keeps P after every step; StartedAt starts each flight's adaptation
+    at (a0, P0), and a second flight repeats the first."""
+    sim = Simulator(Scenario("wind3", "type1"))
+    recorded = RecordCovariance(make_controller("NF-C", record=True))
+    log = sim.fly(recorded, make_trajectory("figure8"), 1.0, seed=2)
+    assert len(recorded.P) == len(log)
+    np.testing.assert_array_equal(recorded.P[-1], recorded.controller.adaptation.P)
+    assert not np.array_equal(recorded.P[0], recorded.P[-1])
+
+    ad = recorded.controller.adaptation
+    a0, P0 = -ad.a.copy(), ad.P.copy()
+    started = StartedAt(make_controller("NF-C", record=True), a0, P0)
+    first = sim.fly(started, make_trajectory("figure8"), 1.0, seed=2)
+    a_first = started.controller.history()["a"]
+    np.testing.assert_array_equal(a_first[0], a0)  # the first tick has no label: a^ is still a0
+    second = sim.fly(started, make_trajectory("figure8"), 1.0, seed=2)
+    np.testing.assert_array_equal(first.data, second.data)
+    fresh = sim.fly(make_controller("NF-C"), make_trajectory("figure8"), 1.0, seed=2)
+    assert not np.array_equal(first.data, fresh.data)
