@@ -166,8 +166,11 @@ print(f"n_u predicted from the sensor noise: {1000 * n_u_predicted:.2f} mN per a
 #
 # The prior term keeps directions that the flight does not excite at 0 instead of
 # extrapolating them. The window trades the two disturbances of the theorem: a short
-# window makes $d$ small and $\dot a$ large, a long one the opposite
-# (`hmac_mini/studies/stability.py` gives the reason for 1 s). The true force used is the
+# window makes $d$ small and $\dot a$ large, a long one the opposite. Why 1 s: the book's
+# manageable block must follow the wind the vehicle meets, which changes as the paths cross
+# the jets within a few seconds; a 1 s window resolves that and leaves the fans' sub-second
+# turbulence in $d$, where the gains (`hmac_mini/control/gains.py`) already count it as
+# every method's floor. The true force used is the
 # simulator's $f = f_m + f_r$, the very force the oracle controller is handed. Here is the
 # trade on one flight:
 

@@ -40,7 +40,7 @@ class PID:
     def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
         e = ref.p - meas.p
         de = ref.v - meas.v
-        # Anti-windup clamp (np.minimum/np.maximum: np.clip costs several us on 2-vectors).
+        # Anti-windup clamp (np.minimum/np.maximum: cheaper than np.clip on 2-vectors).
         limit = self.integral_limit
         self._integral = np.minimum(np.maximum(self._integral + e * meas.dt, -limit), limit)
         acc = ref.a + self.kp * e + self.kd * de + self.ki * self._integral

@@ -59,8 +59,8 @@ class PlanarQuadrotor:
         ``control_every`` must be a multiple of ``attitude_every``.
         """
         # The loop below runs 1,000 times per simulated second, so it calls the Chipmunk C
-        # functions that pymunk's Body/Space properties wrap: the property wrappers add
-        # about 0.5 us per access, which would double the cost of the whole simulation.
+        # functions that pymunk's Body/Space properties wrap: the property wrappers' per-access
+        # cost would dominate the simulation (python -m hmac_mini.bench measures it).
         # Semantics are unchanged (pymunk.Space.step only adds bookkeeping for shapes
         # added or removed during a step, which this body-only space never does).
         body_ptr, space_ptr = self.body._body, self.space._space

@@ -559,10 +559,9 @@ def quadratic_certificate(A: np.ndarray, sigma: float) -> np.ndarray:
 
 # --- one flight, analysed end to end -----------------------------------------------------------
 TRUE_A_WINDOW = 1.0
-"""[s] the window of eq. 6.2's true a. gains.py's manageable block must follow the wind the
-vehicle meets, which changes as the paths cross the jets in 1.5-3 s; a 1 s window resolves
-that and leaves the fans' 0.3 s turbulence in d, where gains.py already counts it as every
-method's floor. (The chapter shows 0.5 s and 2 s as well: the split moves, the theorem holds.)"""
+"""[s] the window of eq. 6.2's true a: short enough to follow the wind the vehicle meets as
+the paths cross the jets, long enough to leave the fans' turbulence in d (chapter 6 gives the
+reason and shows shorter and longer windows)."""
 
 
 @dataclass(frozen=True)
