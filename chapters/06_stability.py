@@ -43,6 +43,7 @@ import sympy as sp
 from filterpy.kalman import KalmanFilter
 
 from hmac_mini.studies import stability as st
+from hmac_mini.studies import stability_bounds as bounds
 from hmac_mini import views
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, StartedAt
 from hmac_mini.studies.book_models import book_features
@@ -88,7 +89,7 @@ print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seeds {SE
 # %%
 hmac = make_controller("HMAC", features=features)
 nfc = make_controller("NF-C")
-g_hmac, g_nfc = st.loop_gains(hmac), st.loop_gains(nfc)
+g_hmac, g_nfc = bounds.loop_gains(hmac), bounds.loop_gains(nfc)
 print(f"m = {g_hmac.mass} kg, K = {g_hmac.K:.4f} N s/m, Lambda = {g_hmac.Lambda} 1/s, "
       f"K/m = {g_hmac.K / g_hmac.mass} 1/s")
 for name, g in (("NF-C", g_nfc), ("HMAC", g_hmac)):
@@ -354,7 +355,7 @@ print(f"with the printed -2 lambda P: the same V' to {matrix_check['paper_vdot_d
 # %%
 gain_rates = {}
 for name, g in (("NF-C", g_nfc), ("HMAC", g_hmac)):
-    rate = st.rate_from_gains(g)
+    rate = bounds.rate_from_gains(g)
     gain_rates[name] = {"alpha": rate.alpha, "alpha_s": rate.alpha_s, "alpha_a": rate.alpha_a,
                         "p_max": rate.p_max, "conditions_hold": rate.holds}
     print(f"{name:5s}: alpha = min(K/m = {rate.alpha_s:.2f}, {rate.alpha_a:.4g}) = {rate.alpha:.4g} 1/s "
@@ -412,7 +413,7 @@ print(f"V from eq. 6.7 and |z|^2 agree to {np.max(np.abs(first.V - first.maps.V)
 def check_flight(analysis, log):
     """Every number of the numerical check for one flight (see the text above)."""
     ub = analysis.ultimate_bound()
-    rate = st.rate_from_gains(analysis.gains)
+    rate = bounds.rate_from_gains(analysis.gains)
     V, E = analysis.V, analysis.envelope
     a_priori = ub.envelope(analysis.t, V[0])
     P = analysis.replay.P
@@ -436,7 +437,7 @@ def check_flight(analysis, log):
         "realized_rate": float(analysis.maps.realized_rate()[-1]), "alpha": rate.alpha,
         "P_below_P_bar": float(np.max(np.linalg.eigvalsh(P - np.diag(rate.p_bar)))),
         "P_min_eig": float(np.min(np.linalg.eigvalsh(P))), "p_min_bound": ub.p_min,
-        "p_min_continuous": st.p_min_bound(analysis.gains, analysis.disturbance_bounds()["phi_max"], discrete=False),
+        "p_min_continuous": bounds.p_min_bound(analysis.gains, analysis.disturbance_bounds()["phi_max"], discrete=False),
         "s_max": float(s_norm.max()), "s_cascade_max": float(cascade.max()),
         "cascade_over_s_after_ramp": float(cascade[ramp:].max() / s_norm[ramp:].max()),
         "cascade_holds": bool(np.all(s_norm <= cascade * (1 + 1e-12))),
@@ -615,7 +616,7 @@ for label, flip in (("K<0", "K"), ("paper q_r", "Lambda")):
     setattr(ctrl, flip, -getattr(ctrl, flip))
     bad_log = sim1.fly(ctrl, make_trajectory("figure8"), DURATION, seed=SEEDS[0])
     an = st.analyse_flight(ctrl, bad_log)
-    rate = st.rate_from_gains(an.gains)
+    rate = bounds.rate_from_gains(an.gains)
     q_norm = np.linalg.norm(an.q_err, axis=1)
     k10 = int(np.argmax(q_norm > 0.1))  # the first tick with |q~| > 10 cm
     bad[label] = {"analysis": an, "log": bad_log, "conditions": {k: bool(v) for k, v in rate.conditions.items()},
@@ -663,7 +664,7 @@ print(f"the two bad flights differ by at most {same_flight_mm:.3f} mm in positio
 # %%
 replay_off = st.replay_adaptation(hmac, log, tracking=False)  # eqs. 7-8 without P Phi^T s, on the flight's data
 model = hmac.adaptation.discrete_model()  # composite.py's exact discretisation: F, Q_d, R_d
-kf = KalmanFilter(dim_x=hmac.adaptation.n, dim_z=2)  # (st.kalman_filter_like does the same)
+kf = KalmanFilter(dim_x=hmac.adaptation.n, dim_z=2)  # (bounds.kalman_filter_like does the same)
 kf.x, kf.P = np.zeros(hmac.adaptation.n), np.diag(hmac.adaptation.prior_variance)
 kf.F, kf.Q, kf.R = model["F"], model["Q"], model["R"]
 kf_a, kf_P = np.zeros_like(replay_off.a_hat), np.zeros_like(replay_off.P)
@@ -708,7 +709,7 @@ skip = int(2.0 / g_hmac.dt)
 rmse_on = float(1000 * np.sqrt(np.mean(log.position_error()[skip:] ** 2)))
 rmse_off = float(1000 * np.sqrt(np.mean(log_off.position_error()[skip:] ** 2)))
 phi_max = {name: analyses[(name, "type1", SEEDS[0])][0].disturbance_bounds()["phi_max"] for name in ("HMAC", "NF-C")}
-margins = {name: st.small_gain_margin(g, phi_max[name]) for name, g in (("HMAC", g_hmac), ("NF-C", g_nfc))}
+margins = {name: bounds.small_gain_margin(g, phi_max[name]) for name, g in (("HMAC", g_hmac), ("NF-C", g_nfc))}
 kalman.update({"tracking_effect_max_N": float(tracking_effect.max()), "rmse_on_mm": rmse_on, "rmse_off_mm": rmse_off,
                "small_gain_margin": margins})
 print(f"largest change of Phi a^ the tracking term makes over the flight: {tracking_effect.max():.1e} N")
@@ -743,20 +744,20 @@ for name, margin in margins.items():
 # $$ (A + \sigma I)^\top X + X(A + \sigma I) = -I,\qquad X \succ 0 \iff \sigma < \min(\Lambda, K/m) . \tag{6.17}$$
 
 # %%
-lin = st.tracking_error_system(g_hmac.K, g_hmac.Lambda, g_hmac.mass)
+lin = bounds.tracking_error_system(g_hmac.K, g_hmac.Lambda, g_hmac.mass)
 poles = np.sort(control.poles(lin).real)
 eigen_rate = float(-poles.max())
 step = control.step_response(lin, T=np.linspace(0.0, 3.0, 301))
 step_q = 0.01 * step.outputs[0, 0]  # the response of q~ to a 10 mN force error step
-certificate = st.quadratic_certificate(lin.A, 0.99 * eigen_rate)
-above = st.quadratic_certificate(lin.A, 1.01 * eigen_rate)
+certificate = bounds.quadratic_certificate(lin.A, 0.99 * eigen_rate)
+above = bounds.quadratic_certificate(lin.A, 1.01 * eigen_rate)
 
 
 def certified(sigma):
     """Is there an X > 0 for this sigma (eq. 6.17)? (scipy warns as sigma nears the pole: X blows up there.)"""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        X = st.quadratic_certificate(lin.A, sigma)
+        X = bounds.quadratic_certificate(lin.A, sigma)
     return bool(np.all(np.linalg.eigvalsh(0.5 * (X + X.T)) > 0))
 
 
@@ -794,9 +795,9 @@ print(f"10 mN step: q~ settles at {linear['step_final_mm']:.2f} mm "
 rate_table = []
 for lam_gain in (2.25, 4.5, 9.0):
     for k_over_m in (2.25, 4.5, 9.0):
-        system = st.tracking_error_system(k_over_m * g_hmac.mass, lam_gain, g_hmac.mass)
+        system = bounds.tracking_error_system(k_over_m * g_hmac.mass, lam_gain, g_hmac.mass)
         linear_rate = float(-np.max(control.poles(system).real))
-        adaptive = {name: min(k_over_m, st.rate_from_gains(g).alpha_a)  # eq. 6.10 with this K
+        adaptive = {name: min(k_over_m, bounds.rate_from_gains(g).alpha_a)  # eq. 6.10 with this K
                     for name, g in (("NF-C", g_nfc), ("HMAC", g_hmac))}
         rate_table.append({"Lambda": lam_gain, "K/m": k_over_m, "linear": linear_rate, **adaptive})
         print(f"Lambda = {lam_gain:4.2f}, K/m = {k_over_m:4.2f}: linear rate {linear_rate:4.2f} 1/s; "
@@ -882,7 +883,7 @@ with views.open_recording("06_stability") as rec:
         an = analyses[(name, "type1", SEEDS[0])][0]
         views.log_series(rec, f"rate/{name}/realized", an.t[1:], log10(an.maps.realized_rate()[1:]),
                          names=[f"log10 realized rate, {name} [1/s]"])
-        alpha = st.rate_from_gains(an.gains).alpha
+        alpha = bounds.rate_from_gains(an.gains).alpha
         views.log_series(rec, f"rate/{name}/alpha", an.t, np.full(len(an.t), math.log10(alpha)),
                          names=[f"log10 alpha from the gains, {name}"])
     t_int = first.t[:-1]

@@ -10,6 +10,7 @@ import pytest
 
 from chapter_runner import run_chapter
 from hmac_mini.studies import stability as st
+from hmac_mini.studies import stability_bounds as bounds
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
@@ -46,7 +47,7 @@ def book_filter(tracking: bool) -> CompositeAdaptation:
 def test_filterpy_and_hmac_mini_agree_step_for_step_over_a_long_random_sequence():
     rng = np.random.default_rng(11)
     ad = book_filter(tracking=False)
-    kf = st.kalman_filter_like(ad)
+    kf = bounds.kalman_filter_like(ad)
     worst_a, worst_p = 0.0, 0.0
     for k in range(10_000):
         # features of varying size, a block sometimes silent; labels of the book's size
@@ -65,7 +66,7 @@ def test_filterpy_and_hmac_mini_agree_step_for_step_over_a_long_random_sequence(
 def test_the_tracking_term_is_filterpys_step_plus_dt_P_phi_transpose_s():
     rng = np.random.default_rng(12)
     ad = book_filter(tracking=True)
-    kf = st.kalman_filter_like(ad)
+    kf = bounds.kalman_filter_like(ad)
     for _ in range(2_000):
         phi_f = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
         phi = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
@@ -105,14 +106,14 @@ def test_eq_6_13_is_exact_and_V_stays_under_both_envelopes(quick_flights):
         np.testing.assert_allclose(an.V, an.maps.V, rtol=1e-10)
         assert np.all(np.sqrt(an.V) <= an.envelope * (1 + 1e-12)), label  # eq. 6.14
         bound = an.ultimate_bound()  # eq. 6.12 from the gains and the flight's disturbance bounds
-        assert bound.alpha == st.rate_from_gains(an.gains).alpha
+        assert bound.alpha == bounds.rate_from_gains(an.gains).alpha
         assert np.all(np.sqrt(an.V) <= bound.envelope(an.t, an.V[0]) * (1 + 1e-12)), label
         assert np.all(np.linalg.norm(an.s, axis=1) <= an.cascade_bound() * (1 + 1e-12)), label
 
 
 def test_the_rate_from_the_gains_is_never_faster_than_the_realized_one(quick_flights):
     for name, plate, seed, ctrl, log, an in quick_flights:
-        rate = st.rate_from_gains(an.gains)
+        rate = bounds.rate_from_gains(an.gains)
         assert rate.holds
         realized = an.maps.realized_rate()[-1]
         assert realized >= rate.alpha, (name, plate, seed, realized, rate.alpha)
@@ -122,30 +123,30 @@ def test_the_rate_from_the_gains_is_never_faster_than_the_realized_one(quick_fli
 
 def test_P_stays_between_the_bounds_of_eq_6_9(quick_flights):
     for name, plate, seed, ctrl, log, an in quick_flights:
-        rate = st.rate_from_gains(an.gains)
+        rate = bounds.rate_from_gains(an.gains)
         P = an.replay.P
         assert np.max(np.linalg.eigvalsh(P - np.diag(rate.p_bar))) < 1e-15
-        p_min = st.p_min_bound(an.gains, an.disturbance_bounds()["phi_max"])
+        p_min = bounds.p_min_bound(an.gains, an.disturbance_bounds()["phi_max"])
         assert np.min(np.linalg.eigvalsh(P)) >= p_min
     # the continuous-time bound does not hold for the discrete filter's P (the chapter says so)
     nfc = next(an for name, *_, an in quick_flights if name == "NF-C")
-    continuous = st.p_min_bound(nfc.gains, 1.0, discrete=False)
+    continuous = bounds.p_min_bound(nfc.gains, 1.0, discrete=False)
     assert np.min(np.linalg.eigvalsh(nfc.replay.P)) < continuous
 
 
 def test_the_rate_formula_of_eq_6_10():
-    nfc, hmac = (st.loop_gains(make_controller(n, features=smooth_features() if n == "HMAC" else None))
+    nfc, hmac = (bounds.loop_gains(make_controller(n, features=smooth_features() if n == "HMAC" else None))
                  for n in ("NF-C", "HMAC"))
     # gains.py sets P0 = Q / (2 lambda) in every block, so alpha = min(K/m, lambda_min)
-    assert st.rate_from_gains(nfc).alpha == pytest.approx(MANAGEABLE.forgetting)
-    assert st.rate_from_gains(hmac).alpha == pytest.approx(LATENT.forgetting)
+    assert bounds.rate_from_gains(nfc).alpha == pytest.approx(MANAGEABLE.forgetting)
+    assert bounds.rate_from_gains(hmac).alpha == pytest.approx(LATENT.forgetting)
     # a prior larger than the stationary variance sets P_bar = P0 and alpha = Q / (2 P0)
-    wide = st.LoopGains(**{**vars(nfc), "prior_variance": 4.0 * nfc.prior_variance})
+    wide = bounds.LoopGains(**{**vars(nfc), "prior_variance": 4.0 * nfc.prior_variance})
     expected = MANAGEABLE.process_noise / (2 * 4.0 * MANAGEABLE.prior_variance)
-    assert st.rate_from_gains(wide).alpha == pytest.approx(expected)
+    assert bounds.rate_from_gains(wide).alpha == pytest.approx(expected)
     # feedback slower than the estimator
-    slow = st.LoopGains(**{**vars(nfc), "K": 0.05 * nfc.mass})
-    assert st.rate_from_gains(slow).alpha == pytest.approx(0.05)
+    slow = bounds.LoopGains(**{**vars(nfc), "K": 0.05 * nfc.mass})
+    assert bounds.rate_from_gains(slow).alpha == pytest.approx(0.05)
 
 
 def test_a_flipped_feedback_gain_fails_the_condition_and_V_grows(quick_flights):
@@ -154,7 +155,7 @@ def test_a_flipped_feedback_gain_fails_the_condition_and_V_grows(quick_flights):
     ctrl.K = -ctrl.K
     log = Simulator(Scenario("wind3", "type1")).fly(ctrl, make_trajectory("figure8"), 6.0, seed=1)
     an = st.analyse_flight(ctrl, log)
-    rate = st.rate_from_gains(an.gains)
+    rate = bounds.rate_from_gains(an.gains)
     assert not rate.conditions["K > 0"] and rate.alpha < 0
     with pytest.raises(ValueError, match="no ultimate bound"):
         an.ultimate_bound()
@@ -167,7 +168,7 @@ def test_a_flipped_feedback_gain_fails_the_condition_and_V_grows(quick_flights):
 def test_the_papers_printed_reference_velocity_breaks_only_the_lambda_condition():
     ctrl = make_controller("HMAC", features=smooth_features(), record=True)
     ctrl.Lambda = -ctrl.Lambda
-    rate = st.rate_from_gains(st.loop_gains(ctrl))
+    rate = bounds.rate_from_gains(bounds.loop_gains(ctrl))
     failed = [k for k, v in rate.conditions.items() if not v]
     assert failed == ["Lambda > 0 (s bounded => q~ bounded)"] and rate.alpha > 0
     log = Simulator(Scenario("wind3", "type1")).fly(ctrl, make_trajectory("figure8"), 6.0, seed=1)
@@ -177,21 +178,21 @@ def test_the_papers_printed_reference_velocity_breaks_only_the_lambda_condition(
 def test_small_gain_margin_of_eq_6_15_is_the_definiteness_of_the_quadratic_form():
     """Without the tracking term, V' <= -[|sqrt(m) s|, |P^-1/2 a~|] S [.,.]^T with
     S = [[2K/m, -b], [-b, c]], b = phi_max sqrt(p_max) / sqrt(m): S > 0 exactly when the margin > 1."""
-    nfc = st.loop_gains(make_controller("NF-C"))
-    rate = st.rate_from_gains(nfc)
-    assert st.small_gain_margin(nfc, 1.0) > 1.0  # the book's NF-C gains
+    nfc = bounds.loop_gains(make_controller("NF-C"))
+    rate = bounds.rate_from_gains(nfc)
+    assert bounds.small_gain_margin(nfc, 1.0) > 1.0  # the book's NF-C gains
     for phi_max in (1.0, 5.0, 8.0, 12.0):
-        margin = st.small_gain_margin(nfc, phi_max)
+        margin = bounds.small_gain_margin(nfc, phi_max)
         b = phi_max * math.sqrt(rate.p_max) / math.sqrt(nfc.mass)
         S = np.array([[2 * nfc.K / nfc.mass, -b], [-b, 2 * rate.alpha_a]])
         assert (np.linalg.eigvalsh(S).min() > 0) == (margin > 1.0), phi_max
-    assert st.small_gain_margin(nfc, 12.0) < 1.0 < st.small_gain_margin(nfc, 5.0)  # the sweep crosses the line
+    assert bounds.small_gain_margin(nfc, 12.0) < 1.0 < bounds.small_gain_margin(nfc, 5.0)  # the sweep crosses the line
 
 
 def test_tracking_off_replay_is_filterpy_on_a_flights_own_data(quick_flights):
     name, plate, seed, ctrl, log, an = next(f for f in quick_flights if f[0] == "HMAC")
     off = st.replay_adaptation(ctrl, log, tracking=False)
-    kf = st.kalman_filter_like(st.clone_adaptation(ctrl.adaptation, tracking=False))
+    kf = bounds.kalman_filter_like(st.clone_adaptation(ctrl.adaptation, tracking=False))
     for k in range(1, len(log)):
         kf.predict()
         kf.update(off.label[k], H=off.phi_f[k])
@@ -205,12 +206,12 @@ def test_the_lyap_certificate_exists_exactly_up_to_the_eigenvalue_rate(k_over_m,
     import control
 
     mass = 0.041
-    system = st.tracking_error_system(k_over_m * mass, lam, mass)
+    system = bounds.tracking_error_system(k_over_m * mass, lam, mass)
     poles = np.sort(control.poles(system).real)
     np.testing.assert_allclose(poles, np.sort([-lam, -k_over_m]), rtol=1e-12)
     rate = min(lam, k_over_m)
-    below = st.quadratic_certificate(system.A, 0.98 * rate)
-    above = st.quadratic_certificate(system.A, 1.02 * rate)
+    below = bounds.quadratic_certificate(system.A, 0.98 * rate)
+    above = bounds.quadratic_certificate(system.A, 1.02 * rate)
     assert np.all(np.linalg.eigvalsh(0.5 * (below + below.T)) > 0)
     assert np.any(np.linalg.eigvalsh(0.5 * (above + above.T)) < 0)
     # the certificate's promise: |x(t)| <= sqrt(cond X) exp(-sigma t) |x0| along x' = A x
