@@ -87,9 +87,9 @@ for dt in (0.04, 0.02, 0.01):
 # %% [markdown]
 # The price of differentiating is noise. White velocity noise of standard deviation
 # $\sigma_v$ comes out with standard deviation $\sqrt{1+64+64+1}/12 \cdot \sigma_v/\Delta t
-# = 0.95\,\sigma_v/\Delta t$. With our 5 mm/s at 100 Hz that is 0.48 m/s², or, times the
-# mass, a force noise of about 0.02 N: **as large as the wind's force varies**. Labels
-# are noisy; learning averages the noise away over many samples.
+# = 0.95\,\sigma_v/\Delta t$. Times the mass, with our sensors' $\sigma_v$ at 100 Hz, that
+# is the force noise predicted below: **as large as the wind's force varies**. Labels are
+# noisy; learning averages the noise away over many samples.
 #
 # ## The residual-force label
 #
@@ -309,7 +309,7 @@ print(f"Recording saved: {rec.path}")
 # ## Summary
 #
 # * Labels $y = m a - m g - T b(\theta)$ from the five-point stencil are unbiased, with
-#   noise $0.95\,m\sigma_v/\Delta t \approx 0.02$ N: as predicted.
+#   the noise $0.95\,m\sigma_v/\Delta t$ predicted from the sensors.
 # * The residual has two parts of different character: a manageable part set by the fans
 #   and a latent part that is slow, different in every flight, and on the vertical axis
 #   the larger of the two.
