@@ -116,8 +116,8 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
         ("a_hat", (big_n, n)), ("P", (big_n, n, n)), ("P_prior", (big_n, n, n)), ("gain", (big_n, n, 2)),
         ("phi", (big_n, 2, n)), ("phi_f", (big_n, 2, n)), ("label", (big_n, 2)), ("s_meas", (big_n, 2)))}
     labelled = np.zeros(big_n, dtype=bool)
-    p_m, v_m, th_m, thrust = log.p_meas, log.v_meas, log.theta_meas, log.thrust_prev
-    s_meas = (v_m - log.v_d) + lam * (p_m - log.p_d)  # eq. 6.1 with the measured state
+    v_m, th_m, thrust = log.v_meas, log.theta_meas, log.thrust_prev
+    _, s_meas = tracking_errors(log, lam, measured=True)  # eq. 6.1 with the measured state
     phi_f, previous, started = ad.new_regressor(), None, False
     x = np.empty(D_IN)
     for k in range(big_n):
