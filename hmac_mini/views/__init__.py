@@ -1,19 +1,22 @@
-"""Pictures, all through rerun-sdk: the only part of hmac_mini that imports rerun.
+"""Pictures, all through rerun-sdk: with :mod:`hmac_mini.studies.blueprints`, the only part of
+hmac_mini that imports rerun.
 
-* :mod:`.recording`: open a recording that is saved to ``build/NAME.rrd`` (headless) and,
+* :mod:`.recording`: open a recording saved to ``<folder>/NAME.rrd`` (headless) and,
   when asked and a display exists, also shown in the live viewer.
-* :mod:`.draw`: the planar world (z up), the vehicle, paths, the wind field and time series.
+* :mod:`.draw`: the planar world (z up), the vehicle, paths from arrays or flights, the wind field.
+* :mod:`.charts`: series on any timeline (simulation time or a counter) and labelled bar charts.
 * :mod:`.readback`: read a saved recording back (for tests and for checking a claim).
 """
 
 from hmac_mini.views.recording import Recording, open_recording
 from hmac_mini.views.draw import (
-    log_flight_path, log_reference, log_vehicle_animation, log_series, log_wind_field,
-    log_fans, flight_colors,
+    log_path, log_flight_path, log_reference, log_vehicle_animation, log_wind_field, log_fans, flight_colors,
 )
-from hmac_mini.views.readback import entity_paths, read_scalars
+from hmac_mini.views.charts import SIM_TIME, log_bars, log_sequence, log_series
+from hmac_mini.views.readback import entity_paths, read_scalars, read_text
 
 __all__ = [
-    "Recording", "open_recording", "log_flight_path", "log_reference", "log_vehicle_animation",
-    "log_series", "log_wind_field", "log_fans", "flight_colors", "entity_paths", "read_scalars",
+    "Recording", "open_recording", "log_path", "log_flight_path", "log_reference", "log_vehicle_animation",
+    "log_series", "log_sequence", "log_bars", "SIM_TIME", "log_wind_field", "log_fans", "flight_colors",
+    "entity_paths", "read_scalars", "read_text",
 ]

@@ -1,4 +1,4 @@
-"""Drawing the planar world, flights and time series into a :class:`Recording`.
+"""Drawing the planar world, its paths and the vehicle into a :class:`Recording`.
 
 Entity layout used by every chapter (so blueprints and tests can rely on it):
 
@@ -6,8 +6,7 @@ Entity layout used by every chapter (so blueprints and tests can rely on it):
   ``/world/reference/<name>``: desired paths; ``/world/flights/<label>/path``: flown
   paths; ``/world/flights/<label>/vehicle``: the animated body, rotors and thrust arrows;
   ``/world/wind``: wind-field arrows; ``/world/fans``: the fans on the wall.
-* ``/plots/...``: time series on the ``sim_time`` timeline, logged in bulk with
-  ``send_columns`` (thousands of rows in milliseconds).
+* ``/plots/...``: series and bar charts, drawn by :mod:`hmac_mini.views.charts`.
 """
 
 from __future__ import annotations
@@ -16,6 +15,7 @@ import numpy as np
 import rerun as rr
 
 from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.views.charts import SIM_TIME
 from hmac_mini.world.params import VehicleParams
 from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
 
@@ -40,11 +40,19 @@ def log_reference(rec, name: str, points: np.ndarray) -> None:
                    static=True)
 
 
-def log_flight_path(rec, label: str, log: FlightLog, color=None, index: int = 0, group: str = "flights") -> None:
-    """The flown path as one static line at /world/<group>/<label>/path (group: "flights")."""
+def log_path(rec, label: str, points: np.ndarray, color=None, index: int = 0, group: str = "flights") -> None:
+    """Positions (N, 2) [m] as one static line at /world/<group>/<label>/path (group: "flights")."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] < 2:
+        raise ValueError(f"a path is an (N, 2) array of x, z positions; got shape {points.shape}")
     color = color or flight_colors(label, index)
     rec.stream.log(f"world/{group}/{label}/path",
-                   rr.LineStrips2D([log.p], colors=[color], radii=0.003), static=True)
+                   rr.LineStrips2D([points[:, :2]], colors=[color], radii=0.003), static=True)
+
+
+def log_flight_path(rec, label: str, log: FlightLog, color=None, index: int = 0, group: str = "flights") -> None:
+    """A flight's true positions as a path (:func:`log_path`)."""
+    log_path(rec, label, log.p, color=color, index=index, group=group)
 
 
 def _vehicle_outline(x, z, theta, arm):
@@ -79,27 +87,10 @@ def log_vehicle_animation(rec, label: str, log: FlightLog, every: int = 5,
         b = np.array([-np.sin(theta), np.cos(theta)])
         origins = [strips[1].mean(axis=0), strips[2].mean(axis=0)]
         vectors = [0.25 * thrust[k, 0] * b, 0.25 * thrust[k, 1] * b]
-        rec.stream.set_time("sim_time", duration=float(log.t[k]))
+        rec.stream.set_time(SIM_TIME, duration=float(log.t[k]))
         rec.stream.log(entity, rr.LineStrips2D(strips, colors=[color], radii=0.006))
         rec.stream.log(f"{entity}/thrust", rr.Arrows2D(origins=origins, vectors=vectors,
                                                         colors=[(250, 200, 40)], radii=0.004))
-
-
-def log_series(rec, entity: str, t: np.ndarray, values: np.ndarray, names=None, colors=None) -> None:
-    """A time series (N,) or (N, k) at /plots/<entity>, with optional line names and colours."""
-    values = np.asarray(values, dtype=float)
-    if values.ndim == 1:
-        values = values[:, None]
-    path = f"plots/{entity}"
-    rec.stream.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t, dtype=float))],
-                            columns=rr.Scalars.columns(scalars=values))
-    style = {}
-    if names is not None:
-        style["names"] = list(names)
-    if colors is not None:
-        style["colors"] = list(colors)
-    if style:
-        rec.stream.log(path, rr.SeriesLines(**style), static=True)
 
 
 def log_fans(rec, condition) -> None:

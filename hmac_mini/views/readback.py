@@ -39,3 +39,16 @@ def read_scalars(path: str | Path, entity: str, timeline: str = "sim_time") -> t
     v = np.array([np.atleast_1d(x) for x in values], dtype=float)
     order = np.argsort(t, kind="stable")
     return t[order], v[order]
+
+
+def read_text(path: str | Path, entity: str) -> str:
+    """The text of the TextDocument logged on ``entity`` (e.g. a bar chart's '/plots/probe/labels')."""
+    if not entity.startswith("/"):
+        entity = "/" + entity
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        if "TextDocument:text" in batch.schema.names:
+            return str(batch.column("TextDocument:text").to_pylist()[-1][0])
+    raise KeyError(f"no text document at {entity!r} in {path}")

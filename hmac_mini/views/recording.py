@@ -1,8 +1,9 @@
-"""A rerun recording saved to the output folder, optionally shown live.
+"""A rerun recording saved to a folder the caller names, optionally shown live.
 
-Every chapter writes its pictures to ``<output>/<name>.rrd`` (output: ``HMAC_OUT``,
-default ``build/``), so everything works without a screen and the book can embed the
-files. Set ``HMAC_VIEWER=1`` to also open the live viewer (needs a display).
+Every chapter writes its pictures to ``<output>/<name>.rrd``, the output folder read once
+at the chapter's top (``hmac_mini.paths.output_dir()``: ``HMAC_OUT``, default ``build/``),
+so everything works without a screen and the book can embed the files. Set
+``HMAC_VIEWER=1`` to also open the live viewer (needs a display).
 
 2-D views in rerun draw y downward; the world entity gets a static scale (1, -1, 1) so
 that z points up in every 2-D view of ``/world``.
@@ -16,16 +17,19 @@ from pathlib import Path
 import rerun as rr
 import rerun.blueprint as rrb
 
-from hmac_mini.paths import output_dir
-
 
 class Recording:
-    """A rerun RecordingStream with its file path; close it (or use ``with``) to finish the file."""
+    """A rerun RecordingStream writing ``<out_dir>/<name>.rrd``; close it (or use ``with``) to
+    finish the file. ``out_dir`` is created if missing."""
 
-    def __init__(self, name: str, app_id: str = "hmac_book"):
+    def __init__(self, name: str, out_dir: str | os.PathLike, app_id: str = "hmac_book"):
         if not name or "/" in name or name.startswith("."):
             raise ValueError(f"recording name {name!r} must be a plain file stem like '01_planar_quadrotor'")
-        self.path: Path = output_dir() / f"{name}.rrd"
+        out_dir = Path(out_dir)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise NotADirectoryError(f"{out_dir} is a file, not a folder; name a folder for the recording")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.path: Path = out_dir / f"{name}.rrd"
         # A fixed recording id keeps repeated runs of a chapter comparable in the viewer.
         self.stream = rr.RecordingStream(app_id, recording_id=name)
         if os.environ.get("HMAC_VIEWER") == "1" and _has_display():
@@ -62,6 +66,6 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def open_recording(name: str) -> Recording:
-    """Open ``<output>/<name>.rrd`` for writing."""
-    return Recording(name)
+def open_recording(name: str, out_dir: str | os.PathLike) -> Recording:
+    """Open ``<out_dir>/<name>.rrd`` for writing."""
+    return Recording(name, out_dir)

@@ -1,0 +1,59 @@
+"""The picture layer: recordings written where they are told, series on any timeline,
+labelled bar charts and paths from arrays, each read back from the saved file."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hmac_mini import views
+
+
+def test_recording_goes_to_the_folder_it_is_given(tmp_path):
+    folder = tmp_path / "new" / "folder"
+    with views.open_recording("probe", folder) as rec:
+        pass
+    assert rec.path == folder / "probe.rrd" and rec.path.stat().st_size > 0
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(NotADirectoryError, match="is a file, not a folder"):
+        views.open_recording("probe", tmp_path / "a_file")
+    with pytest.raises(ValueError, match="plain file stem"):
+        views.open_recording("../escape", tmp_path)
+
+
+def test_series_on_a_time_and_on_a_sequence_timeline(tmp_path):
+    t = np.linspace(0.0, 2.0, 21)
+    with views.open_recording("series", tmp_path) as rec:
+        views.log_series(rec, "flight/x", t, np.sin(t), names=["x"])
+        views.log_sequence(rec, "training/loss", [3.0, 2.0, 1.5], "epoch", names=["loss"])
+        views.log_sequence(rec, "per_seed/mse", [0.2, 0.1], "seed", steps=[4, 7])
+        with pytest.raises(ValueError, match="integers"):
+            views.log_sequence(rec, "bad", [1.0, 2.0], "seed", steps=[0.5, 1.0])
+    times, x = views.read_scalars(rec.path, "/plots/flight/x")
+    np.testing.assert_allclose(times, t, atol=1e-9)
+    np.testing.assert_allclose(x[:, 0], np.sin(t))
+    epochs, loss = views.read_scalars(rec.path, "/plots/training/loss", timeline="epoch")
+    assert epochs.tolist() == [0, 1, 2] and loss[:, 0].tolist() == [3.0, 2.0, 1.5]
+    seeds, mse = views.read_scalars(rec.path, "/plots/per_seed/mse", timeline="seed")
+    assert seeds.tolist() == [4, 7] and mse[:, 0].tolist() == [0.2, 0.1]
+
+
+def test_bar_chart_with_category_labels(tmp_path):
+    with views.open_recording("bars", tmp_path) as rec:
+        views.log_bars(rec, "errors", [12.5, 3.25], labels=["PID", "HMAC"])
+        views.log_bars(rec, "histogram", [1.0, 2.0, 0.5], abscissa=[-1.0, 0.0, 1.0], widths=[1.0, 1.0, 1.0])
+        with pytest.raises(ValueError, match="one label per bar"):
+            views.log_bars(rec, "bad", [1.0, 2.0], labels=["only one"])
+    paths = views.entity_paths(rec.path)
+    assert {"/plots/errors", "/plots/errors/labels", "/plots/histogram"} <= paths
+    assert "/plots/histogram/labels" not in paths
+    table = views.read_text(rec.path, "/plots/errors/labels").splitlines()
+    assert table[2:] == ["| 0 | PID | 12.5 |", "| 1 | HMAC | 3.25 |"]
+
+
+def test_path_from_an_array(tmp_path):
+    with views.open_recording("paths", tmp_path) as rec:
+        views.log_path(rec, "magnified", np.column_stack([np.linspace(0, 1, 5), np.zeros(5)]), group="magnified_50x")
+        with pytest.raises(ValueError, match=r"\(N, 2\)"):
+            views.log_path(rec, "bad", np.zeros(5))
+    assert "/world/magnified_50x/magnified/path" in views.entity_paths(rec.path)
