@@ -157,7 +157,7 @@ def test_a_crash_is_reported_as_a_crash(shared_out):
     assert "/world/flights/PID/path" in entity_paths(run.paths["recording:floor"])
 
 
-def test_unknown_names_and_flags_are_rejected_with_the_valid_ones(capsys):
+def test_unknown_names_and_flags_are_rejected_with_the_valid_ones(capsys, tmp_path):
     cases = [(["--controllers", "LQR"], ["invalid choice: 'LQR'", "'PID'", "'oracle'", "'HMAC-phi_m'"]),
              (["--scenarios", "moon"], ["invalid choice: 'moon'", "'figure8'", "'wave-transfer'"]),
              (["--bogus"], ["unrecognized arguments: --bogus", "valid flags:", "--seeds", "--controllers"]),
@@ -172,9 +172,9 @@ def test_unknown_names_and_flags_are_rejected_with_the_valid_ones(capsys):
         for piece in expected:
             assert piece in message, (argv, message)
     with pytest.raises(ValueError, match="unknown controller.*'LQR'.*valid: PID, INDI, NF-C, NF, HMAC, oracle"):
-        experiment.run_experiment(controllers=["LQR"])
+        experiment.run_experiment(experiment.default_config(True), controllers=["LQR"], out_dir=tmp_path)
     with pytest.raises(ValueError, match="unknown scenario 'moon'; valid: figure8, wave, figure8-transfer"):
-        experiment.run_experiment(scenarios=["moon"])
+        experiment.run_experiment(experiment.default_config(True), scenarios=["moon"], out_dir=tmp_path)
 
 
 def test_an_existing_results_file_is_never_replaced_silently(shared_out, capsys):
@@ -186,7 +186,9 @@ def test_an_existing_results_file_is_never_replaced_silently(shared_out, capsys)
         experiment.run_experiment(config, controllers=["PID"], scenarios=["wave"], out_dir=out, recordings=False)
     argv = ["--quick", "--seeds", "1", "--duration", "5", "--controllers", "PID", "--scenarios", "wave",
             "--jobs", "1", "--out", str(out)]
-    assert experiment.main(argv) == 1
+    with pytest.raises(SystemExit) as stop:
+        experiment.main(argv)
+    assert stop.value.code == 2
     assert "exists; pass --overwrite" in capsys.readouterr().err
     assert (out / "results.json").read_bytes() == before
     assert experiment.main(argv + ["--overwrite"]) == 0

@@ -1,0 +1,78 @@
+"""``python -m hmac_mini.experiment``: the command line of the Table I experiment
+(:mod:`hmac_mini.studies.experiment`). Bad flags or paths end with exit code 2 and one line."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from hmac_mini.control.factory import CONTROLLER_NAMES
+from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
+from hmac_mini.studies.experiment import run_experiment
+from hmac_mini.studies.experiment_scenarios import ALL_CONTROLLERS, SCENARIO_NAMES, default_config
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument in one line (exit code 2) and names the valid
+    flags when it meets an unknown one."""
+
+    def error(self, message: str):
+        if "unrecognized arguments" in message:
+            flags = sorted({o for a in self._actions for o in a.option_strings})
+            message += f"; valid flags: {', '.join(flags)}"
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m hmac_mini.experiment", allow_abbrev=False,
+                     description="Table I of the HMAC paper in simulation (see the module docstring).")
+    parser.add_argument("--quick", action="store_true", help="3 seeds x 12 s flights (default: 20 seeds x 60 s)")
+    parser.add_argument("--seeds", type=int, metavar="N", help="number of seeds, 0 .. N-1")
+    parser.add_argument("--duration", type=float, metavar="S", help="flight length [s]")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                        help="worker processes (default: the number of CPUs; results do not depend on it)")
+    parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default <output>/experiment[_quick])")
+    parser.add_argument("--controllers", nargs="+", choices=ALL_CONTROLLERS, default=list(CONTROLLER_NAMES),
+                        metavar="NAME", help=f"subset of: {', '.join(ALL_CONTROLLERS)} (default: the first six; "
+                                             "the last two are diagnostics, see DIAGNOSTIC_CONTROLLERS)")
+    parser.add_argument("--scenarios", nargs="+", choices=SCENARIO_NAMES, default=list(SCENARIO_NAMES),
+                        metavar="NAME", help=f"subset of: {', '.join(SCENARIO_NAMES)}")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing results.json")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the experiment from the command line; 0 on success (bad arguments exit with 2)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    try:
+        config = default_config(args.quick, args.seeds, args.duration)
+    except ValueError as error:
+        parser.error(str(error))
+    try:
+        out = (prepare_folder(args.out) if args.out is not None
+               else output_dir("experiment_quick" if config.quick else "experiment"))
+    except OutputFolderError as error:
+        parser.error(f"--out: {error}")
+    print(f"{'quick' if config.quick else 'full'} mode: {len(args.controllers)} controllers x "
+          f"{len(args.scenarios)} scenarios x {len(config.seeds)} seeds, {config.duration:g} s flights "
+          f"(first {config.transient:g} s skipped), {args.jobs} job(s)")
+    try:
+        result = run_experiment(config, controllers=args.controllers, scenarios=args.scenarios, jobs=args.jobs,
+                                out_dir=out, overwrite=args.overwrite, progress=True)
+    except (FileExistsError, OutputFolderError) as error:
+        parser.error(str(error))
+    print(result.table)
+    for key, path in result.paths.items():
+        print(f"{'Recording saved' if key.startswith('recording') else key.capitalize() + ' written'}: {path}")
+    print(f"wall time {result.wall_s:.1f} s (of which features {result.model_s:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""Where the experiment's learned controllers get their features: the book's trained models,
+or functions given directly; and a fingerprint that tells two sets of features apart."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+
+import numpy as np
+
+from hmac_mini.data.residual import D_IN
+
+
+class BookFeatures:
+    """The book's trained features (:mod:`hmac_mini.studies.book_models`): NF, HMAC, and for the
+    diagnostics NF5 and HMAC's phi_m alone.
+
+    The parent's :meth:`load` trains the models the first time and caches them, so training
+    happens once, in the parent, before any flight. Forked workers inherit what it loaded;
+    spawned workers (not on Linux) call :meth:`load` themselves and read that cache: the
+    object holds only the mode, so it pickles.
+    """
+
+    def __init__(self, quick: bool):
+        self.quick = bool(quick)
+
+    def load(self) -> dict[str, dict]:
+        # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
+        # this process or another, load the cache. Its features() are book_features(name).
+        from hmac_mini.studies.book_models import book_models
+
+        models = book_models(self.quick)
+        features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
+        features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
+        return features
+
+    def describe(self) -> dict:
+        return {"source": "hmac_mini.studies.book_models.book_models (book_features)", "quick": self.quick}
+
+
+class FixedFeatures:
+    """Features given directly, {"NF": {"phi_m": f}, "HMAC": {"phi_m": f, "phi_r": g}}.
+
+    For tests and exercises. With ``jobs > 1`` the functions must be picklable (module-level
+    functions are).
+    """
+
+    def __init__(self, features: Mapping[str, Mapping], description: str = "fixed functions"):
+        self.features = {name: dict(value) for name, value in features.items()}
+        self.description = description
+
+    def load(self) -> dict[str, dict]:
+        return self.features
+
+    def describe(self) -> dict:
+        return {"source": self.description}
+
+
+def features_fingerprint(features: Mapping[str, Mapping]) -> dict[str, str]:
+    """Per controller, a hash of its feature functions' outputs on 64 fixed inputs: two runs
+    with the same fingerprint flew the same functions, however they were stored."""
+    rng = np.random.default_rng(12345)
+    inputs = np.column_stack([rng.uniform(-1.5, 1.5, (64, 2)), np.cos(rng.uniform(-0.5, 0.5, 64)),
+                              np.sin(rng.uniform(-0.5, 0.5, 64)), rng.uniform(0.6, 1.4, (64, 2))])
+    assert inputs.shape[1] == D_IN
+    out = {}
+    for name in sorted(features):
+        digest = hashlib.sha256()
+        for key in ("phi_m", "phi_r"):
+            phi = features[name].get(key)
+            if phi is None:
+                continue
+            values = np.array([np.asarray(phi(x), dtype=float) for x in inputs])
+            digest.update(key.encode() + np.round(values, 12).tobytes())
+        out[name] = digest.hexdigest()[:12]
+    return out

@@ -1,0 +1,28 @@
+"""The position error that a force-estimate error alone causes through the feedback.
+
+With the adaptive control law (paper eq. 6) the closed loop is m s' + K s = -(Phi a^ - f)
+(paper Sec. III-D, chapter 5) with s = q~' + Lambda q~; with K = m Lambda
+(:mod:`hmac_mini.control.gains`) the position error is q~ = -(Phi a^ - f) / (m (s + Lambda)^2)
+in the Laplace variable s: a double low-pass at the bandwidth Lambda. Chapter 7 uses it to
+tell how much of a controller's tracking error its force estimate explains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+
+from hmac_mini.control.gains import BANDWIDTH
+from hmac_mini.world.params import VehicleParams
+
+
+def estimate_error_effect(force_error: np.ndarray, dt: float, mass: float = VehicleParams().mass,
+                          bandwidth: float = BANDWIDTH) -> np.ndarray:
+    """The position error (N, 2) [m] that a force-estimate error Phi a^ - f (N, 2) [N] alone causes.
+
+    The transfer function of the module docstring, discretised with a zero-order hold over
+    the control period ``dt`` (the estimate is held for one period). It leaves out what no
+    estimate changes: the attitude loop's lag and the sensor noise.
+    """
+    num, den, _ = signal.cont2discrete(([-1.0 / mass], [1.0, 2.0 * bandwidth, bandwidth**2]), dt, method="zoh")
+    return signal.lfilter(np.ravel(num), den, np.asarray(force_error, dtype=float), axis=0)
