@@ -29,6 +29,7 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.world.params import RateParams, VehicleParams
 from hmac_mini.control.pid import PID
+from hmac_mini.paths import OutputFolderError, prepare_folder
 from hmac_mini.flight.trajectories import make_trajectory
 
 
@@ -102,18 +103,41 @@ def _print_table(figures: dict) -> None:
                 print(f"  {key:40s} {value!s:>12}")
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m hmac_mini.bench", description=__doc__.splitlines()[0])
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument in one line, with exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _check_json_path(path: Path) -> None:
+    """Fail before measuring, not after, when the figures could not be written to ``path``."""
+    if path.is_dir():
+        raise OutputFolderError(f"{path} is a folder; name a file, e.g. {path / 'bench.json'}")
+    prepare_folder(path.parent, "folder of the --json file")
+
+
+def main(argv=None) -> int:
+    """Measure and print the figures; 0 on success, 2 for a bad argument or path."""
+    parser = _Parser(prog="python -m hmac_mini.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--quick", action="store_true", help="shorter measurements (seconds)")
     args = parser.parse_args(argv)
+    if args.json:
+        try:
+            _check_json_path(args.json)
+        except OutputFolderError as error:
+            parser.error(f"--json: {error}")
     figures = run(quick=args.quick)
     _print_table(figures)
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(figures, indent=2))
+        try:
+            args.json.write_text(json.dumps(figures, indent=2))
+        except OSError as error:
+            parser.error(f"--json: cannot write {args.json} ({error.strerror or error}); name a file you can write to")
         print(f"\nfigures written to {args.json}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

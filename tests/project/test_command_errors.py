@@ -1,0 +1,81 @@
+"""Every command turns a bad argument or path into exit code 2 and one clear line on stderr,
+never a traceback, and fails before any work is done."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run(module: str, *args: str, env_out: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, HMAC_OUT=str(env_out), HMAC_QUICK="1")
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, env=env, capture_output=True, text=True,
+                          timeout=120)
+
+
+def assert_refused(proc: subprocess.CompletedProcess, *pieces: str) -> None:
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    assert "Traceback" not in proc.stderr + proc.stdout
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    for piece in pieces:
+        assert piece in lines[0], (piece, lines[0])
+
+
+@pytest.fixture
+def a_file(tmp_path) -> Path:
+    path = tmp_path / "a_file"
+    path.write_text("not a folder")
+    return path
+
+
+def test_experiment_out_that_cannot_be_created(tmp_path, a_file):
+    proc = run("hmac_mini.experiment", "--quick", "--out", str(a_file / "sub"), env_out=tmp_path)
+    assert_refused(proc, "cannot create the output folder", str(a_file / "sub"), "name a folder you can write to")
+
+
+def test_experiment_out_that_is_a_file(tmp_path, a_file):
+    proc = run("hmac_mini.experiment", "--quick", "--out", str(a_file), env_out=tmp_path)
+    assert_refused(proc, "is a file, not a folder", str(a_file))
+
+
+def test_experiment_default_out_under_a_bad_hmac_out(tmp_path, a_file):
+    proc = run("hmac_mini.experiment", "--quick", env_out=a_file)
+    assert_refused(proc, "HMAC_OUT", str(a_file))
+
+
+def test_experiment_refuses_to_replace_results(tmp_path):
+    out = tmp_path / "existing"
+    out.mkdir()
+    (out / "results.json").write_text("{}")
+    proc = run("hmac_mini.experiment", "--quick", "--seeds", "1", "--duration", "5", "--controllers", "PID",
+               "--scenarios", "figure8", "--jobs", "1", "--out", str(out), env_out=tmp_path)
+    assert_refused(proc, "results.json exists", "--overwrite")
+    assert (out / "results.json").read_text() == "{}"
+
+
+@pytest.mark.parametrize("argv, piece", [(["--jobs", "0"], "--jobs must be at least 1"),
+                                         (["--bogus"], "unrecognized arguments: --bogus"),
+                                         (["--seeds", "x"], "invalid int value: 'x'")])
+def test_experiment_bad_flags(tmp_path, argv, piece):
+    assert_refused(run("hmac_mini.experiment", "--quick", *argv, env_out=tmp_path), piece)
+
+
+def test_bench_json_to_an_unwritable_path(tmp_path, a_file):
+    proc = run("hmac_mini.bench", "--quick", "--json", str(a_file / "bench.json"), env_out=tmp_path)
+    assert_refused(proc, "--json", str(a_file), "is a file, not a folder")
+
+
+def test_bench_json_naming_a_folder(tmp_path):
+    proc = run("hmac_mini.bench", "--quick", "--json", str(tmp_path), env_out=tmp_path)
+    assert_refused(proc, "--json", "is a folder; name a file")
+
+
+def test_bench_bad_flag(tmp_path):
+    assert_refused(run("hmac_mini.bench", "--fast", env_out=tmp_path), "unrecognized arguments: --fast")
