@@ -7,9 +7,9 @@
   conditions, including the unseen test condition wind3, on a random path, the
   figure-8 and the wave, for adapt-then-predict evaluation. Never used for training.
 
-Quick mode (``HMAC_QUICK=1``) keeps the structure and shortens every flight, so the
-chapters run in seconds. Both sets are cached in ``<output>/datasets/`` and re-used by
-later chapters. A cached file's name carries a fingerprint of the simulator's source
+Quick mode (``quick=True``; the chapters pass ``HMAC_QUICK=1`` down) keeps the structure
+and shortens every flight, so the chapters run in seconds. Both sets are cached in
+``<out_dir>/datasets/`` (the chapters pass their output folder) and re-used by later chapters. A cached file's name carries a fingerprint of the simulator's source
 code, so data made by an older simulator is never mistaken for current data (and never
 overwritten: the new data gets a new name).
 """
@@ -19,9 +19,12 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+import os
+
+from hmac_mini.control.pid import PID
 from hmac_mini.data import dataset
-from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.paths import output_dir, prepare_folder
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 TRAINING_SEED = 2024
@@ -64,25 +67,31 @@ def simulator_fingerprint() -> str:
     return digest.hexdigest()[:10]
 
 
-def book_dataset(name: str, quick: bool | None = None, progress: bool = False) -> list[SubDataset]:
-    """The named dataset ("training" or "heldout"), loaded from the cache or collected.
+def book_dataset(name: str, quick: bool, out_dir: str | os.PathLike | None = None,
+                 progress: bool = False) -> list[SubDataset]:
+    """The named dataset ("training" or "heldout"), loaded from ``<out_dir>/datasets/`` or
+    collected with PID flights (paper Sec. IV-B) and cached there.
 
     Held-out sub-datasets use the condition index of the training conditions where
     the condition is one of them, and 3 for the test condition wind3.
     """
-    quick = quick_mode() if quick is None else quick
     spec = _spec(name, quick)
-    path = dataset_path(name, quick)
+    path = dataset_path(name, quick, out_dir)
     if path.exists():
         return dataset.load(path)
     data = dataset.collect(spec["conditions"], spec["trajectories"], duration=spec["duration"],
-                           seed=spec["seed"], progress=progress)
+                           seed=spec["seed"], progress=progress, controller=PID)
     dataset.save_or_verify(path, data)
     return data
 
 
-def dataset_path(name: str, quick: bool | None = None):
-    """Where :func:`book_dataset` caches ``name``."""
-    quick = quick_mode() if quick is None else quick
+def dataset_path(name: str, quick: bool, out_dir: str | os.PathLike | None = None) -> Path:
+    """Where :func:`book_dataset` caches ``name``: ``<out_dir>/datasets/<name>[_quick]_<fingerprint>.npz``.
+
+    ``out_dir=None`` stands for :func:`hmac_mini.paths.output_dir`, only for callers not yet
+    given the folder by their entry point (:mod:`hmac_mini.studies.book_models`).
+    """
     _spec(name, quick)
-    return output_dir("datasets") / f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}.npz"
+    root = output_dir() if out_dir is None else Path(out_dir)
+    folder = prepare_folder(root / "datasets", "dataset folder")
+    return folder / f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}.npz"

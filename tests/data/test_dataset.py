@@ -6,13 +6,14 @@ import zipfile
 import numpy as np
 import pytest
 
+from hmac_mini.control.pid import PID
 from hmac_mini.data import dataset
 from hmac_mini.data.residual import D_IN
 
 
 @pytest.fixture(scope="module")
 def small():
-    return dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=1)
+    return dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=1, controller=PID)
 
 
 def test_collect_shapes_and_labels(small):
@@ -29,8 +30,8 @@ def test_collect_shapes_and_labels(small):
 
 
 def test_same_seed_identical_data(small):
-    again = dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=1)
-    other = dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=2)
+    again = dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=1, controller=PID)
+    other = dataset.collect(("nowind", "wind1"), ("random", "figure8"), duration=4.0, seed=2, controller=PID)
     for a, b, c in zip(small, again, other):
         assert np.array_equal(a.x, b.x) and np.array_equal(a.y, b.y)
         assert not np.array_equal(a.y, c.y)
