@@ -31,13 +31,14 @@ import numpy as np
 from hmac_mini import views
 from hmac_mini.studies import book_data
 from hmac_mini.world.params import SensorParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import INPUT_NAMES
 from hmac_mini.data.stencil import NOISE_GAIN, five_point_derivative
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TRAINING_CONDITIONS
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings and cached data go here
 vehicle = VehicleParams()
 print(f"{'quick' if QUICK else 'full'} mode")
 
@@ -52,8 +53,8 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # definition lives in `hmac_mini/book_data.py`; later chapters load the same files.)
 
 # %%
-training = book_data.book_dataset("training", progress=not QUICK)
-heldout = book_data.book_dataset("heldout", progress=not QUICK)
+training = book_data.book_dataset("training", QUICK, OUT, progress=not QUICK)
+heldout = book_data.book_dataset("heldout", QUICK, OUT, progress=not QUICK)
 for k, cond in enumerate(TRAINING_CONDITIONS):
     sets = [d for d in training if d.condition_index == k]
     print(f"{cond:7s}: {len(sets)} flights, {sum(len(d) for d in sets):6d} samples "
@@ -280,7 +281,7 @@ print(f"correlation of the per-condition fit's residual with the latent force (x
 # efficiency $\kappa$, the draft) and the residual of the per-condition fit.
 
 # %%
-with views.open_recording("02_residual_forces") as rec:
+with views.open_recording("02_residual_forces", OUT) as rec:
     for i, d in enumerate(training):
         log = windy_log if d is windy else refly(d)
         views.log_flight_path(rec, f"{d.condition}_{i}", log, index=d.condition_index)

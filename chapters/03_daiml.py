@@ -31,7 +31,6 @@
 from dataclasses import replace
 
 import numpy as np
-import rerun as rr
 import torch
 
 from hmac_mini import views
@@ -41,12 +40,13 @@ from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings and cached data go here
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
 # The networks are tiny: on two cores one torch thread is about three times faster than two
 # (measured in hmac_mini/book_models.py), and a fixed thread count keeps runs bit-identical.
@@ -215,8 +215,8 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 # (the "NF" controller).
 
 # %%
-training = book_data.book_dataset("training")
-heldout = book_data.book_dataset("heldout")
+training = book_data.book_dataset("training", QUICK, OUT)
+heldout = book_data.book_dataset("heldout", QUICK, OUT)
 models = bm.book_models(progress=not QUICK)
 nf = models["NF"]
 daiml_history = nf.history["daiml"]
@@ -417,31 +417,22 @@ for method in STREAMING:
 # training conditions and for wind3. Time series run on the `epoch` timeline.
 
 # %%
-def log_curve(rec, entity, values, name):
-    """A training curve at /plots/<entity> on the 'epoch' timeline."""
-    values = np.asarray(values, dtype=float)
-    rec.stream.send_columns(f"plots/{entity}", indexes=[rr.TimeColumn("epoch", sequence=np.arange(len(values)))],
-                            columns=rr.Scalars.columns(scalars=values))
-    rec.stream.log(f"plots/{entity}", rr.SeriesLines(names=[name]), static=True)
-
-
-def log_bars(rec, entity, values):
-    """A static bar chart at /plots/<entity>, one bar per value (the order printed above)."""
-    rec.stream.log(f"plots/{entity}", rr.BarChart(np.asarray(values, dtype=float)), static=True)
-
-
 BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "raw x, streaming", "pooled, streaming",
                "NF, fixed", "NF, streaming"]
-with views.open_recording("03_daiml") as rec:
+with views.open_recording("03_daiml", OUT) as rec:
     for name, entity in (("alpha=0", "alpha_0"), ("alpha=0.1", "alpha_0_1")):
-        log_curve(rec, f"synthetic/{entity}", synth_runs[name].history.discriminator_accuracy, f"h accuracy, {name}")
-    log_curve(rec, "synthetic/chance", np.full(SYNTH_DAIML.epochs, 1 / 3), "chance")
-    log_curve(rec, "daiml/loss_f", daiml_history["loss_f"], "force loss (relative)")
-    log_curve(rec, "daiml/discriminator_ce", daiml_history["discriminator_ce"], "h cross-entropy")
-    log_curve(rec, "daiml/ln3", np.full(len(ce), np.log(3)), "ln 3 (uniform guess)")
-    log_bars(rec, "probe", list(probe.values()))
-    log_bars(rec, "errors/train", [1000 * heldout_errors[m]["train_truth"] for m in BAR_METHODS])
-    log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS])
+        views.log_sequence(rec, f"synthetic/{entity}", synth_runs[name].history.discriminator_accuracy, "epoch",
+                           names=[f"h accuracy, {name}"])
+    views.log_sequence(rec, "synthetic/chance", np.full(SYNTH_DAIML.epochs, 1 / 3), "epoch", names=["chance"])
+    views.log_sequence(rec, "daiml/loss_f", daiml_history["loss_f"], "epoch", names=["force loss (relative)"])
+    views.log_sequence(rec, "daiml/discriminator_ce", daiml_history["discriminator_ce"], "epoch",
+                       names=["h cross-entropy"])
+    views.log_sequence(rec, "daiml/ln3", np.full(len(ce), np.log(3)), "epoch", names=["ln 3 (uniform guess)"])
+    views.log_bars(rec, "probe", list(probe.values()), labels=list(probe))
+    views.log_bars(rec, "errors/train", [1000 * heldout_errors[m]["train_truth"] for m in BAR_METHODS],
+                   labels=BAR_METHODS)
+    views.log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS],
+                   labels=BAR_METHODS)
     rec.blueprint(blueprints.chapter3())
 print("probe bars:", ", ".join(probe))
 print("error bars:", ", ".join(BAR_METHODS))

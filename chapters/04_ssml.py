@@ -32,7 +32,6 @@
 from dataclasses import replace
 
 import numpy as np
-import rerun as rr
 import torch
 
 from hmac_mini import views
@@ -41,12 +40,13 @@ from hmac_mini.studies import book_models as bm
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import manageable_coefficients
 from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.learning.ssml import train_ssml
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings and cached data go here
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
 SSML = BOOK.hierarchical.ssml
 B, C = SSML.window, SSML.adapt_points  # Alg. 1's b and c
@@ -54,8 +54,8 @@ torch.set_num_threads(1)  # tiny networks: one thread is faster on two cores (bo
 print(f"{'quick' if QUICK else 'full'} mode; SSML window b = {B} samples ({B / bm.SAMPLE_RATE_HZ:.0f} s), "
       f"c = {C} adaptation points")
 
-training = book_data.book_dataset("training")
-heldout = book_data.book_dataset("heldout")
+training = book_data.book_dataset("training", QUICK, OUT)
+heldout = book_data.book_dataset("heldout", QUICK, OUT)
 models = bm.book_models(progress=not QUICK)  # the very models chapters 5-7 fly
 nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
 print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
@@ -374,31 +374,22 @@ for group, windows in z_axis.items():
 # held-out errors at SSML's window for the training conditions and wind3.
 
 # %%
-def log_histogram(rec, entity, values, edges, color):
-    """log10(1 + count) per bin as a bar chart with the bins' centres and widths."""
-    counts, _ = np.histogram(values, bins=edges)
-    rec.stream.log(f"plots/{entity}", rr.BarChart(np.log10(1 + counts), abscissa=(edges[:-1] + edges[1:]) / 2,
-                                                  widths=np.diff(edges), color=color), static=True)
-
-
-with views.open_recording("04_ssml") as rec:
+with views.open_recording("04_ssml", OUT) as rec:
     for i, axis in enumerate("xz"):
         limit = float(np.percentile(np.abs(before[:, i]), 99.9))
         edges = np.linspace(-limit, limit, 61)
-        log_histogram(rec, f"residual/{axis}/before", before[:, i], edges, (230, 85, 13))
-        log_histogram(rec, f"residual/{axis}/after", after[:, i], edges, (27, 158, 119))
+        for part, values, color in (("before", before, (230, 85, 13)), ("after", after, (27, 158, 119))):
+            counts, _ = np.histogram(values[:, i], bins=edges)  # log10(1 + count) per bin, at the bins' centres
+            views.log_bars(rec, f"residual/{axis}/{part}", np.log10(1 + counts), abscissa=(edges[:-1] + edges[1:]) / 2,
+                           widths=np.diff(edges), color=color)
     for label, key in (("W = 0", "W0"), ("schedule", "schedule")):
         steps = np.asarray(movement_runs[label]["step_loss"])
-        rec.stream.send_columns(f"plots/ssml/{key}", indexes=[rr.TimeColumn("ssml_step", sequence=np.arange(len(steps)))],
-                                columns=rr.Scalars.columns(scalars=steps))
-        rec.stream.log(f"plots/ssml/{key}", rr.SeriesLines(names=[f"data loss, {label}"]), static=True)
-        rec.stream.log(f"plots/forgetting/{key}", rr.BarChart(np.asarray(movement_runs[label]["segments"][-1])),
-                       static=True)
+        views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"])
+        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1])
     at_b = WINDOWS.index(B)
     bars = ["NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
     for group in ("train", "wind3"):
-        rec.stream.log(f"plots/errors/{group}", rr.BarChart([1000 * final[m][group][at_b]["total"] for m in bars]),
-                       static=True)
+        views.log_bars(rec, f"errors/{group}", [1000 * final[m][group][at_b]["total"] for m in bars], labels=bars)
     rec.blueprint(blueprints.chapter4())
 print("error bars:", ", ".join(bars))
 print(f"Recording saved: {rec.path}")

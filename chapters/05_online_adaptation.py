@@ -43,12 +43,13 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
 from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import network_input
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings and cached data go here
 DURATION = 60.0 if QUICK else 180.0  # [s] of the figure-8 flight whose a^ we analyse
 TRANSIENT = 5.0  # [s] skipped: the path ramps in over 2 s and a^ starts from zero
 SEED = 0
@@ -470,7 +471,7 @@ print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s
 # tuning itself.
 
 # %%
-with views.open_recording("05_online_adaptation") as rec:
+with views.open_recording("05_online_adaptation", OUT) as rec:
     trajectory = make_trajectory("figure8")
     views.log_reference(rec, "figure8", trajectory.sample(np.linspace(0.0, DURATION, 3000)))
     views.log_flight_path(rec, "HMAC", log)

@@ -51,11 +51,12 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
 from hmac_mini.world.params import SensorParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings and cached data go here
 DURATION = 6.0 if QUICK else 30.0  # seconds per flight
 SEEDS = (1, 2) if QUICK else (1, 2, 3, 4, 5)
 PLATES = ("type1", "type2")
@@ -862,7 +863,7 @@ def log10(x):
 GREENS = [(27, 158, 119), (102, 194, 165), (0, 109, 44), (161, 217, 155), (65, 171, 93)]
 ENVELOPE, A_PRIORI, NFC = (215, 48, 39), (150, 150, 150), (117, 112, 179)
 
-with views.open_recording("06_stability") as rec:
+with views.open_recording("06_stability", OUT) as rec:
     views.log_reference(rec, "figure8", make_trajectory("figure8").sample(np.arange(0.0, DURATION, 0.02)))
     for plate in PLATES:
         for i, seed in enumerate(SEEDS):

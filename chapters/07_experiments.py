@@ -21,7 +21,7 @@
 # numbers), an oracle that knows the true force, and intervals on every number. Then it
 # compares, honestly, what agrees with the paper and what does not, and why.
 #
-# **You will:** run the protocol (`hmac_mini/experiment.py`), read our Table I beside the
+# **You will:** run the protocol (`hmac_mini/studies/experiment.py`), read our Table I beside the
 # paper's, look at the flights (the paper's Fig. 7) in rerun, and take apart the result:
 # the absolute scale, INDI, NF-C, the learned features, HMAC against NF, the transfer.
 
@@ -37,13 +37,15 @@ from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.studies import blueprints
+from hmac_mini.studies.seed_statistics import geometric_mean
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings, cached data and the experiment's folders go here
 # Flights run in parallel; the numbers do not depend on it. Parallel workers are forked copies
 # of this process on Linux; where processes are spawned instead (macOS, Windows) a script or
 # notebook would be re-imported by every worker, so the chapter flies in one process there.
 JOBS = (os.cpu_count() or 1) if experiment.workers_are_forked() else 1
-config = experiment.default_config()
+config = experiment.default_config(QUICK)
 print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.duration:g} s flights, "
       f"the first {config.transient:g} s skipped; {JOBS} worker process(es)")
 
@@ -61,7 +63,7 @@ print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.
 # | Figure8-transfer | figure-8 | type 2 | the wind, the plate |
 # | Wave-transfer | wave | type 2 | the wind, the path, the plate |
 #
-# The controllers are chapter 5's (`hmac_mini/controllers.py`), on one harness with one
+# The controllers are chapter 5's (`hmac_mini/control/factory.py`), on one harness with one
 # set of gains fixed from physics before any flight: **PID**; **INDI**, which cancels the
 # filtered measured residual directly; **NF-C**, eqs. 6-8 with a constant feature
 # (adaptation without learning); **NF**, eqs. 6-8 with DAIML's $\phi_m$; **HMAC**, with
@@ -81,8 +83,8 @@ print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.
 CONTROLLERS = CONTROLLER_NAMES + tuple(experiment.DIAGNOSTIC_CONTROLLERS)
 result = experiment.run_experiment(
     config, controllers=CONTROLLERS, jobs=JOBS,
-    out_dir=output_dir("07_experiments"), overwrite=True,  # the chapter's own folder, rewritten on every run
-    recording_prefix="07_experiments", recording_dir=output_dir())
+    out_dir=OUT / "07_experiments", overwrite=True,  # the chapter's own folder, rewritten on every run
+    recording_prefix="07_experiments", recording_dir=OUT)
 print(result.table)
 print(f"wall time {result.wall_s:.0f} s for {len(result.records)} flights")
 
@@ -162,10 +164,10 @@ base = SensorParams()
 noise_specs = [experiment.ExperimentScenario(f"velocity-noise-x{k}", "figure8", "type1", label=f"noise x{k}",
                                              sensors=dataclasses.replace(base, velocity_noise=k * base.velocity_noise))
                for k in NOISE_FACTORS]
-noise_config = experiment.default_config(n_seeds=3 if QUICK else 10, duration=12.0 if QUICK else 30.0)
+noise_config = experiment.default_config(QUICK, n_seeds=3 if QUICK else 10, duration=12.0 if QUICK else 30.0)
 noise_controllers = ("INDI", "NF-C", "NF", "HMAC", "oracle")
 noise = experiment.run_experiment(noise_config, controllers=noise_controllers, scenarios=noise_specs, jobs=JOBS,
-                                  out_dir=output_dir("07_experiments_noise"), overwrite=True, recordings=False)
+                                  out_dir=OUT / "07_experiments_noise", overwrite=True, recordings=False)
 noise_mse = {c: [noise.summary["cells"][c][spec.name]["mse_m2"]["mean"] for spec in noise_specs]
              for c in noise_controllers}
 print(f"figure-8 MSE [mm^2], mean over {len(noise_config.seeds)} seeds of {noise_config.duration:g} s:")
@@ -281,7 +283,7 @@ transfer_loss = {}
 for c in CONTROLLERS:
     losses = [by_key[(c, f"{path}-transfer", seed)] / by_key[(c, path, seed)]
               for path in ("figure8", "wave") for seed in config.seeds]
-    transfer_loss[c] = float(np.exp(np.mean(np.log(losses))))
+    transfer_loss[c] = geometric_mean(losses)
     print(f"  {c:10s} transfer / training plate: MSE x {transfer_loss[c]:.3f}")
 transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 
@@ -305,7 +307,7 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # %%
 for s in scenarios:
     print(f"Recording saved: {result.paths['recording:' + s]}")
-with views.open_recording("07_experiments_summary") as rec:
+with views.open_recording("07_experiments_summary", OUT) as rec:
     seeds = np.array(config.seeds, dtype=float)
     for s in scenarios:
         for i, c in enumerate(CONTROLLERS):
