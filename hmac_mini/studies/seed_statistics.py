@@ -30,6 +30,11 @@ def t_interval(values: Sequence[float], level: float = 0.95) -> dict:
     return {"n": n, "mean": mean, "low": mean - half, "high": mean + half, "std": std}
 
 
+def geometric_mean(values: Sequence[float]) -> float:
+    """exp(mean log x): the average of ratios on their natural, logarithmic scale."""
+    return float(np.exp(np.mean(np.log(np.asarray(values, dtype=float)))))
+
+
 def paired_ratio(records: Sequence[dict], numerator: str, denominator: str, scenario: str,
                  metric: str = "mse_m2", level: float = 0.95) -> dict:
     """Seed-by-seed ratio numerator/denominator of ``metric``: geometric mean and its interval.
