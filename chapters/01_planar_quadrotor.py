@@ -28,7 +28,7 @@ import numpy as np
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.world.params import AttitudeGains, RateParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.control.pid import PID
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.world.wind import FanRowWind, wind_condition
@@ -36,6 +36,7 @@ from hmac_mini import views
 from hmac_mini.studies import blueprints
 
 QUICK = quick_mode()
+OUT = output_dir()  # recordings go here
 DURATION = 8.0 if QUICK else 30.0  # seconds per flight
 SEED = 1
 print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seed {SEED}")
@@ -164,7 +165,7 @@ print(f"figure-8 RMSE in wind / in still air: {ratio:.1f}x")
 # arrows, and the position errors and forces over time.
 
 # %%
-with views.open_recording("01_planar_quadrotor") as rec:
+with views.open_recording("01_planar_quadrotor", OUT) as rec:
     wind = FanRowWind(wind_condition("wind3"), np.random.default_rng(0))
     views.log_fans(rec, wind_condition("wind3"))
     views.log_wind_field(rec, wind)
