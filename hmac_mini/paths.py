@@ -37,7 +37,8 @@ def output_dir(*parts: str) -> Path:
     """The output folder (created if missing), or a sub-folder of it. Read at entry points only
     (chapters, command lines); library functions take the folder as an argument."""
     root = Path(os.environ.get("HMAC_OUT", REPO_ROOT / "build"))
-    return prepare_folder(root.joinpath(*parts), "output folder (HMAC_OUT)" if "HMAC_OUT" in os.environ else "output folder")
+    what = "output folder (HMAC_OUT)" if "HMAC_OUT" in os.environ else "output folder"
+    return prepare_folder(root.joinpath(*parts), what)
 
 
 def quick_mode() -> bool:

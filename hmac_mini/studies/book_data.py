@@ -9,9 +9,10 @@
 
 Quick mode (``quick=True``; the chapters pass ``HMAC_QUICK=1`` down) keeps the structure
 and shortens every flight, so the chapters run in seconds. Both sets are cached in
-``<out_dir>/datasets/`` (the chapters pass their output folder) and re-used by later chapters. A cached file's name carries a fingerprint of the simulator's source
-code, so data made by an older simulator is never mistaken for current data (and never
-overwritten: the new data gets a new name).
+``<out_dir>/datasets/`` (the chapters pass their output folder) and re-used by later
+chapters. A cached file's name carries a fingerprint of the simulator's source code, so
+data made by an older simulator is never mistaken for current data (and never overwritten:
+the new data gets a new name).
 """
 
 from __future__ import annotations

@@ -106,7 +106,8 @@ __all__ = [  # the experiment's public names, wherever they are defined
     "ADAPTIVE", "ALL_CONTROLLERS", "DIAGNOSTIC_CONTROLLERS", "FORMAT", "FULL_SEEDS", "INTERVAL_METHOD", "LEARNED",
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
     "SCHEMA_VERSION", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
-    "Flight", "OutputFolderError", "default_config", "prepare_folder", "estimate_error_effect", "features_fingerprint", "flight_record", "fly", "main",
+    "Flight", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
+    "fly", "main", "prepare_folder",
     "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
     "workers_are_forked", "write_recording",
 ]
@@ -220,7 +221,8 @@ def _write(path: Path, text: str) -> None:
         raise OutputFolderError(f"cannot write {path} ({exc.strerror or exc}); name a folder you can write to") from exc
 
 
-def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike, controllers: Sequence[str] = CONTROLLER_NAMES,
+def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
+                   controllers: Sequence[str] = CONTROLLER_NAMES,
                    scenarios: Sequence[str | ExperimentScenario] = SCENARIO_NAMES, features=None, jobs: int = 1,
                    overwrite: bool = False,
                    recording_prefix: str = "experiment", recording_dir: str | Path | None = None,

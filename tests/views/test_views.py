@@ -36,6 +36,8 @@ def test_series_on_a_time_and_on_a_sequence_timeline(tmp_path):
     assert epochs.tolist() == [0, 1, 2] and loss[:, 0].tolist() == [3.0, 2.0, 1.5]
     seeds, mse = views.read_scalars(rec.path, "/plots/per_seed/mse", timeline="seed")
     assert seeds.tolist() == [4, 7] and mse[:, 0].tolist() == [0.2, 0.1]
+    with pytest.raises(KeyError, match="on the timeline 'sim_time'.*it is on the timeline\\(s\\) epoch"):
+        views.read_scalars(rec.path, "/plots/training/loss")
 
 
 def test_bar_chart_with_category_labels(tmp_path):
