@@ -1,13 +1,17 @@
 """hmac_mini: the small library behind the HMAC book.
 
-The data flows one way through the package:
+One subpackage per stage, in the order the data flows; nothing in an earlier stage imports a
+later one:
 
-    trajectories, environment (wind + latent)  ->  flight  ->  flight log
-    flight log  ->  residual labels (five-point stencil, eqs. 1 and 11)  ->  datasets
-    datasets  ->  feature networks (DAIML, SSML, hierarchical learning)
-    feature networks  ->  adaptive controller (eqs. 6-8)  ->  experiment  ->  views (rerun)
+    world     the wind (manageable w_m), the latent effects (w_r), drag, the environment
+    flight    trajectories, the vehicle, sensors, the simulator  ->  flight logs
+    data      labels y and inputs x (five-point stencil, paper eqs. 1, 10, 11)  ->  datasets
+    learning  the phi networks, DAIML, SSML, hierarchical learning (paper Sec. III)
+    control   PID, INDI, the composite adaptation law and the adaptive controller (eqs. 6-8)
+    views     pictures, through rerun
 
-Each module is one concept of the paper; chapters import from here and never the other way.
+``studies`` holds the book's own studies (its data and models, the Table I experiment, the
+stability check), ``bench`` the speed figures. Chapters import from here, never the other way.
 """
 
 __version__ = "0.1.0"

@@ -106,7 +106,7 @@ __all__ = [  # the experiment's public names, wherever they are defined
     "ADAPTIVE", "ALL_CONTROLLERS", "DIAGNOSTIC_CONTROLLERS", "FORMAT", "FULL_SEEDS", "INTERVAL_METHOD", "LEARNED",
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
     "SCHEMA_VERSION", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
-    "Flight", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
+    "FlightOutcome", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
     "fly", "main", "prepare_folder",
     "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
     "workers_are_forked", "write_recording",
@@ -118,7 +118,7 @@ SCHEMA_VERSION = 1
 
 # --- one flight ----------------------------------------------------------------------------------
 @dataclass
-class Flight:
+class FlightOutcome:
     """One flight's outcome; ``log`` and ``estimate`` are kept for the showcase seed only."""
 
     record: dict
@@ -128,7 +128,7 @@ class Flight:
 
 
 def fly(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
-        features: Mapping[str, Mapping], keep_log: bool = False) -> Flight:
+        features: Mapping[str, Mapping], keep_log: bool = False) -> FlightOutcome:
     """Fly one controller through one scenario with one seed; the experiment's unit of work."""
     sim = Simulator(spec.scenario(), sensors=spec.sensors)
     adaptive = controller in ADAPTIVE
@@ -140,7 +140,7 @@ def fly(controller: str, spec: ExperimentScenario, seed: int, config: Experiment
     log = sim.fly(c, make_trajectory(spec.trajectory), config.duration, seed)
     estimate = c.history()["force"] if adaptive else None
     record = flight_record(log, controller, spec.name, seed, config.transient, estimate)
-    return Flight(record, log, estimate) if keep_log else Flight(record)
+    return FlightOutcome(record, log, estimate) if keep_log else FlightOutcome(record)
 
 
 # Worker processes. On Linux they are forked: each starts as a copy of the parent, with the
@@ -166,7 +166,7 @@ def _worker_init(source) -> None:
         _WORKER["features"] = source.load()
 
 
-def _worker_fly(task) -> Flight:
+def _worker_fly(task) -> FlightOutcome:
     controller, spec, seed, config, keep_log = task
     return fly(controller, spec, seed, config, _WORKER["features"], keep_log)
 
@@ -178,7 +178,7 @@ class ExperimentResult:
     """What :func:`run_experiment` returns: the JSON content, the showcase flights, the files."""
 
     results: dict
-    showcase: dict[str, dict[str, Flight]]
+    showcase: dict[str, dict[str, FlightOutcome]]
     table: str
     paths: dict[str, Path] = field(default_factory=dict)
     wall_s: float = float("nan")
@@ -306,7 +306,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
     _write(table_path, table)
     paths = {"results": results_path, "table": table_path}
 
-    showcase: dict[str, dict[str, Flight]] = {}
+    showcase: dict[str, dict[str, FlightOutcome]] = {}
     if recordings:
         for spec in specs:
             showcase[spec.name] = {f.record["controller"]: f for f in flights
