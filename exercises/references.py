@@ -1,0 +1,187 @@
+"""Every hmac_mini function the exercises grade against, reached from this one module.
+
+The checks never import hmac_mini themselves: when a library name changes, it changes here.
+Each function takes and returns plain numpy data (the same signatures the students write),
+so the check compares like with like. ``FORBIDDEN`` lists, per exercise, the hmac_mini
+objects a submission must not import (the runtime guard of :mod:`exercises.child` and the
+static check of :mod:`exercises.static` use it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+PROBLEMS = Path(__file__).with_name("problems")
+
+FORBIDDEN: dict[str, tuple[tuple[str, str], ...]] = {
+    "decompose_force": (("hmac_mini.flight.nominal", "decompose_force"),),
+    "five_point": (("hmac_mini.data.stencil", "five_point_derivative"),),
+    "residual_label": (("hmac_mini.data.residual", "residual_force"),
+                       ("hmac_mini.data.residual", "network_input"),
+                       ("hmac_mini.data.residual", "rotor_force")),
+    "ridge_lstsq": (("hmac_mini.learning.lstsq", "fit_coefficients"),
+                    ("hmac_mini.learning.lstsq", "fit_from_moments"),
+                    ("hmac_mini.learning.lstsq", "clip_frobenius"),
+                    ("hmac_mini.learning.lstsq", "fit_coefficients_torch")),
+    "spectral_projection": (("hmac_mini.learning.features", "project_spectral_norm_"),),
+    "composite_step": (("hmac_mini.control.composite", "CompositeAdaptation"),),
+    "control_law": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),),
+    "lyapunov": (("hmac_mini.studies.stability", "lyapunov_parts"),
+                 ("hmac_mini.studies.stability", "UltimateBound")),
+    "open_adaptive_flight": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),
+                             ("hmac_mini.control.composite", "CompositeAdaptation"),
+                             ("hmac_mini.control.factory", "make_controller"),
+                             ("hmac_mini.control.oracle", "Oracle"),
+                             ("hmac_mini.control.indi", "INDI"),
+                             ("hmac_mini.control.pid", "PID")),
+}
+
+
+def instructor(name: str):
+    """The instructor's solution module of exercise ``name`` (grader side only)."""
+    path = PROBLEMS / name / "solution.py"
+    if not path.exists():
+        raise FileNotFoundError(f"no instructor solution for {name}: hidden checks need the "
+                                "instructor's source (they are not part of a release)")
+    spec = importlib.util.spec_from_file_location(f"_instructor_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+# --- chapter 1 -----------------------------------------------------------------------------------
+def vehicle(mass: float | None = None, thrust_max: float | None = None):
+    from hmac_mini.world.params import VehicleParams
+    v = VehicleParams()
+    changes = {k: x for k, x in (("mass", mass), ("thrust_max", thrust_max)) if x is not None}
+    return dataclasses.replace(v, **changes)
+
+
+def attitude(max_tilt: float):
+    from hmac_mini.world.params import AttitudeGains
+    return dataclasses.replace(AttitudeGains(), max_tilt=max_tilt)
+
+
+def decompose_force(ux, uz, theta, max_tilt, thrust_max) -> np.ndarray:
+    from hmac_mini.flight.nominal import decompose_force as reference
+    return np.array(reference(ux, uz, theta, vehicle(thrust_max=thrust_max), attitude(max_tilt)))
+
+
+def default_limits() -> dict:
+    from hmac_mini.world.params import AttitudeGains, VehicleParams
+    return {"max_tilt": AttitudeGains().max_tilt, "thrust_max": VehicleParams().thrust_max}
+
+
+# --- chapter 2 -----------------------------------------------------------------------------------
+def five_point_derivative(values, dt) -> np.ndarray:
+    from hmac_mini.data.stencil import five_point_derivative as reference
+    return reference(values, dt)
+
+
+def residual_force(acceleration, theta, thrust_total, mass) -> np.ndarray:
+    from hmac_mini.data.residual import residual_force as reference
+    return reference(acceleration, theta, thrust_total, vehicle(mass=mass))
+
+
+def network_input(v, theta, thrust_prev, hover_thrust_per_rotor) -> np.ndarray:
+    from hmac_mini.data.residual import network_input as reference
+    from hmac_mini.world.params import GRAVITY
+    # VehicleParams derives the hover thrust from the mass: pick the mass that gives it.
+    return reference(v, theta, thrust_prev, vehicle(mass=2.0 * hover_thrust_per_rotor / GRAVITY))
+
+
+def gravity() -> float:
+    from hmac_mini.world.params import GRAVITY
+    return GRAVITY
+
+
+# --- chapter 3 -----------------------------------------------------------------------------------
+def fit_coefficients(phi, y, ridge, gamma) -> np.ndarray:
+    from hmac_mini.learning.lstsq import fit_coefficients as reference
+    return reference(phi, y, ridge=ridge, gamma=gamma)
+
+
+def project_layers(weights, bound) -> list[np.ndarray]:
+    """Neural-Fly's projection on a net with these weight matrices (biases are not touched)."""
+    import torch
+    from hmac_mini.learning.features import project_spectral_norm_ as reference
+    net = torch.nn.ParameterList([torch.nn.Parameter(torch.tensor(w, dtype=torch.float64))
+                                  for w in weights])
+    reference(net, bound)
+    return [p.detach().numpy().copy() for p in net]
+
+
+# --- chapter 5 -----------------------------------------------------------------------------------
+def composite_step(a, P, phi, y, phi_s, s, block_dims, forgetting, process_noise, label_variance, dt):
+    """One predict / correct / track step of hmac_mini's CompositeAdaptation from (a, P)."""
+    from hmac_mini.control.composite import CompositeAdaptation
+    ad = CompositeAdaptation(block_dims, forgetting, process_noise, [1.0] * len(block_dims),
+                             label_variance, dt, n_axes=phi.shape[0], tracking=True)
+    ad.a[:] = a
+    ad.P[:] = P
+    ad.step(np.array(phi), np.array(y), np.array(phi_s), np.array(s))
+    return ad.a.copy(), ad.P.copy()
+
+
+def control_force(p, v, p_d, v_d, a_d, cancel):
+    """hmac_mini's eq. 6 on one tick, with Phi(x) a^ = ``cancel`` (a one-block constant feature).
+
+    Returns (u, constants): the force, and the mass, K and Lambda the controller used.
+    """
+    from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, constant_feature
+    from hmac_mini.control.gains import ADAPTIVE_GAINS
+    from hmac_mini.flight.signals import Measurement, Reference
+    c = CompositeAdaptiveController([constant_feature], [ADAPTIVE_GAINS.manageable])
+    c.adaptation.a[:] = cancel  # first tick: no label yet, so a^ is not stepped
+    v_ = c.vehicle
+    meas = Measurement(0.0, np.array(p), np.array(v), 0.0, 0.0,
+                       np.full(2, v_.hover_thrust_per_rotor), c.dt)
+    u = c.force(meas, Reference(np.array(p_d), np.array(v_d), np.array(a_d)))
+    return u, {"mass": c.mass, "K": c.K, "Lambda": c.Lambda, "gravity": gravity()}
+
+
+# --- chapter 6 -----------------------------------------------------------------------------------
+def lyapunov_value(s, a_tilde, P, mass) -> np.ndarray:
+    from hmac_mini.studies.stability import lyapunov_parts
+    v_s, v_a = lyapunov_parts(s, a_tilde, P, mass)
+    return v_s + v_a
+
+
+def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
+    from hmac_mini.studies.stability import UltimateBound
+    nan = float("nan")
+    bound = UltimateBound(alpha, nan, nan, nan, nan, nan, nan, sqrt_v_ball, nan, nan)
+    return bound.envelope(t, v0)
+
+
+# --- chapter 7 -----------------------------------------------------------------------------------
+def table_one_flight(controller, scenario: str, seed: int, duration: float):
+    """Fly ``controller`` (a PositionController) through a Table I scenario; return the log."""
+    from hmac_mini.flight.simulator import Simulator
+    from hmac_mini.flight.trajectories import make_trajectory
+    from hmac_mini.studies.experiment import SCENARIOS
+    spec = SCENARIOS[scenario]
+    return Simulator(spec.scenario(), sensors=spec.sensors).fly(
+        controller, make_trajectory(spec.trajectory), duration, seed)
+
+
+def baseline_controller(name: str):
+    from hmac_mini.control.factory import make_controller
+    return make_controller(name)
+
+
+def flight_mse(log, transient: float) -> float | None:
+    """Table I's mean-square position error after the transient (None for a crash)."""
+    from hmac_mini.studies.experiment import flight_record
+    return flight_record(log, "", "", 0, transient)["mse_m2"]
+
+
+def vehicle_constants() -> dict:
+    from hmac_mini.world.params import RateParams, VehicleParams
+    v = VehicleParams()
+    return {"mass": v.mass, "dt": RateParams().control_dt, "gravity": gravity(),
+            "thrust_max": v.thrust_max}
