@@ -62,6 +62,14 @@ def _limits(args):
     return Limits(args.wall or d.wall_s, args.cpu or d.cpu_s, args.memory or d.memory_mib)
 
 
+def _quick() -> bool:
+    from hmac_mini.paths import quick_mode
+    try:
+        return quick_mode()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
 def run(args) -> int:
     from exercises import grader
     known = grader.exercise_names()
@@ -83,7 +91,7 @@ def run(args) -> int:
         if not (args.dir / f"{args.name}.py").is_file():
             raise UsageError(f"no file {args.dir / (args.name + '.py')}; pass --dir with the folder "
                              "that holds it")
-        results = grader.grade(args.dir, [args.name], include_hidden=False)
+        results = grader.grade(args.dir, [args.name], include_hidden=False, quick=_quick())
         print(grader.report(results))
         return 0
     if args.command == "grade":
@@ -96,7 +104,7 @@ def run(args) -> int:
         names = _names(args.only, known) if args.only else known
         limits = _limits(args)
         started = time.monotonic()
-        results = grader.grade(args.submission_dir, names, limits)
+        results = grader.grade(args.submission_dir, names, limits, quick=_quick())
         results["execution_time"] = round(time.monotonic() - started, 2)
         grader.write(results, args.out)
         print(grader.report(results))

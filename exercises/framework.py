@@ -61,6 +61,9 @@ class Check:
     run: Callable
     seed: int = 0
     hidden: bool = False
+    wall_s: float = 0.0  # at least this wall-clock limit (a flight needs more than a function)
+    cpu_s: int = 0
+    needs_quick: bool = False  # run(calls, rng, quick): the open exercise's short protocol
 
 
 class Calls:
@@ -69,19 +72,24 @@ class Calls:
     def __init__(self, process):
         self._process = process
 
-    def call(self, function: str, **args):
-        """Call the student's ``function``; float arrays arrive as float numpy arrays, integer
-        arrays as integer arrays, everything else as plain Python data."""
+    def _send(self, op: str, args: dict, **names):
         arrays = [k for k, v in args.items() if isinstance(v, np.ndarray) and v.dtype.kind == "f"]
         ints = [k for k, v in args.items() if isinstance(v, np.ndarray) and v.dtype.kind in "iu"]
         plain = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in args.items()}
-        return self._process.request("call", plain, arrays, function=function, int_arrays=ints)
+        return self._process.request(op, plain, arrays, int_arrays=ints, **names)
+
+    def call(self, function: str, **args):
+        """Call the student's ``function``; float arrays arrive as float numpy arrays, integer
+        arrays as integer arrays, everything else as plain Python data."""
+        return self._send("call", args, function=function)
 
     def new(self, cls: str, **args):
-        return self._process.request("new", args, **{"class": cls})
+        """Build the session's one object of the student's class ``cls``."""
+        return self._send("new", args, **{"class": cls})
 
-    def method(self, name: str, arrays=(), **args):
-        return self._process.request("method", args, arrays, name=name)
+    def method(self, name: str, **args):
+        """Call a method of that object."""
+        return self._send("method", args, name=name)
 
 
 # --- shared checks on returned data -------------------------------------------------------------

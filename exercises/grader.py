@@ -28,7 +28,9 @@ NOT_IMPLEMENTED = "not implemented yet (the function still raises NotImplemented
 
 
 def exercise_names() -> list[str]:
-    return sorted(p.name for p in PROBLEMS.iterdir() if (p / "checks.py").exists())
+    """Every exercise, in the order of the chapters."""
+    names = [p.name for p in PROBLEMS.iterdir() if (p / "checks.py").exists()]
+    return sorted(names, key=lambda n: (load(n)[0].chapter, load(n)[0].open, n))
 
 
 def load(name: str) -> tuple[Exercise, list[Check]]:
@@ -47,14 +49,19 @@ def _failure_message(failure: sandbox.Failure) -> str:
     return f"the submission failed: {failure}"
 
 
-def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sandbox.Limits) -> CheckResult:
+def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sandbox.Limits,
+              quick: bool = False) -> CheckResult:
+    limits = sandbox.Limits(max(limits.wall_s, check.wall_s), max(limits.cpu_s, check.cpu_s),
+                            limits.memory_mib)
     result = CheckResult(check.name, 0.0, check.points, "", check.hidden)
     forbidden = references.FORBIDDEN.get(exercise.name, exercise.forbidden)
     started = time.monotonic()
     try:
         with sandbox.StudentProcess(student_file, forbidden, limits, hide=[PROBLEMS]) as process:
             try:
-                outcome = check.run(Calls(process), np.random.default_rng(check.seed))
+                rng = np.random.default_rng(check.seed)
+                outcome = (check.run(Calls(process), rng, quick) if check.needs_quick
+                           else check.run(Calls(process), rng))
                 fraction, message = outcome if isinstance(outcome, tuple) else (1.0, outcome)
                 result.score = round(check.points * min(max(float(fraction), 0.0), 1.0), 6)
                 result.output = message
@@ -73,7 +80,8 @@ def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sand
     return result
 
 
-def grade_exercise(name: str, folder: Path, limits: sandbox.Limits, include_hidden: bool = True):
+def grade_exercise(name: str, folder: Path, limits: sandbox.Limits, include_hidden: bool = True,
+                   quick: bool = False):
     exercise, checks = load(name)
     checks = [c for c in checks if include_hidden or not c.hidden]
     student_file = folder / f"{name}.py"
@@ -87,7 +95,7 @@ def grade_exercise(name: str, folder: Path, limits: sandbox.Limits, include_hidd
     else:
         forbidden = references.FORBIDDEN.get(name, exercise.forbidden)
         flags = static.problems(source, forbidden)
-    results = [run_check(exercise, c, student_file, limits) for c in checks]
+    results = [run_check(exercise, c, student_file, limits, quick) for c in checks]
     if flags or any(r.kind == "ReferenceUsed" for r in results):
         why = "; ".join(flags) or "the submission called the reference implementation"
         for r in results:
@@ -98,12 +106,14 @@ def grade_exercise(name: str, folder: Path, limits: sandbox.Limits, include_hidd
 
 
 def grade(folder: Path, names: Sequence[str] | None = None, limits: sandbox.Limits = sandbox.Limits(),
-          include_hidden: bool = True) -> dict:
-    """All checks of ``names`` (default: every exercise) on the files in ``folder``."""
+          include_hidden: bool = True, quick: bool = False) -> dict:
+    """All checks of ``names`` (default: every exercise) on the files in ``folder``.
+
+    ``quick``: the open exercise flies its short protocol (tests, HMAC_QUICK=1)."""
     started = time.monotonic()
     tests, per_exercise = [], []
     for name in names or exercise_names():
-        exercise, results, flags = grade_exercise(name, folder, limits, include_hidden)
+        exercise, results, flags = grade_exercise(name, folder, limits, include_hidden, quick)
         per_exercise.append({"name": name, "chapter": exercise.chapter, "title": exercise.title,
                              "score": sum(r.score for r in results),
                              "max_score": sum(r.max_score for r in results), "flags": flags})

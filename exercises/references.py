@@ -127,21 +127,26 @@ def composite_step(a, P, phi, y, phi_s, s, block_dims, forgetting, process_noise
     return ad.a.copy(), ad.P.copy()
 
 
-def control_force(p, v, p_d, v_d, a_d, cancel):
+def control_force(p, v, p_d, v_d, a_d, cancel, Lambda=None):
     """hmac_mini's eq. 6 on one tick, with Phi(x) a^ = ``cancel`` (a one-block constant feature).
 
     Returns (u, constants): the force, and the mass, K and Lambda the controller used.
+    ``Lambda`` replaces the controller's gain (the checks use -Lambda to recognise the paper's
+    sign slip in q_r').
     """
     from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, constant_feature
     from hmac_mini.control.gains import ADAPTIVE_GAINS
     from hmac_mini.flight.signals import Measurement, Reference
     c = CompositeAdaptiveController([constant_feature], [ADAPTIVE_GAINS.manageable])
+    constants = {"mass": c.mass, "K": c.K, "Lambda": c.Lambda, "gravity": gravity()}
+    if Lambda is not None:
+        c.Lambda = Lambda
     c.adaptation.a[:] = cancel  # first tick: no label yet, so a^ is not stepped
     v_ = c.vehicle
     meas = Measurement(0.0, np.array(p), np.array(v), 0.0, 0.0,
                        np.full(2, v_.hover_thrust_per_rotor), c.dt)
     u = c.force(meas, Reference(np.array(p_d), np.array(v_d), np.array(a_d)))
-    return u, {"mass": c.mass, "K": c.K, "Lambda": c.Lambda, "gravity": gravity()}
+    return u, constants
 
 
 # --- chapter 6 -----------------------------------------------------------------------------------
