@@ -70,6 +70,15 @@ def _quick() -> bool:
         raise UsageError(str(error)) from None
 
 
+def _instructor_module(name: str):
+    import importlib
+    try:
+        return importlib.import_module(f"exercises.{name}")
+    except ModuleNotFoundError:
+        raise UsageError(f"'{name}' is an instructor command; this is the student copy of the "
+                         "exercises (run it from the book's repository)") from None
+
+
 def run(args) -> int:
     from exercises import grader
     known = grader.exercise_names()
@@ -82,8 +91,11 @@ def run(args) -> int:
                   f"{exercise.title}")
         return 0
     if args.command == "release":
-        from exercises import release
-        release.release(args.out_dir)
+        release = _instructor_module("release")
+        try:
+            release.release(args.out_dir)
+        except release.ReleaseError as error:
+            raise UsageError(f"release refused: {error}") from None
         print(f"wrote the student copy to {args.out_dir}")
         return 0
     if args.command == "check":
@@ -111,7 +123,7 @@ def run(args) -> int:
         print(f"wrote {args.out} ({results['execution_time']} s)")
         return 0
     if args.command == "bundle":
-        from exercises import bundle
+        bundle = _instructor_module("bundle")
         if args.out_zip.exists() and not args.overwrite:
             raise UsageError(f"{args.out_zip} exists; pass --overwrite to replace it")
         if args.out_zip.suffix != ".zip":

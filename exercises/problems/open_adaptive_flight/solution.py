@@ -9,11 +9,12 @@ import numpy as np
 
 
 class Controller:
-    """A position controller: eq. 6 (chapter 5) with an adapted constant disturbance force."""
+    """Your adaptive position controller (see statement.md)."""
 
     def __init__(self, mass, dt, gravity, thrust_max):
         self.mass, self.dt, self.gravity = mass, dt, gravity
         ### BEGIN SOLUTION
+        # The instructor's controller: eq. 6 (chapter 5) with an adapted constant disturbance.
         self.Lambda = 4.5  # both poles of the error dynamics at 4.5 rad/s (chapter 5)
         self.K = mass * self.Lambda
         self.alpha = math.exp(-2.0 * math.pi * 5.0 * dt)  # 5 Hz low-pass of the label

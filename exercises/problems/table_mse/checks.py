@@ -10,7 +10,6 @@ EXERCISE = Exercise("table_mse", 7, "Table I's mean-square tracking error")
 
 def _mse(calls, t, p, p_d, transient, what, want):
     got = as_array(calls.call("mean_square_error", t=t, p=p, p_d=p_d, transient=transient), (), what)
-    keep = t >= transient
     sq = ((p - p_d) ** 2).sum(axis=1)
     return close(got, np.asarray(want), what, rtol=1e-9, hints=[
         (lambda w: sq.mean(), "the transient must be left out (t >= transient)"),
