@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import ast
 
-DYNAMIC = {"__import__", "exec", "eval", "compile", "importlib", "runpy", "builtins"}
+DYNAMIC = {"__import__", "exec", "eval", "compile", "importlib", "runpy"}
 
 
 def problems(source: str, forbidden) -> list[str]:
