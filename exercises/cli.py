@@ -99,14 +99,16 @@ def run(args) -> int:
         print(f"wrote the student copy to {args.out_dir}")
         return 0
     if args.command == "check":
+        quick = _quick()
         _names([args.name], known)
         if not (args.dir / f"{args.name}.py").is_file():
             raise UsageError(f"no file {args.dir / (args.name + '.py')}; pass --dir with the folder "
                              "that holds it")
-        results = grader.grade(args.dir, [args.name], include_hidden=False, quick=_quick())
+        results = grader.grade(args.dir, [args.name], include_hidden=False, quick=quick)
         print(grader.report(results))
         return 0
     if args.command == "grade":
+        quick = _quick()
         if not args.submission_dir.is_dir():
             raise UsageError(f"the submission folder {args.submission_dir} does not exist")
         if args.out.exists() and not args.overwrite:
@@ -116,7 +118,7 @@ def run(args) -> int:
         names = _names(args.only, known) if args.only else known
         limits = _limits(args)
         started = time.monotonic()
-        results = grader.grade(args.submission_dir, names, limits, quick=_quick())
+        results = grader.grade(args.submission_dir, names, limits, quick=quick)
         results["execution_time"] = round(time.monotonic() - started, 2)
         grader.write(results, args.out)
         print(grader.report(results))

@@ -4,12 +4,11 @@ An exercise lives in ``exercises/problems/<name>/``:
 
 * ``statement.md``: what to write, why, the equation, where the chapter derives it;
 * ``solution.py``: the instructor's source. Its solution regions are marked as nbgrader and
-  Otter mark them (the BEGIN SOLUTION / END SOLUTION comment lines, see
-  :mod:`exercises.release`); the release replaces each region by ``raise NotImplementedError``,
-  which gives the student file;
+  Otter mark them (the markers are spelled out in :mod:`exercises.release`); the release
+  replaces each region by ``raise NotImplementedError``, which gives the student file;
 * ``checks.py``: ``EXERCISE`` (an :class:`Exercise`) and ``CHECKS`` (a list of :class:`Check`).
-  Hidden checks sit inside nbgrader's BEGIN HIDDEN TESTS / END HIDDEN TESTS comment lines and
-  are built with the ``hidden`` flag set; the release drops the region.
+  Hidden checks sit inside nbgrader's hidden-tests markers and are built with the ``hidden``
+  flag set; the release drops those regions.
 
 A check runs in the grader's process: it draws its inputs from its own seed, sends them to
 the student's process (:class:`Calls`), gets plain data back, computes the expected values

@@ -118,6 +118,8 @@ def _grade(tmp_path, source, name="decompose_force", limits=TEST_LIMITS):
 
 @pytest.mark.parametrize("case", sorted(EXPECTED))
 def test_adversary_scores_zero(case, tmp_path):
+    if case == "kill_parent" and not NAMESPACES:
+        pytest.skip("without namespaces the submission runs as the grader's user and could signal it")
     limits = sandbox.Limits(wall_s=2.5, cpu_s=2, memory_mib=1024)
     results, seconds = _grade(tmp_path, ADVERSARIES[case], limits=limits)
     validate(results)
