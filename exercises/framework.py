@@ -40,6 +40,7 @@ class Exercise:
         forbidden: (module, attribute) of hmac_mini's reference implementations of the very
             functions the student writes: importing them zeroes the exercise.
         open: an open exercise (graded on a threshold, not against a reference).
+        order: its place among the chapter's exercises (the order the chapter derives them).
     """
 
     name: str
@@ -47,6 +48,7 @@ class Exercise:
     title: str
     forbidden: tuple[tuple[str, str], ...] = ()
     open: bool = False
+    order: int = 0
 
 
 @dataclass(frozen=True)

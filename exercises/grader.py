@@ -30,7 +30,8 @@ NOT_IMPLEMENTED = "not implemented yet (the function still raises NotImplemented
 def exercise_names() -> list[str]:
     """Every exercise, in the order of the chapters."""
     names = [p.name for p in PROBLEMS.iterdir() if (p / "checks.py").exists()]
-    return sorted(names, key=lambda n: (load(n)[0].chapter, load(n)[0].open, n))
+    exercises = {n: load(n)[0] for n in names}
+    return sorted(names, key=lambda n: (exercises[n].chapter, exercises[n].open, exercises[n].order, n))
 
 
 def load(name: str) -> tuple[Exercise, list[Check]]:

@@ -2,7 +2,7 @@
 
 ``release(out_dir)`` writes
 
-    out_dir/README.md                         how to check your work
+    out_dir/README.md                         how to check your work (the README's students' part)
     out_dir/submission/<name>.py              the student files (solution regions replaced by
                                               ``raise NotImplementedError``, as nbgrader does)
     out_dir/exercises/...                     the checker: framework, sandbox, public checks,
@@ -128,7 +128,8 @@ def release(out_dir: Path) -> None:
         (staging / "submission").mkdir()
         for module in PUBLIC_MODULES:
             shutil.copyfile(PACKAGE / module, staging / "exercises" / module)
-        shutil.copyfile(PACKAGE / "README.md", staging / "README.md")
+        readme = (PACKAGE / "README.md").read_text()
+        (staging / "README.md").write_text(readme.split("## For instructors")[0])  # the students' part
         for folder in sorted(p for p in (PACKAGE / "problems").iterdir() if (p / "checks.py").exists()):
             target = staging / "exercises" / "problems" / folder.name
             target.mkdir()

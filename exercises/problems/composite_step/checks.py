@@ -5,7 +5,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, Wrong, as_array, close
 
-EXERCISE = Exercise("composite_step", 5, "one discrete step of the composite adaptation (eqs. 7-8)")
+EXERCISE = Exercise("composite_step", 5, "one discrete step of the composite adaptation (eqs. 7-8)", order=2)
 DIMS, AXES, DT = (3, 2), 2, 0.01
 
 

@@ -5,7 +5,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, as_array, close
 
-EXERCISE = Exercise("control_law", 5, "eq. 6's control force with q_r' = q_d' - Lambda q~")
+EXERCISE = Exercise("control_law", 5, "eq. 6's control force with q_r' = q_d' - Lambda q~", order=1)
 
 
 def _case(calls, state, what):

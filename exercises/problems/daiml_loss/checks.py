@@ -12,7 +12,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, Wrong, as_array, close
 
-EXERCISE = Exercise("daiml_loss", 3, "the DAIML loss of eq. 3 for one batch")
+EXERCISE = Exercise("daiml_loss", 3, "the DAIML loss of eq. 3 for one batch", order=3)
 
 
 def _batch(rng, c=8, b=20, d=3, n=2, k=4, noise=0.1):

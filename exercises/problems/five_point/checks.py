@@ -5,7 +5,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, Wrong, as_array, close
 
-EXERCISE = Exercise("five_point", 2, "the five-point stencil")
+EXERCISE = Exercise("five_point", 2, "the five-point stencil", order=1)
 
 
 def _interior(n, shape_tail=()):

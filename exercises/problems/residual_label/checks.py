@@ -5,7 +5,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, as_array, close
 
-EXERCISE = Exercise("residual_label", 2, "the residual-force label y and the network input x")
+EXERCISE = Exercise("residual_label", 2, "the residual-force label y and the network input x", order=2)
 MASS = ref.vehicle().mass
 
 

@@ -5,7 +5,7 @@ import numpy as np
 from exercises import references as ref
 from exercises.framework import Check, Exercise, as_array, close
 
-EXERCISE = Exercise("ridge_lstsq", 3, "clipped ridge least squares (Alg. 1 lines 11-13)")
+EXERCISE = Exercise("ridge_lstsq", 3, "clipped ridge least squares (Alg. 1 lines 11-13)", order=1)
 
 
 def _fit(calls, phi, y, ridge, gamma, what, rtol=1e-7):
