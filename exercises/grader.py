@@ -15,7 +15,9 @@ from collections.abc import Sequence
 import importlib.util
 import json
 import math
+import os
 from pathlib import Path
+import tempfile
 import time
 
 import numpy as np
@@ -74,6 +76,10 @@ def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sand
                 log = process.log().strip()
                 if log and failure.kind not in ("NotImplementedError",):
                     result.extra["log"] = log[-600:]
+            except Exception as error:  # noqa: BLE001 (a check's own bug never stops the grading)
+                result.kind = "judge"
+                result.output = (f"the check could not judge the returned data ({type(error).__name__}: "
+                                 f"{str(error)[:200]}); it scores zero, tell the instructor")
     except OSError as error:  # the grader could not start the process: never the student's score
         result.output = f"the grader could not run this check: {error}"
         result.kind = "grader"
@@ -158,4 +164,9 @@ def _points(x: float) -> str:
 
 
 def write(results: dict, out: Path) -> None:
-    out.write_text(json.dumps(results, indent=1) + "\n")
+    """Write ``results`` to ``out`` atomically (a temporary file renamed over it): whatever a
+    submission may have put at that path before is replaced, never appended to."""
+    with tempfile.NamedTemporaryFile("w", dir=out.parent, prefix=".results-", delete=False) as f:
+        f.write(json.dumps(results, indent=1) + "\n")
+    os.chmod(f.name, 0o644)
+    os.replace(f.name, out)

@@ -98,3 +98,19 @@ def test_feedback_says_symmetry_lost(instructor_submission, tmp_path):
     tests = grader.grade(sub, ["composite_step"], TEST_LIMITS, include_hidden=False)["tests"]
     spd = [t for t in tests if "symmetric" in t["name"]][0]
     assert spd["score"] == 0 and "lost its symmetry" in spd["output"]
+
+
+def test_fallback_isolation_grades_and_says_so(instructor_submission, tmp_path, monkeypatch):
+    """Where namespaces are missing (macOS, containers) the grader falls back to a process
+    group and rlimits, still grades, still stops a hung submission, and reports the mode."""
+    monkeypatch.setattr(sandbox, "isolation", lambda: "process-group")
+    results = grader.grade(instructor_submission, ["five_point"], TEST_LIMITS)
+    assert results["score"] == results["extra_data"]["max_score"] == 8
+    assert results["extra_data"]["isolation"] == "process-group"
+    hung = tmp_path / "hung"
+    hung.mkdir()
+    (hung / "five_point.py").write_text("def five_point_derivative(values, dt):\n    while True:\n        pass\n")
+    results = grader.grade(hung, ["five_point"], sandbox.Limits(wall_s=1.5, cpu_s=1, memory_mib=1024),
+                           include_hidden=False)
+    assert results["score"] == 0
+    assert all(("wall-clock" in t["output"]) or ("CPU-time" in t["output"]) for t in results["tests"])
