@@ -44,6 +44,21 @@ def load(name: str) -> tuple[Exercise, list[Check]]:
     return module.EXERCISE, list(module.CHECKS)
 
 
+def hidden_folders() -> list[Path]:
+    """What the student process must not see: the instructor's problems, and the repository's
+    git objects (which hold every committed solution)."""
+    folders = [PROBLEMS]
+    dot_git = PROBLEMS.parent.parent / ".git"
+    if dot_git.is_dir():
+        folders.append(dot_git)
+    elif dot_git.is_file():  # a worktree: "gitdir: <common>/.git/worktrees/<name>"
+        text = dot_git.read_text().strip()
+        if text.startswith("gitdir:"):
+            gitdir = Path(text.split(":", 1)[1].strip())
+            folders.append(gitdir.parent.parent if gitdir.parent.name == "worktrees" else gitdir)
+    return [f for f in folders if f.is_dir()]
+
+
 def _failure_message(failure: sandbox.Failure) -> str:
     if failure.kind == "NotImplementedError":
         return NOT_IMPLEMENTED
@@ -60,7 +75,7 @@ def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sand
     forbidden = references.FORBIDDEN.get(exercise.name, exercise.forbidden)
     started = time.monotonic()
     try:
-        with sandbox.StudentProcess(student_file, forbidden, limits, hide=[PROBLEMS]) as process:
+        with sandbox.StudentProcess(student_file, forbidden, limits, hide=hidden_folders()) as process:
             try:
                 rng = np.random.default_rng(check.seed)
                 outcome = (check.run(Calls(process), rng, quick) if check.needs_quick

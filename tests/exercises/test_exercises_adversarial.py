@@ -177,6 +177,7 @@ def test_forked_children_cannot_rewrite_results_after_the_check(tmp_path):
 @pytest.mark.skipif(not NAMESPACES, reason="needs root and util-linux namespaces")
 def test_submission_cannot_read_solutions_or_hidden_checks(tmp_path):
     secret_files = [PROBLEMS / "decompose_force" / "solution.py", PROBLEMS / "decompose_force" / "checks.py"]
+    secret_files += [folder / "HEAD" for folder in grader.hidden_folders()[1:]]  # the git objects
     source = (
         "import sys\n"
         "def decompose_force(*a, **k):\n"
