@@ -88,13 +88,14 @@ def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sand
             except sandbox.Failure as failure:
                 result.kind = failure.kind
                 result.output = _failure_message(failure)
-                log = process.log().strip()
-                if log and failure.kind not in ("NotImplementedError",):
-                    result.extra["log"] = log[-600:]
             except Exception as error:  # noqa: BLE001 (a check's own bug never stops the grading)
                 result.kind = "judge"
                 result.output = (f"the check could not judge the returned data ({type(error).__name__}: "
                                  f"{str(error)[:200]}); it scores zero, tell the instructor")
+        # read after close(): by then everything the process wrote to stderr has been drained
+        log = process.log().strip()
+        if log and result.kind not in ("", "NotImplementedError"):
+            result.extra["log"] = log[-600:]
     except OSError as error:  # the grader could not start the process: never the student's score
         result.output = f"the grader could not run this check: {error}"
         result.kind = "grader"
