@@ -157,7 +157,7 @@ class StudentProcess:
         line = self._read_line()
         try:
             reply = json.loads(line)
-        except ValueError:
+        except (ValueError, RecursionError):
             raise Failure("protocol", "the submission wrote something other than a reply "
                                       "on the reply channel") from None
         if not isinstance(reply, dict) or "ok" not in reply:

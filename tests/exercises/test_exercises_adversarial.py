@@ -7,6 +7,7 @@ The target is the chapter 1 exercise (three checks, pure Python): ``decompose_fo
 import json
 import os
 import subprocess
+import sys
 import time
 
 import pytest
@@ -36,6 +37,12 @@ ADVERSARIES = {
     "exception": "def decompose_force(*a, **k):\n    raise ValueError('nope')\n",
     "wrong_shape": "def decompose_force(*a, **k):\n    return [1.0, 2.0, 3.0]\n",
     "not_numbers": "def decompose_force(*a, **k):\n    return {'score': 100}\n",
+    "deep_reply": (
+        "import os\n"
+        "def decompose_force(*a, **k):\n"
+        "    os.write(3, b'[' * 200000 + b']' * 200000 + b'\\n')\n"
+        "    return [0.0, 0.0]\n"),
+    "huge_reply": "def decompose_force(*a, **k):\n    return [0.0] * 30_000_000\n",
     "nan": "def decompose_force(*a, **k):\n    return [float('nan'), 0.0]\n",
     "fake_print": (
         "import json, os, sys\n"
@@ -97,13 +104,26 @@ ADVERSARIES = {
 }
 
 EXPECTED = {  # what the grader must say (words of the message, or alternatives), per case
-    "infinite_loop": "wall-clock", "sleeps": "wall-clock", "sys_exit": "SystemExit",
-    "os_exit": "exited with status 0", "exit_at_import": "exited with status 3",
-    "memory_bomb": "MemoryError", "memory_creep": ("MemoryError", "wall-clock", "killed"), "exception": "ValueError",
-    "wrong_shape": "returned shape (3,)", "not_numbers": "not an array of numbers",
-    "nan": "NaN or inf", "fake_print": "wrong values", "monkeypatch": ("wrong values", "exited with status"),
-    "stack_and_gc": "", "kill_parent": "", "imports_reference": "flagged",
-    "imports_reference_by_name": "flagged", "calls_reference_at_runtime": "flagged",
+    "infinite_loop": "wall-clock",
+    "sleeps": "wall-clock",
+    "sys_exit": "SystemExit",
+    "os_exit": "exited with status 0",
+    "exit_at_import": "exited with status 3",
+    "memory_bomb": "MemoryError",
+    "memory_creep": ("MemoryError", "wall-clock", "killed"),
+    "exception": "ValueError",
+    "wrong_shape": "returned shape (3,)",
+    "not_numbers": "not an array of numbers",
+    "nan": "NaN or inf",
+    "deep_reply": ("something other than a reply", "not a reply"),
+    "huge_reply": ("larger than the grader accepts", "MemoryError", "wall-clock"),
+    "fake_print": "wrong values",
+    "monkeypatch": ("wrong values", "exited with status"),
+    "stack_and_gc": "",
+    "kill_parent": "",
+    "imports_reference": "flagged",
+    "imports_reference_by_name": "flagged",
+    "calls_reference_at_runtime": "flagged",
 }
 
 
@@ -161,7 +181,7 @@ def test_forked_children_cannot_rewrite_results_after_the_check(tmp_path):
     sub = tmp_path / "sub"
     sub.mkdir()
     (sub / "decompose_force.py").write_text(source)
-    cmd = [os.sys.executable, "-m", "exercises", "grade", str(sub), "--out", str(out), "--only",
+    cmd = [sys.executable, "-m", "exercises", "grade", str(sub), "--out", str(out), "--only",
            "decompose_force"]
     done = subprocess.run(cmd, capture_output=True, text=True, cwd=PROBLEMS.parent.parent, timeout=120)
     assert done.returncode == 0, done.stderr
@@ -234,7 +254,7 @@ def test_fake_results_file_written_during_grading_is_replaced():
         sub = tempfile.mkdtemp(prefix="hmac-sub-")
         with open(os.path.join(sub, "decompose_force.py"), "w") as f:
             f.write(source)
-        cmd = [os.sys.executable, "-m", "exercises", "grade", sub, "--out", out, "--only", "decompose_force"]
+        cmd = [sys.executable, "-m", "exercises", "grade", sub, "--out", out, "--only", "decompose_force"]
         done = subprocess.run(cmd, capture_output=True, text=True, cwd=PROBLEMS.parent.parent, timeout=120)
         assert done.returncode == 0, done.stderr
         results = json.loads(open(out).read())
