@@ -158,6 +158,22 @@ def lyapunov_value(s, a_tilde, P, mass) -> np.ndarray:
     return v_s + v_a
 
 
+def logged_flight_errors(duration: float = 3.0, window: float = 1.0) -> dict:
+    """s, a~ = a^ - a and P per tick of a short NF-C flight through Table I's figure 8.
+
+    a^ and P come from replaying the controller's adaptation on the flight's own log, a from
+    chapter 6's prior-weighted smoother of the true force (eq. 6.2)."""
+    from hmac_mini.studies.stability import replay_adaptation, tracking_errors, true_coefficients
+    controller = baseline_controller("NF-C")
+    log = table_one_flight(controller, "figure8", 0, duration)
+    replay = replay_adaptation(controller, log)
+    ad = controller.adaptation
+    a_true = true_coefficients(replay.phi, log.f_true, window, controller.dt, ad.prior_variance,
+                               ad.label_variance)
+    _, s = tracking_errors(log, controller.Lambda)
+    return {"s": s, "a_tilde": replay.a_hat - a_true, "P": replay.P, "mass": controller.mass}
+
+
 def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
     from hmac_mini.studies.stability import UltimateBound
     nan = float("nan")

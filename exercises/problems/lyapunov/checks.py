@@ -29,6 +29,13 @@ def value(calls, rng):
         (lambda w: no_mass, "the s part must be weighted by M = m I")])
 
 
+def logged_flight(calls, rng):
+    data = ref.logged_flight_errors()
+    want = ref.lyapunov_value(**data)
+    got = as_array(calls.call("lyapunov_value", **data), want.shape, "V along a logged NF-C flight")
+    return close(got, want, "V along a logged NF-C flight", rtol=1e-8)
+
+
 def envelope(calls, rng):
     t = np.linspace(0.0, 5.0, 51)
     v0, alpha, ball = 0.3, 0.8, 0.05
@@ -63,6 +70,7 @@ def violations(calls, rng):
 
 CHECKS = [
     Check("V on random data", 3, value, seed=19),
+    Check("V along a logged flight", 2, logged_flight),
     Check("the envelope of eq. 6.12", 2, envelope),
 ### BEGIN HIDDEN TESTS
     Check("the first violation", 2, violations, seed=36, hidden=True),
