@@ -103,14 +103,26 @@ def run_check(exercise: Exercise, check: Check, student_file: Path, limits: sand
     return result
 
 
+def _not_a_plain_file(path: Path) -> str:
+    """Why ``path`` cannot be graded, or '' (a link could point at the instructor's solution)."""
+    if path.is_symlink():
+        return f"{path.name} is a link; submit the file itself"
+    if not path.is_file():
+        return f"no file {path.name} in the submission"
+    if path.stat().st_nlink > 1:
+        return f"{path.name} is a hard link to another file; submit a copy of your own file"
+    return ""
+
+
 def grade_exercise(name: str, folder: Path, limits: sandbox.Limits, include_hidden: bool = True,
                    quick: bool = False):
     exercise, checks = load(name)
     checks = [c for c in checks if include_hidden or not c.hidden]
     student_file = folder / f"{name}.py"
-    if not student_file.is_file():
-        return exercise, [CheckResult(c.name, 0.0, c.points, f"no file {name}.py in the submission",
-                                      c.hidden, "missing") for c in checks], []
+    problem = _not_a_plain_file(student_file)
+    if problem:
+        return exercise, [CheckResult(c.name, 0.0, c.points, problem, c.hidden, "missing")
+                          for c in checks], []
     try:
         source = student_file.read_text(encoding="utf-8", errors="replace")
     except OSError as error:

@@ -264,3 +264,16 @@ def test_fake_results_file_written_during_grading_is_replaced():
         shutil.rmtree(sub)
     finally:
         shutil.rmtree(shared)
+
+
+def test_links_to_the_solution_are_refused(tmp_path):
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "decompose_force.py").symlink_to(PROBLEMS / "decompose_force" / "solution.py")
+    copy = tmp_path / "copy.py"
+    copy.write_text((PROBLEMS / "five_point" / "solution.py").read_text())
+    os.link(copy, sub / "five_point.py")
+    results = grader.grade(sub, ["decompose_force", "five_point"], TEST_LIMITS)
+    assert results["score"] == 0
+    outputs = {t["name"].split(":")[0]: t["output"] for t in results["tests"]}
+    assert "is a link" in outputs["decompose_force"] and "hard link" in outputs["five_point"]
