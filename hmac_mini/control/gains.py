@@ -230,3 +230,18 @@ ADAPTIVE_GAINS = AdaptiveGains()
 INDI_GAINS = IndiGains()
 ORACLE_FEEDBACK = FeedbackGains()
 """The oracle uses eq. 6's feedback with the same K and Lambda, and the true force."""
+
+
+WORLD_LATENT_GAINS: dict[str, BlockGains] = {"benign": LATENT}
+"""The latent block's gains per named world (:mod:`hmac_mini.world.worlds`), each from that
+world's latent physics; the manageable block, the feedback and the filter are the same in
+every world (the fans, the vehicle and the sensors are)."""
+
+
+def adaptive_gains(world: str = "benign") -> AdaptiveGains:
+    """The adaptive controllers' gains for a named world (the benign world's are :data:`ADAPTIVE_GAINS`)."""
+    try:
+        latent = WORLD_LATENT_GAINS[world]
+    except KeyError:
+        raise ValueError(f"no gains for world {world!r}; valid: {', '.join(WORLD_LATENT_GAINS)}") from None
+    return ADAPTIVE_GAINS if latent is LATENT else AdaptiveGains(latent=latent)

@@ -1,0 +1,201 @@
+"""A world's headroom: what a perfectly learned hierarchy could gain there (issue 10; chapters 5, 7).
+
+    python -m hmac_mini.studies.headroom --world NAME [--quick] [--seeds N] [--duration S]
+                                         [--jobs N] [--out DIR] [--overwrite]
+
+Three controllers fly the ideal features of :mod:`hmac_mini.studies.ideal_features` with the
+world's gains (:func:`hmac_mini.control.gains.adaptive_gains`), all on the composite
+adaptation law of paper eqs. 6-8 (:class:`hmac_mini.control.adaptive_controller.CompositeAdaptiveController`):
+
+    ============ ==================================================================
+    NF-ideal     phi_m* in one fast block (the manageable gains)
+    NF5-ideal    [phi_m*, phi_r*] in one fast block: the right shapes, no hierarchy
+    HMAC-ideal   phi_m* fast, phi_r* slow: block-diagonal lambda and Q (eqs. 7-8)
+    ============ ==================================================================
+
+The **headroom** on a path is HMAC-ideal's MSE over that of the better of NF-ideal and
+NF5-ideal (the one with the smaller geometric-mean MSE over the seeds), paired by flight
+seed: the geometric mean of the per-seed ratios with the t-interval of their logs
+(:func:`hmac_mini.studies.seed_statistics.paired_ratio`). Below 1 the hierarchy's structure
+alone pays; about 1, no learning of phi_r could make HMAC beat Neural-Fly there. Flights
+are the experiment's (chapter 5): the test condition wind3, the figure-8 and the wave, the
+MSE of the true position after a start-up transient.
+
+Full mode: 10 seeds of 60 s, the first 5 s skipped; quick: 2 seeds of 12 s, 4 s skipped.
+Writes ``headroom_<world>.json`` in ``--out`` (default ``<output>/headroom``); refuses to
+replace one unless ``--overwrite``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
+from hmac_mini.control.gains import AdaptiveGains, adaptive_gains
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.paths import output_dir
+from hmac_mini.studies.ideal_features import Concatenated, ideal_features
+from hmac_mini.studies.seed_statistics import paired_ratio
+from hmac_mini.world.wind import TEST_CONDITION
+from hmac_mini.world.worlds import WORLDS, World, world
+
+STRUCTURES = ("NF-ideal", "NF5-ideal", "HMAC-ideal")
+PATHS = ("figure8", "wave")
+FORMAT = "hmac_mini.headroom"
+
+
+@dataclass(frozen=True)
+class HeadroomConfig:
+    """Seeds, flight length and the skipped start-up transient."""
+
+    seeds: tuple[int, ...]
+    duration: float
+    transient: float
+    condition: str = TEST_CONDITION
+
+    @staticmethod
+    def make(quick: bool, n_seeds: int | None = None, duration: float | None = None) -> "HeadroomConfig":
+        n = (2 if quick else 10) if n_seeds is None else int(n_seeds)
+        duration = (12.0 if quick else 60.0) if duration is None else float(duration)
+        transient = 4.0 if quick else 5.0
+        if n < 2:
+            raise ValueError(f"--seeds must be at least 2 (a paired interval needs two), got {n}")
+        if duration <= transient:
+            raise ValueError(f"--duration must exceed the {transient} s start-up transient, got {duration}")
+        return HeadroomConfig(tuple(range(n)), duration, transient)
+
+
+def ideal_controller(structure: str, features: dict, gains: AdaptiveGains) -> CompositeAdaptiveController:
+    """One of :data:`STRUCTURES`, built on the composite law with the given gains."""
+    phi_m, phi_r = features["phi_m"], features["phi_r"]
+    if structure == "NF-ideal":
+        blocks, gain_blocks = [phi_m], [gains.manageable]
+    elif structure == "NF5-ideal":
+        blocks, gain_blocks = [Concatenated(phi_m, phi_r)], [gains.manageable]
+    elif structure == "HMAC-ideal":
+        blocks, gain_blocks = [phi_m, phi_r], [gains.manageable, gains.latent]
+    else:
+        raise ValueError(f"unknown structure {structure!r}; valid: {', '.join(STRUCTURES)}")
+    return CompositeAdaptiveController(blocks, gain_blocks, name=structure, gains=gains)
+
+
+def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: HeadroomConfig,
+              gains: AdaptiveGains | None = None) -> dict:
+    """One flight's record: MSE of the true position over t >= transient (None if it crashed)."""
+    gains = adaptive_gains(the_world.name) if gains is None else gains
+    controller = ideal_controller(structure, ideal_features(the_world), gains)
+    sim = Simulator(the_world.scenario(config.condition))
+    log = sim.fly(controller, make_trajectory(path), config.duration, seed)
+    record = {"controller": structure, "scenario": path, "seed": int(seed),
+              "crashed": bool(log.status.crashed), "mse_m2": None}
+    if not log.status.crashed:
+        error = (log.p - log.p_d)[log.t >= config.transient]
+        record["mse_m2"] = float((error**2).sum(axis=1).mean())
+    return record
+
+
+def _task(args) -> dict:
+    structure, world_name, path, seed, config = args
+    return fly_ideal(structure, world(world_name), path, seed, config)
+
+
+def headroom(world_name: str, config: HeadroomConfig, jobs: int = 1) -> dict:
+    """Fly every structure x path x seed in ``world_name``; the records and the paired ratios."""
+    the_world = world(world_name)
+    tasks = [(s, world_name, p, seed, config) for p in PATHS for s in STRUCTURES for seed in config.seeds]
+    if jobs > 1:
+        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
+            records = pool.map(_task, tasks, chunksize=1)
+    else:
+        records = [_task(t) for t in tasks]
+    return {"format": FORMAT, "world": the_world.name, "world_summary": the_world.summary,
+            "condition": config.condition, "seeds": list(config.seeds), "duration_s": config.duration,
+            "transient_s": config.transient, "records": records, "summary": summarise(records)}
+
+
+def geometric_mean_mse(records: list[dict], structure: str, path: str) -> float | None:
+    values = [r["mse_m2"] for r in records if r["controller"] == structure and r["scenario"] == path]
+    if not values or any(v is None for v in values):
+        return None  # a crash: this structure cannot be the better one
+    return float(np.exp(np.mean(np.log(values))))
+
+
+def summarise(records: list[dict]) -> dict:
+    """Per path: each structure's geometric-mean MSE, the pairwise ratios and the headroom."""
+    out = {}
+    for path in PATHS:
+        means = {s: geometric_mean_mse(records, s, path) for s in STRUCTURES}
+        one_block = [s for s in ("NF-ideal", "NF5-ideal") if means[s] is not None]
+        better = min(one_block, key=lambda s: means[s]) if one_block else None
+        ratios = {f"{a}/{b}": paired_ratio(records, a, b, path)
+                  for a, b in (("HMAC-ideal", "NF-ideal"), ("HMAC-ideal", "NF5-ideal"), ("NF5-ideal", "NF-ideal"))}
+        head = ratios[f"HMAC-ideal/{better}"] if better else None
+        out[path] = {"geometric_mean_mse_m2": means, "better_one_block": better, "ratios": ratios,
+                     "headroom": None if head is None else
+                     {k: head[k] for k in ("geometric_mean", "low", "high", "n", "wins")}}
+    return out
+
+
+def describe(results: dict) -> str:
+    """A few lines for the terminal: the headroom per path with its interval."""
+    lines = [f"world {results['world']}: {len(results['seeds'])} seeds x {results['duration_s']:g} s, "
+             f"{results['condition']}, error after {results['transient_s']:g} s"]
+    for path, s in results["summary"].items():
+        mse = ", ".join(f"{k} {1e6 * v:.3f}" if v is not None else f"{k} crash"
+                        for k, v in s["geometric_mean_mse_m2"].items())
+        h = s["headroom"]
+        interval = "" if h is None or h["low"] is None else f" [{h['low']:.3f}, {h['high']:.3f}]"
+        head = "none (crashes)" if h is None else f"{h['geometric_mean']:.3f}{interval}"
+        lines.append(f"  {path}: MSE [mm^2] {mse}; headroom HMAC-ideal/{s['better_one_block']} = {head}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.headroom", description=__doc__.split("\n")[0])
+    parser.add_argument("--world", default="benign", help=f"one of: {', '.join(WORLDS)}")
+    parser.add_argument("--quick", action="store_true", help="2 seeds of 12 s (a smoke test)")
+    parser.add_argument("--seeds", type=int, default=None, help="number of paired flight seeds (0..N-1)")
+    parser.add_argument("--duration", type=float, default=None, help="flight length [s]")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (at most 2)")
+    parser.add_argument("--out", type=Path, default=None, help="output folder")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing results file")
+    args = parser.parse_args(argv)
+    if args.world not in WORLDS:
+        print(f"error: unknown world {args.world!r}; valid: {', '.join(WORLDS)}", file=sys.stderr)
+        return 2
+    try:
+        config = HeadroomConfig.make(args.quick, args.seeds, args.duration)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    folder = args.out if args.out is not None else output_dir("headroom")
+    target = folder / f"headroom_{args.world}.json"
+    if target.exists() and not args.overwrite:
+        print(f"error: {target} exists; pass --overwrite or another --out", file=sys.stderr)
+        return 2
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
+        return 2
+    results = headroom(args.world, config, args.jobs)
+    target.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    print(describe(results))
+    print(f"wrote {target}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""Ideal features: phi_m* and phi_r* derived from the simulator's own force laws.
+
+What a perfectly learned hierarchy could know (issue 10, step 1; chapters 2, 5 and 7). Each
+feature is a function of the network input x = [v_x, v_z, cos th, sin th, T_l/T_h, T_r/T_h]
+alone (:func:`hmac_mini.data.residual.network_input`), never of the hidden state (the wind,
+the draft, the battery, the plate's mount), so a controller may fly it. The hidden state
+enters only through the coefficients, which the adaptation law (paper eqs. 7-8) estimates.
+The same row serves both axes with separate coefficients per axis (paper eq. 14).
+
+Notation: tau = T / W = (T_l + T_r) / (2 T_h) the thrust ratio, c = cos th, s = sin th,
+r = k_v / k_h the rotor-drag anisotropy (:mod:`hmac_mini.world.aerodynamics`).
+
+**phi_m*, the manageable force** (rotor drag plus body drag in the fans' wind w, at the
+commanded thrust). Rotor drag is linear in the air-relative velocity v - w,
+-tau m R diag(k_h, k_v) R^T (v - w): its v part has a known shape with a fixed coefficient
+(-m k_h), its w part is tau times three shapes with coefficients m k_h w. Body drag
+-c_q |v - w| (v - w) is smooth in v wherever |w| > |v| (the test wind is 2.4-4.6 m/s, the
+paths fly below 1 m/s), so to first order in v about the wind it is a constant plus a
+linear term: features 1, v_x, v_z with coefficients c_q |w| w and -c_q J(w),
+J(w) = |w| I + w w^T / |w|. Eight features; :func:`manageable_coefficients` gives their
+exact coefficients for a known wind (the tests check that they rebuild the simulator's
+f_m up to the second-order remainder of the body drag).
+
+**phi_r*, the latent force.** The thrust error (kappa - eta - 1) T b + eta_side T e is
+exactly tau (s, c) times slowly drifting coefficients. The plate's normal drag
+-rho C_n A v_n |v_n| n / 2 along its normal n is (for a plate mounted square) the shape
+n v_n |v_n| with v_n = n . v, times the plate's constant drag coefficient (the wind's
+part of v_n is small where the plate is level: the jets blow horizontally). The world's
+further latent effects add their own shapes (:func:`latent_shapes`). The draft's extra
+drag lies in phi_m*'s span (it is the same drag law in a slightly different wind) and is
+left to phi_m*.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hmac_mini.world.aerodynamics import BODY_DRAG_CQ, ROTOR_DRAG_H, ROTOR_DRAG_V
+from hmac_mini.world.params import VehicleParams
+
+ANISOTROPY = ROTOR_DRAG_V / ROTOR_DRAG_H
+"""r = k_v / k_h: the shape of the rotor drag (its size k_h sits in the coefficients)."""
+
+PHI_M_NAMES = ("one", "v_x", "v_z", "tau_exx", "tau_exz", "tau_ezz", "tau_Mv_x", "tau_Mv_z")
+
+
+def _unpack(x: np.ndarray) -> tuple[float, float, float, float, float]:
+    vx, vz, c, s, tl, tr = (float(value) for value in x)
+    return vx, vz, c, s, 0.5 * (tl + tr)
+
+
+class ManageableFeatures:
+    """phi_m*(x) (8,): the manageable force's shapes (module docstring). Picklable."""
+
+    dim = len(PHI_M_NAMES)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        vx, vz, c, s, tau = _unpack(x)
+        r = ANISOTROPY
+        mxx, mxz, mzz = c * c + r * s * s, (1.0 - r) * c * s, s * s + r * c * c  # R diag(1, r) R^T
+        return np.array((1.0, vx, vz, tau * mxx, tau * mxz, tau * mzz,
+                         tau * (mxx * vx + mxz * vz), tau * (mxz * vx + mzz * vz)))
+
+
+def manageable_coefficients(wind: tuple[float, float], vehicle: VehicleParams = VehicleParams()) -> np.ndarray:
+    """The coefficients (8, 2) (column per axis) with which phi_m* rebuilds f_m in ``wind`` [m/s].
+
+    Exact for the rotor drag; first order in v about -w for the body drag (module docstring).
+    """
+    wx, wz = wind
+    speed = math.hypot(wx, wz)
+    cq, mkh = BODY_DRAG_CQ, vehicle.mass * ROTOR_DRAG_H
+    a = np.zeros((ManageableFeatures.dim, 2))
+    a[0] = cq * speed * wx, cq * speed * wz
+    if speed > 0.0:
+        jacobian = speed * np.eye(2) + np.outer((wx, wz), (wx, wz)) / speed
+        a[1:3] = -cq * jacobian.T  # rows v_x, v_z; columns axes
+    a[3] = mkh * wx, 0.0
+    a[4] = mkh * wz, mkh * wx
+    a[5] = 0.0, mkh * wz
+    a[6] = -mkh, 0.0
+    a[7] = 0.0, -mkh
+    return a
+
+
+class LatentFeatures:
+    """phi_r*(x): the thrust error tau (s, c), the plate's normal drag and ``extra`` shapes.
+
+    Args:
+        plate_drag: include the square-mounted plate's drag shape n v_n |v_n| (2 entries).
+        extra: further shape functions of x, each returning a tuple of floats (a world's
+            own latent effects, :func:`latent_shapes`).
+    """
+
+    def __init__(self, plate_drag: bool = True, extra: tuple = ()):
+        self.plate_drag = bool(plate_drag)
+        self.extra = tuple(extra)
+        hover = np.array((0.0, 0.0, 1.0, 0.0, 1.0, 1.0))
+        self.dim = len(self(hover))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        vx, vz, c, s, tau = _unpack(x)
+        row = [tau * s, tau * c]
+        if self.plate_drag:
+            vn = -s * vx + c * vz  # velocity across the plate, normal b = (-s, c)
+            q = vn * abs(vn)
+            row += [-s * q, c * q]
+        for shape in self.extra:
+            row += list(shape(x))
+        return np.array(row)
+
+
+class Concatenated:
+    """phi(x) = [phi_a(x), phi_b(x)]: two blocks flown as one (NF5-ideal). Picklable."""
+
+    def __init__(self, first, second):
+        self.first, self.second = first, second
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate((self.first(x), self.second(x)))
+
+
+def ideal_features(world) -> dict[str, object]:
+    """{"phi_m": phi_m*, "phi_r": phi_r*} for a :class:`hmac_mini.world.worlds.World`."""
+    return {"phi_m": ManageableFeatures(), "phi_r": LatentFeatures(extra=latent_shapes(world))}
+
+
+def latent_shapes(world) -> tuple:
+    """The extra phi_r* shapes a world's latent effects need (none for the benign world)."""
+    return tuple(getattr(world, "latent_shapes", ()))

@@ -1,0 +1,90 @@
+"""Ideal features (issue 10, step 1): they rebuild the simulator's true force from the network input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hmac_mini.control.factory import make_controller
+from hmac_mini.data.residual import network_input
+from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.studies.ideal_features import (LatentFeatures, ManageableFeatures, ideal_features,
+                                              manageable_coefficients)
+from hmac_mini.world.aerodynamics import BODY_DRAG_CQ, ROTOR_DRAG_H
+from hmac_mini.world.environment import Environment, Scenario
+from hmac_mini.world.latent import LatentParams, air_plate
+from hmac_mini.world.params import AIR_DENSITY, VehicleParams
+from hmac_mini.world.worlds import WORLDS, world
+
+VEHICLE = VehicleParams()
+
+
+@pytest.mark.parametrize("path", ["figure8", "wave"])
+def test_manageable_features_rebuild_the_manageable_force_in_wind3(path):
+    # With the wind the simulator logged, phi_m* times its physical coefficients is f_m up to
+    # the body drag's second-order Taylor remainder, at most 3/2 c_q |v|^2 per axis.
+    log = Simulator(world("benign").scenario("wind3")).fly(make_controller("NF-C"), make_trajectory(path), 20.0, 1)
+    phi = ManageableFeatures()
+    x = network_input(log.v, log.theta, log.thrust_prev)
+    rebuilt = np.array([phi(xi) @ manageable_coefficients(w) for xi, w in zip(x, log.wind)])
+    residual = np.abs(rebuilt - log.f_m)
+    bound = 1.5 * BODY_DRAG_CQ * (log.v**2).sum(axis=1)
+    assert np.all(residual <= bound[:, None] + 1e-12)
+    # ... and that remainder is small against the force itself (a few per cent of its RMS).
+    rms = np.sqrt((log.f_m**2).mean(axis=0))
+    assert np.all(np.sqrt((residual**2).mean(axis=0)) < 0.05 * rms)
+
+
+def test_manageable_features_are_exact_for_rotor_drag_alone():
+    # Without body drag (c_q = 0 in the coefficients) the rebuild of the rotor drag is exact.
+    rng = np.random.default_rng(0)
+    phi = ManageableFeatures()
+    m, kh, kv = VEHICLE.mass, ROTOR_DRAG_H, ROTOR_DRAG_H * 1 / 3
+    for _ in range(50):
+        v, w = rng.uniform(-1, 1, 2), rng.uniform(-4, 4, 2)
+        theta, tau = rng.uniform(-0.6, 0.6), rng.uniform(0.5, 1.5)
+        c, s = math.cos(theta), math.sin(theta)
+        rot = np.array([[c, -s], [s, c]])
+        rotor = -tau * m * rot @ np.diag([kh, kv]) @ rot.T @ (v - w)
+        x = np.array([v[0], v[1], c, s, tau, tau])
+        a = manageable_coefficients(tuple(w))
+        a[:3] = 0.0  # the body drag's three coefficients
+        assert phi(x) @ a == pytest.approx(rotor, abs=1e-15)
+
+
+def test_latent_features_rebuild_the_latent_force_in_still_air():
+    # No fans, no draft: the latent force is the thrust error, the plate's drag and the rotor
+    # drag's change with the real thrust; phi_r* holds the first two exactly, phi_m* the third.
+    latent = LatentParams(draft_sigma=(0.0, 0.0))
+    env = Environment(Scenario("nowind", "type1", latent), VEHICLE.mass, np.random.default_rng(1), np.random.default_rng(2))
+    phi_m, phi_r = ManageableFeatures(), LatentFeatures()
+    plate = air_plate("type1")
+    k_plate = 0.5 * AIR_DENSITY * plate.normal_cd * plate.area
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        vx, vz = rng.uniform(-1.5, 1.5, 2)
+        theta, thrust = rng.uniform(-0.5, 0.5), rng.uniform(0.2, 0.7)
+        _, _, along, side = env.evaluate(0.0, 1.0, vx, vz, theta, thrust)
+        x = network_input(np.array([vx, vz]), theta, np.array([thrust / 2, thrust / 2]), VEHICLE)
+        a_r = np.zeros((phi_r.dim, 2))
+        a_r[0] = -VEHICLE.weight * (along - 1.0), VEHICLE.weight * side  # tau s
+        a_r[1] = VEHICLE.weight * side, VEHICLE.weight * (along - 1.0)  # tau c
+        a_r[2] = -k_plate, 0.0  # -s q: the plate drag's x component
+        a_r[3] = 0.0, -k_plate  # c q
+        a_m = np.zeros((phi_m.dim, 2))
+        a_m[6] = -(along - 1.0) * VEHICLE.mass * ROTOR_DRAG_H, 0.0
+        a_m[7] = 0.0, -(along - 1.0) * VEHICLE.mass * ROTOR_DRAG_H
+        rebuilt = phi_m(x) @ a_m + phi_r(x) @ a_r
+        assert rebuilt == pytest.approx(np.array(env.truth_r), abs=1e-14)
+        env.advance(0.01)
+
+
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_ideal_features_see_only_the_network_input(name):
+    features = ideal_features(world(name))
+    x = np.array([0.3, -0.2, math.cos(0.1), math.sin(0.1), 1.1, 0.9])
+    for phi in features.values():
+        row = phi(x)
+        assert row.ndim == 1 and np.all(np.isfinite(row))
+        assert np.array_equal(phi(x.copy()), row)  # a function of x alone
