@@ -232,7 +232,36 @@ ORACLE_FEEDBACK = FeedbackGains()
 """The oracle uses eq. 6's feedback with the same K and Lambda, and the true force."""
 
 
-WORLD_LATENT_GAINS: dict[str, BlockGains] = {"benign": LATENT}
+TYPE2_REFITTED_LATENT = BlockGains(level=0.035, change=0.007, time_scale=10.0)
+"""The latent block where plate type 2 is re-fitted at up to +-20 deg (world "crooked-plate").
+
+level 0.035 N: its download (6 % of 0.40 N = 24 mN), the side push of its wash and tilted
+mount ((0.02 + 0.06 sin 20 deg) 0.40 N = 16 mN), the battery's offset (12 mN), the draft
+(7 mN) and the plate's normal drag coefficient (rho C_n A / 2 = 7 mN per (m/s)^2) in squares.
+change 7 mN over 10 s: the flutter (25 % of 24 mN, 10 s) and the sag (0.2-0.8 mN/s) in squares.
+"""
+
+AGED_CELL_LATENT = BlockGains(level=0.05, change=0.005, time_scale=10.0)
+"""The latent block where the battery bends the thrust curve (worlds "aged-cell", "refitted-aged").
+
+level 0.05 N: besides the benign world's 20 mN, the thrust curve's coefficients on
+tau (tau - 1) b and tau (tau - 1)^2 b are W kappa g'(1) = -3 epsilon W / (1 - epsilon) and
+W kappa g''(1) / 2 (:meth:`hmac_mini.world.latent.LatentDisturbance.thrust_curve`); with
+epsilon uniform in 0-0.06 (RMS 0.035) they are 42 mN and 9 mN RMS; all in squares 47 mN.
+change 5 mN over 10 s as in the benign world: epsilon's growth (1e-4 1/s) moves the first
+coefficient by only 1.2 mN in 10 s.
+"""
+
+WORLD_LATENT_GAINS: dict[str, BlockGains] = {
+    "benign": LATENT,
+    # The plate of "refitted-plate" is type 1: its tilted wash adds at most
+    # 0.04 * 0.40 N * sin 10 deg = 2.8 mN and its drag 4.6 mN per (m/s)^2 to the benign
+    # world's 20 mN, in squares 22 mN: the benign world's block.
+    "refitted-plate": LATENT,
+    "crooked-plate": TYPE2_REFITTED_LATENT,
+    "aged-cell": AGED_CELL_LATENT,
+    "refitted-aged": AGED_CELL_LATENT,
+}
 """The latent block's gains per named world (:mod:`hmac_mini.world.worlds`), each from that
 world's latent physics; the manageable block, the feedback and the filter are the same in
 every world (the fans, the vehicle and the sensors are)."""

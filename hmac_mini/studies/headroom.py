@@ -29,11 +29,12 @@ replace one unless ``--overwrite``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import multiprocessing
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,8 +46,9 @@ from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import output_dir
 from hmac_mini.studies.ideal_features import Concatenated, ideal_features
 from hmac_mini.studies.seed_statistics import paired_ratio
+from hmac_mini.world.latent import air_plate
 from hmac_mini.world.wind import TEST_CONDITION
-from hmac_mini.world.worlds import WORLDS, World, world
+from hmac_mini.world.worlds import World, world, world_names
 
 STRUCTURES = ("NF-ideal", "NF5-ideal", "HMAC-ideal")
 PATHS = ("figure8", "wave")
@@ -103,6 +105,15 @@ def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: He
     return record
 
 
+def world_fingerprint(world_name: str) -> str:
+    """A hash of everything that defines a world's flights and its gains: two results files
+    with the same fingerprint were flown in the same world with the same gains."""
+    the_world = world(world_name)
+    plates = [air_plate(name) for name in (the_world.training_plate, the_world.test_plate, the_world.transfer_plate)]
+    text = repr(replace(the_world, summary="")) + repr(plates) + repr(adaptive_gains(world_name))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def _task(args) -> dict:
     structure, world_name, path, seed, config = args
     return fly_ideal(structure, world(world_name), path, seed, config)
@@ -118,6 +129,7 @@ def headroom(world_name: str, config: HeadroomConfig, jobs: int = 1) -> dict:
     else:
         records = [_task(t) for t in tasks]
     return {"format": FORMAT, "world": the_world.name, "world_summary": the_world.summary,
+            "world_fingerprint": world_fingerprint(world_name),
             "condition": config.condition, "seeds": list(config.seeds), "duration_s": config.duration,
             "transient_s": config.transient, "records": records, "summary": summarise(records)}
 
@@ -161,7 +173,7 @@ def describe(results: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.headroom", description=__doc__.split("\n")[0])
-    parser.add_argument("--world", default="benign", help=f"one of: {', '.join(WORLDS)}")
+    parser.add_argument("--world", default="benign", help=f"one of: {', '.join(world_names())}")
     parser.add_argument("--quick", action="store_true", help="2 seeds of 12 s (a smoke test)")
     parser.add_argument("--seeds", type=int, default=None, help="number of paired flight seeds (0..N-1)")
     parser.add_argument("--duration", type=float, default=None, help="flight length [s]")
@@ -169,8 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output folder")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing results file")
     args = parser.parse_args(argv)
-    if args.world not in WORLDS:
-        print(f"error: unknown world {args.world!r}; valid: {', '.join(WORLDS)}", file=sys.stderr)
+    if args.world not in world_names():
+        print(f"error: unknown world {args.world!r}; valid: {', '.join(world_names())}", file=sys.stderr)
         return 2
     try:
         config = HeadroomConfig.make(args.quick, args.seeds, args.duration)

@@ -122,11 +122,31 @@ class Concatenated:
         return np.concatenate((self.first(x), self.second(x)))
 
 
+def thrust_curve_shapes(x: np.ndarray) -> tuple[float, ...]:
+    """The battery's thrust curve (:meth:`hmac_mini.world.latent.LatentDisturbance.thrust_curve`):
+    (kappa g(tau) - 1) tau along b, expanded about hover to second order in d = tau - 1, is
+    tau b (already in phi_r*), tau d b and tau d^2 b with slowly drifting coefficients."""
+    vx, vz, c, s, tau = _unpack(x)
+    d = tau - 1.0
+    return (tau * d * s, tau * d * c, tau * d * d * s, tau * d * d * c)
+
+
+def tilted_plate_shapes(x: np.ndarray) -> tuple[float, ...]:
+    """A plate mounted at a small unknown angle alpha: n_alpha v_n |v_n| to first order in alpha
+    is b q - alpha (e q + 2 b p), q = v_b |v_b|, p = v_e |v_b| (v_b, v_e: velocity along the
+    body axes b and e); with per-axis coefficients the rows -s q, c q (the level plate's) and
+    s p, c p span it."""
+    vx, vz, c, s, tau = _unpack(x)
+    vb, ve = -s * vx + c * vz, c * vx + s * vz
+    q, p = vb * abs(vb), ve * abs(vb)
+    return (s * p, c * p)
+
+
+LATENT_SHAPES = {"thrust_curve": thrust_curve_shapes, "tilted_plate": tilted_plate_shapes}
+"""The extra phi_r* shapes by effect name (:attr:`hmac_mini.world.worlds.World.latent_shapes`)."""
+
+
 def ideal_features(world) -> dict[str, object]:
     """{"phi_m": phi_m*, "phi_r": phi_r*} for a :class:`hmac_mini.world.worlds.World`."""
-    return {"phi_m": ManageableFeatures(), "phi_r": LatentFeatures(extra=latent_shapes(world))}
-
-
-def latent_shapes(world) -> tuple:
-    """The extra phi_r* shapes a world's latent effects need (none for the benign world)."""
-    return tuple(getattr(world, "latent_shapes", ()))
+    extra = tuple(LATENT_SHAPES[name] for name in world.latent_shapes)
+    return {"phi_m": ManageableFeatures(), "phi_r": LatentFeatures(extra=extra)}

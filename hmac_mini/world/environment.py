@@ -84,7 +84,7 @@ class Environment:
         c, s = math.cos(theta), math.sin(theta)
         wx, wz = self.wind.sample(x, z)
         self.wind_now = (wx, wz)
-        along, side = self.latent.thrust_gains()
+        along, side = self.latent.thrust_gains(thrust / self._weight)
         fcx, fcz = self.scenario.constant_force
         if self.scenario.drag:
             dx, dz = self.latent.draft()

@@ -25,6 +25,17 @@ wind). Three such effects are simulated; every flight draws its own realisation.
    -rho C_n A (v_n |v_n|)/2 along the normal; type 2 is mounted tilted, so its
    deflected wash pushes sideways along the body x axis (a force eta_side T e).
    Training uses type 1; the transfer experiment flies type 2 with models not retrained.
+
+Two more effects exist for the designed worlds (:mod:`hmac_mini.world.worlds`, issue 10); both
+are off in the benign world, which then draws exactly the random numbers it always drew:
+
+4. **Re-fitted plate**: a plate mounted at its own angle alpha every flight (``mount_tilt``).
+   Its normal drag acts along the tilted normal and its wash's push eta T too, so part of the
+   download becomes a side force eta T sin(alpha).
+5. **Aged cell**: the battery's internal resistance bends the thrust curve: a voltage drop
+   epsilon under the hover current that grows as the pack drains; the thrust map is
+   calibrated at hover, so the thrust is right there and falls short above it
+   (:meth:`LatentDisturbance.thrust_curve`).
 """
 
 from __future__ import annotations
@@ -48,6 +59,11 @@ class AirPlate:
         normal_cd: flat-plate drag coefficient normal to the plate (1.2 for a square plate).
         download: mean fraction of the thrust lost to the wash hitting the plate.
         side: fraction of the thrust deflected along the body x axis (tilted mount).
+        mount_tilt: the largest angle [rad] by which the plate's mounting differs from
+            level; every flight draws its own angle alpha uniformly in +-mount_tilt (the
+            plate is re-fitted by hand and nobody measures it). The normal drag then acts
+            along the tilted normal, and the wash's push on the plate, eta T, acts along
+            that normal too (0: the plate is square to the thrust axis, the benign world).
     """
 
     name: str
@@ -55,6 +71,7 @@ class AirPlate:
     normal_cd: float
     download: float
     side: float
+    mount_tilt: float = 0.0
 
 
 AIR_PLATES: dict[str, AirPlate] = {
@@ -63,6 +80,14 @@ AIR_PLATES: dict[str, AirPlate] = {
         AirPlate("none", 0.0, 0.0, 0.0, 0.0),
         AirPlate("type1", area=0.0064, normal_cd=1.2, download=0.04, side=0.0),
         AirPlate("type2", area=0.0100, normal_cd=1.2, download=0.06, side=0.02),
+        # The designed worlds' plates (issue 10): the same plates, re-fitted by hand before
+        # every flight, so each flight has its own unmeasured mounting angle. +-10 deg: a
+        # 1.4 cm height difference across an 8 cm plate on foam-tape standoffs; +-20 deg
+        # (2.7 cm across 8 cm) is the largest a visibly crooked mount would pass.
+        AirPlate("type1-refitted", area=0.0064, normal_cd=1.2, download=0.04, side=0.0,
+                 mount_tilt=math.radians(10.0)),
+        AirPlate("type2-refitted", area=0.0100, normal_cd=1.2, download=0.06, side=0.02,
+                 mount_tilt=math.radians(20.0)),
     )
 }
 
@@ -75,9 +100,28 @@ def air_plate(name: str) -> AirPlate:
         raise ValueError(f"unknown air plate {name!r}; valid: {', '.join(AIR_PLATES)}") from None
 
 
+AGED_CELL_VOLTAGE_DROP = (0.0, 0.06)
+"""epsilon = R_int I_hover / V per flight, beyond what the hover calibration of the thrust map
+absorbed: 0 for the cell the map was calibrated on, up to 0.06 for an aged one (a rise of the
+power path's resistance by about 0.08 ohm, at the 41 g vehicle's hover current of about 3 A,
+a 350 mAh pack emptied in about 7 minutes, on 3.9 V). Ageing cells lose maximum thrust
+through exactly this drop (Bitcraze, "battery health" blog: the internal resistance rises
+with ageing and charge cycles)."""
+AGED_CELL_DROP_GROWTH = 1e-4
+"""[1/s] epsilon's growth during a flight: the open-circuit voltage falls from about 4.1 to
+3.7 V over the pack, so the same resistance costs about 10 % more of it per 400 s, and the
+current to hold the same thrust rises with it: about 20 % of 0.06 over 400 s, rounded up."""
+
+
 @dataclass(frozen=True)
 class LatentParams:
-    """Distributions of the per-flight latent realisation (see the module docstring)."""
+    """Distributions of the per-flight latent realisation (see the module docstring).
+
+    ``voltage_drop_range`` and ``voltage_drop_growth`` describe the battery's internal
+    resistance (:meth:`LatentDisturbance.thrust_curve`): epsilon = R_int I_hover / V, the
+    fraction of the voltage lost under the hover current, drawn per flight in the range and
+    growing by ``voltage_drop_growth`` per second as the cell drains. (0, 0): off (benign).
+    """
 
     kappa0_range: tuple[float, float] = (0.97, 1.03)
     sag_rate_range: tuple[float, float] = (0.0005, 0.002)  # [1/s]
@@ -85,6 +129,8 @@ class LatentParams:
     draft_time: float = 20.0  # [s]
     flutter_sigma: float = 0.25  # relative
     flutter_time: float = 10.0  # [s]
+    voltage_drop_range: tuple[float, float] = (0.0, 0.0)
+    voltage_drop_growth: float = 0.0  # [1/s]
     enabled: bool = True
 
 
@@ -106,6 +152,12 @@ class LatentDisturbance:
         # Stationary start: the draft and flutter have been going on before take-off.
         self._draft = list(rng.standard_normal(2)) if p.enabled else [0.0, 0.0]
         self._flutter = float(rng.standard_normal()) if p.enabled else 0.0
+        # Effects of the designed worlds draw after everything above, and only when they are
+        # on, so the benign world's random streams are untouched.
+        tilt = self.plate.mount_tilt
+        self.mount_angle = float(rng.uniform(-tilt, tilt)) if tilt > 0.0 else 0.0
+        low, high = p.voltage_drop_range
+        self.voltage_drop0 = float(rng.uniform(low, high)) if p.enabled and high > 0.0 else 0.0
 
     @property
     def kappa(self) -> float:
@@ -123,19 +175,46 @@ class LatentDisturbance:
         flutter = self.params.flutter_sigma * self._flutter
         return self.plate.download * max(0.0, 1.0 + flutter)
 
-    def thrust_gains(self) -> tuple[float, float]:
+    @property
+    def voltage_drop(self) -> float:
+        """epsilon now: the fraction of the cell voltage lost under the hover current."""
+        return self.voltage_drop0 + self.params.voltage_drop_growth * self.time if self.voltage_drop0 else 0.0
+
+    def thrust_curve(self, thrust_ratio: float) -> float:
+        """g(tau): real / calibrated thrust at thrust ratio tau = T / W, from the cell's sag.
+
+        Rotor speed follows the terminal voltage V = V_oc - R_int I, thrust goes as speed
+        squared, and the current as the power, I ~ tau^1.5 (momentum theory, P ~ T^1.5);
+        the thrust map is calibrated at hover, so g(1) = 1 and
+        g(tau) = ((1 - epsilon tau^1.5) / (1 - epsilon))^2. epsilon = 0 gives g = 1.
+        """
+        eps = self.voltage_drop
+        if eps == 0.0:
+            return 1.0
+        return ((1.0 - eps * max(thrust_ratio, 0.0) ** 1.5) / (1.0 - eps)) ** 2
+
+    def thrust_gains(self, thrust_ratio: float = 1.0) -> tuple[float, float]:
         """How the real rotor force differs from the commanded thrust T.
 
         Returns (along, side): the real force is ``along * T`` on the thrust axis b and
-        ``side * T`` on the body x axis e. ``along = kappa - eta`` (battery sag times the
-        plate's download loss, to first order), ``side = eta_side``.
+        ``side * T`` on the body x axis e. ``along = kappa g(tau) - eta`` (battery sag and
+        its thrust curve, times the plate's download loss, to first order),
+        ``side = eta_side``; a plate mounted at alpha takes the wash's push eta T along its
+        normal cos(alpha) b - sin(alpha) e.
         """
-        return self.kappa - self.plate_download, self.plate.side
+        along = self.kappa * self.thrust_curve(thrust_ratio) if self.voltage_drop0 else self.kappa
+        if self.mount_angle == 0.0:
+            return along - self.plate_download, self.plate.side
+        eta, alpha = self.plate_download, self.mount_angle
+        return along - eta * math.cos(alpha), self.plate.side + eta * math.sin(alpha)
 
     def plate_drag(self, rel_x: float, rel_z: float, cos_th: float, sin_th: float) -> tuple[float, float]:
         """Flat-plate drag [N] from the air crossing the plate's normal b = (-sin, cos)."""
         if self.plate.area == 0.0:
             return 0.0, 0.0
+        if self.mount_angle != 0.0:  # the normal of a plate mounted at alpha: b turned by alpha
+            angle = math.atan2(sin_th, cos_th) + self.mount_angle
+            cos_th, sin_th = math.cos(angle), math.sin(angle)
         v_normal = -sin_th * rel_x + cos_th * rel_z
         coef = -0.5 * AIR_DENSITY * self.plate.normal_cd * self.plate.area * v_normal * abs(v_normal)
         return -sin_th * coef, cos_th * coef

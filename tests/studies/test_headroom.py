@@ -44,3 +44,20 @@ def test_unknown_world_gets_the_valid_list(tmp_path, capsys):
     assert "windy" in message and all(name in message for name in WORLDS)
     assert headroom.main(["--world", "benign", "--seeds", "1", "--out", str(tmp_path)]) == 2
     assert not list(tmp_path.iterdir())
+
+
+def test_frozen_headroom_files_belong_to_todays_worlds():
+    # The design's numbers were committed with the worlds, frozen (issue 10, step 2): a world
+    # or gain changed afterwards no longer matches the fingerprint its numbers were flown with.
+    from pathlib import Path
+
+    from hmac_mini.world.worlds import world_names
+
+    folder = Path(headroom.__file__).parent / "frozen_headroom"
+    files = sorted(folder.glob("headroom_*.json"))
+    assert {f.stem.removeprefix("headroom_") for f in files} == set(world_names())
+    for file in files:
+        results = json.loads(file.read_text())
+        assert results["world_fingerprint"] == headroom.world_fingerprint(results["world"])
+        assert len(results["seeds"]) >= 10 and results["duration_s"] == 60.0 and results["transient_s"] == 5.0
+        assert results["summary"] == headroom.summarise(results["records"])

@@ -88,3 +88,30 @@ def test_ideal_features_see_only_the_network_input(name):
         row = phi(x)
         assert row.ndim == 1 and np.all(np.isfinite(row))
         assert np.array_equal(phi(x.copy()), row)  # a function of x alone
+
+
+@pytest.mark.parametrize("name", ["crooked-plate", "refitted-plate", "aged-cell", "refitted-aged"])
+def test_ideal_features_span_each_designed_worlds_latent_force_in_still_air(name):
+    # The tilted plate's shapes are first order in its angle and the thrust curve's second
+    # order in tau - 1: the best fit of phi_m*, phi_r* leaves under 2 % of the latent force.
+    from dataclasses import replace
+
+    the_world = world(name)
+    latent = replace(the_world.latent, draft_sigma=(0.0, 0.0))
+    features = ideal_features(the_world)
+    for seed in range(3):
+        env = Environment(Scenario("nowind", the_world.test_plate, latent), VEHICLE.mass,
+                          np.random.default_rng(1), np.random.default_rng(seed))
+        rng = np.random.default_rng(3)
+        rows, forces = [], []
+        for _ in range(400):
+            vx, vz = rng.uniform(-1.0, 1.0, 2)
+            theta, thrust = rng.uniform(-0.4, 0.4), rng.uniform(0.25, 0.6)
+            env.evaluate(0.0, 1.0, vx, vz, theta, thrust)
+            x = network_input(np.array([vx, vz]), theta, np.array([thrust / 2, thrust / 2]), VEHICLE)
+            rows.append(np.concatenate([features["phi_m"](x), features["phi_r"](x)]))
+            forces.append(env.truth_r)
+        rows, forces = np.array(rows), np.array(forces)
+        coefficients, *_ = np.linalg.lstsq(rows, forces, rcond=None)
+        residual = forces - rows @ coefficients
+        assert np.all(np.sqrt((residual**2).mean(axis=0)) < 0.02 * np.sqrt((forces**2).mean(axis=0)))
