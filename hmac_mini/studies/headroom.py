@@ -46,7 +46,9 @@ from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import output_dir
 from hmac_mini.studies.ideal_features import Concatenated, ideal_features
 from hmac_mini.studies.seed_statistics import paired_ratio
+from hmac_mini.world.environment import Scenario
 from hmac_mini.world.latent import air_plate
+from hmac_mini.world.params import SensorParams
 from hmac_mini.world.wind import TEST_CONDITION
 from hmac_mini.world.worlds import World, world, world_names
 
@@ -76,8 +78,10 @@ class HeadroomConfig:
         return HeadroomConfig(tuple(range(n)), duration, transient)
 
 
-def ideal_controller(structure: str, features: dict, gains: AdaptiveGains) -> CompositeAdaptiveController:
-    """One of :data:`STRUCTURES`, built on the composite law with the given gains."""
+def ideal_controller(structure: str, features: dict, gains: AdaptiveGains,
+                     sensors: SensorParams = SensorParams()) -> CompositeAdaptiveController:
+    """One of :data:`STRUCTURES`, built on the composite law with the given gains; its label
+    noise R is computed from ``sensors``."""
     phi_m, phi_r = features["phi_m"], features["phi_r"]
     if structure == "NF-ideal":
         blocks, gain_blocks = [phi_m], [gains.manageable]
@@ -87,22 +91,28 @@ def ideal_controller(structure: str, features: dict, gains: AdaptiveGains) -> Co
         blocks, gain_blocks = [phi_m, phi_r], [gains.manageable, gains.latent]
     else:
         raise ValueError(f"unknown structure {structure!r}; valid: {', '.join(STRUCTURES)}")
-    return CompositeAdaptiveController(blocks, gain_blocks, name=structure, gains=gains)
+    return CompositeAdaptiveController(blocks, gain_blocks, name=structure, gains=gains, sensors=sensors)
 
 
-def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: HeadroomConfig,
-              gains: AdaptiveGains | None = None) -> dict:
+def fly_structure(structure: str, scenario: Scenario, features: dict, gains: AdaptiveGains, path: str,
+                  seed: int, config: HeadroomConfig, sensors: SensorParams = SensorParams()) -> dict:
     """One flight's record: MSE of the true position over t >= transient (None if it crashed)."""
-    gains = adaptive_gains(the_world.name) if gains is None else gains
-    controller = ideal_controller(structure, ideal_features(the_world), gains)
-    sim = Simulator(the_world.scenario(config.condition))
-    log = sim.fly(controller, make_trajectory(path), config.duration, seed)
+    controller = ideal_controller(structure, features, gains, sensors)
+    log = Simulator(scenario, sensors=sensors).fly(controller, make_trajectory(path), config.duration, seed)
     record = {"controller": structure, "scenario": path, "seed": int(seed),
               "crashed": bool(log.status.crashed), "mse_m2": None}
     if not log.status.crashed:
         error = (log.p - log.p_d)[log.t >= config.transient]
         record["mse_m2"] = float((error**2).sum(axis=1).mean())
     return record
+
+
+def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: HeadroomConfig,
+              gains: AdaptiveGains | None = None) -> dict:
+    """One flight of ``structure`` in ``the_world`` with its ideal features and gains."""
+    gains = adaptive_gains(the_world.name) if gains is None else gains
+    return fly_structure(structure, the_world.scenario(config.condition), ideal_features(the_world), gains,
+                         path, seed, config)
 
 
 def world_fingerprint(world_name: str) -> str:

@@ -25,6 +25,7 @@ import numpy as np
 from hmac_mini.world.aerodynamics import drag_force
 from hmac_mini.world.latent import AirPlate, LatentDisturbance, LatentParams
 from hmac_mini.world.params import GRAVITY
+from hmac_mini.world.shaped_force import ShapedForce, ShapedForceProcess
 from hmac_mini.world.wind import FanRowWind, WindCondition
 
 
@@ -41,6 +42,9 @@ class Scenario:
         constant_force: an extra constant world force (fx, fz) [N], counted as
             manageable (for checks such as "a constant wind force gives the expected
             drift").
+        shaped_force: a synthetic latent force of chosen shape, size and time scale
+            (:mod:`hmac_mini.world.shaped_force`, the regime map's device), counted as latent;
+            None (the default): none.
     """
 
     condition: str | WindCondition = "nowind"
@@ -48,6 +52,7 @@ class Scenario:
     latent: LatentParams = LatentParams()
     drag: bool = True
     constant_force: tuple[float, float] = (0.0, 0.0)
+    shaped_force: ShapedForce | None = None
 
 
 class Environment:
@@ -59,6 +64,10 @@ class Environment:
         self.mass = mass
         self.wind = FanRowWind(scenario.condition, wind_rng)
         self.latent = LatentDisturbance(scenario.plate, scenario.latent, latent_rng)
+        # The synthetic force has a generator spawned from the latent one (spawning draws
+        # nothing from it), so every other process meets the same numbers with or without it.
+        self.shaped = None if scenario.shaped_force is None else ShapedForceProcess(
+            scenario.shaped_force, latent_rng.spawn(1)[0])
         self._weight = mass * GRAVITY
         # What the last call to ``evaluate`` found; read by the simulator only.
         self.truth_m = (0.0, 0.0)
@@ -100,6 +109,9 @@ class Environment:
             hold_x, hold_z = fcx, fcz
         fmx += fcx
         fmz += fcz
+        if self.shaped is not None:
+            sx, sz = self.shaped.force(vx, vz)
+            hold_x, hold_z = hold_x + sx, hold_z + sz
         # The thrust error: (along - 1) T b + side T e, with b = (-s, c), e = (c, s).
         ex = (-(along - 1.0) * s + side * c) * thrust
         ez = ((along - 1.0) * c + side * s) * thrust
@@ -111,3 +123,5 @@ class Environment:
         """Move every random process forward by one control period."""
         self.wind.advance(dt)
         self.latent.advance(dt)
+        if self.shaped is not None:
+            self.shaped.advance(dt)

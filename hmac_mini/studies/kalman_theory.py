@@ -1,0 +1,180 @@
+"""The linear-Gaussian theory beside the regime map: one block against two (issue 10, step 3; chapter 7).
+
+    python -m hmac_mini.studies.kalman_theory [--out DIR]
+
+One axis, the discrete model of paper eqs. 7-8 (:mod:`hmac_mini.control.composite`) at the
+control period dt:
+
+    a_m' = -lambda_m a_m + w_m          the manageable coefficient (the book's gains' model)
+    a_r' = -a_r / T_r + w_r             the latent one: stationary size sigma_r, time scale T_r
+    y_k  = phi_m a_m + phi_r(t_k) a_r + v_k,   v_k ~ N(0, R_d)
+
+with phi_m = 1 and phi_r(t) = (1 - beta) + beta sqrt(2) sin(omega t): beta says how far the
+latent shape lies outside the manageable span (0: the same shape; 1: orthogonal over a
+period), omega how fast it varies along the path. Three filters run on the same data:
+
+* HMAC: the two-block Kalman filter with the true model (correctly specified);
+* NF5: one block holding both shapes, both coefficients modelled as fast as a_m;
+* NF: phi_m alone, so the latent force is unmodelled.
+
+For each, the exact error covariance of the estimate (the filter's own gains applied to the
+true model: the filter state, the true state and the position error filter propagated
+jointly) gives the mean-square force error and the mean-square position error it causes
+through eq. 6's closed loop, q~ = -(Phi a^ - f) / (m (s + Lambda)^2)
+(:func:`hmac_mini.studies.experiment.estimate_error_effect`), averaged over the last period
+once the filters have settled. Nothing is simulated: this is the Riccati recursion and its
+covariance propagation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import signal
+
+from hmac_mini.control.gains import BANDWIDTH, MANAGEABLE, label_noise_std
+from hmac_mini.paths import output_dir
+from hmac_mini.world.params import RateParams, VehicleParams
+
+
+@dataclass(frozen=True)
+class TheoryPoint:
+    """One point of the theory's map (module docstring); defaults are the book's numbers."""
+
+    sigma_r: float = 0.05  # [N] the latent coefficient's size
+    time_scale_r: float = 1000.0  # [s]
+    beta: float = 1.0
+    omega: float = 2.4  # [rad/s] the wave's vertical frequency
+    noise: float = 1.0  # label noise as a multiple of the book's
+    duration: float = 40.0  # [s] long enough for every filter to settle
+
+
+def _discrete(lam: np.ndarray, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretisation of a' = -lam a + w (intensity q): F = e^{-lam dt}, Q_d (composite.py)."""
+    f = np.exp(-lam * dt)
+    qd = np.where(lam > 0, q * (1 - np.exp(-2 * lam * dt)) / (2 * np.where(lam > 0, lam, 1)), q * dt)
+    return np.diag(f), np.diag(qd)
+
+
+def position_filter(dt: float, mass: float = VehicleParams().mass, bandwidth: float = BANDWIDTH):
+    """(A, B, C) of the zero-order-hold discretisation of -1 / (m (s + Lambda)^2)."""
+    a, b, c, d, _ = signal.cont2discrete(signal.tf2ss([-1.0 / mass], [1.0, 2.0 * bandwidth, bandwidth**2]),
+                                         dt, method="zoh")
+    return np.asarray(a), np.asarray(b)[:, 0], np.asarray(c)[0]
+
+
+def filter_errors(point: TheoryPoint) -> dict[str, dict[str, float]]:
+    """Per filter: RMS force error [N] and mean-square position error [m^2] it causes."""
+    dt = RateParams().control_dt
+    r_d = float(label_noise_std()[1] ** 2) * point.noise**2
+    lam_m, q_m = MANAGEABLE.forgetting, MANAGEABLE.process_noise
+    lam_r = 1.0 / point.time_scale_r
+    q_r = 2.0 * point.sigma_r**2 / point.time_scale_r
+    F, Qd = _discrete(np.array([lam_m, lam_r]), np.array([q_m, q_r]), dt)
+    P0_true = np.diag([MANAGEABLE.level**2, point.sigma_r**2])
+    models = {  # filter name -> (which true coefficients it has, its lambdas, its q's)
+        "HMAC": ([0, 1], np.array([lam_m, lam_r]), np.array([q_m, q_r])),
+        "NF5": ([0, 1], np.array([lam_m, lam_m]), np.array([q_m, q_m])),
+        "NF": ([0], np.array([lam_m]), np.array([q_m])),
+    }
+    A_p, B_p, C_p = position_filter(dt)
+    steps = int(round(point.duration / dt))
+    period = int(round(2 * math.pi / point.omega / dt))
+    out = {}
+    for name, (held, lams, qs) in models.items():
+        Ff, Qf = _discrete(lams, qs, dt)
+        n_f = len(held)
+        Pf = np.diag([MANAGEABLE.level**2, point.sigma_r**2][:n_f])  # the filter's own covariance
+        # Joint state z = [a (2), a^ (n_f), position filter (2)]; Z its covariance.
+        n = 2 + n_f + 2
+        Z = np.zeros((n, n))
+        Z[:2, :2] = P0_true
+        force_sq, pos_sq = [], []
+        for k in range(steps):
+            t = k * dt
+            phi_r = (1 - point.beta) + point.beta * math.sqrt(2.0) * math.sin(point.omega * t)
+            H = np.array([1.0, phi_r])
+            Hf = H[held]
+            # Predict (true and filter), then the filter's gain from its own covariance.
+            Pf = Ff @ Pf @ Ff.T + Qf
+            S = Hf @ Pf @ Hf + r_d
+            K = Pf @ Hf / S
+            Pf = Pf - np.outer(K, Hf @ Pf)
+            Pf = 0.5 * (Pf + Pf.T)
+            # z+ = M z + G [w; v]: a+ = F a + w; a^+ = (I - K Hf) Ff a^ + K (H a+ + v).
+            M = np.zeros((n, n))
+            M[:2, :2] = F
+            M[2:2 + n_f, :2] = np.outer(K, H) @ F
+            M[2:2 + n_f, 2:2 + n_f] = (np.eye(n_f) - np.outer(K, Hf)) @ Ff
+            e_row = np.zeros(n)  # the force error Phi a^ - f of this step, from the previous z
+            e_row[:2] = -H
+            e_row[2:2 + n_f] = Hf
+            M[4 + n_f - 2:, :] = np.outer(B_p, e_row)
+            M[4 + n_f - 2:, 4 + n_f - 2:] += A_p
+            G = np.zeros((n, 3))
+            G[:2, :2] = np.eye(2)
+            G[2:2 + n_f, :2] = np.outer(K, H)
+            G[2:2 + n_f, 2] = K
+            noise = np.zeros((3, 3))
+            noise[:2, :2] = Qd
+            noise[2, 2] = r_d
+            Z = M @ Z @ M.T + G @ noise @ G.T
+            if k >= steps - period:
+                force_sq.append(e_row @ Z @ e_row)  # error of the estimate just made (its state is now)
+                pos = np.zeros(n)
+                pos[4 + n_f - 2:] = C_p
+                pos_sq.append(pos @ Z @ pos)
+        out[name] = {"force_rms_N": float(math.sqrt(np.mean(force_sq))), "position_ms_m2": float(np.mean(pos_sq))}
+    return out
+
+
+def headroom(errors: dict, floor_m2: float = 0.0) -> float:
+    """HMAC over the better one-block filter, of position MSE plus a common floor [m^2]."""
+    best = min(errors["NF"]["position_ms_m2"], errors["NF5"]["position_ms_m2"])
+    return (errors["HMAC"]["position_ms_m2"] + floor_m2) / (best + floor_m2)
+
+
+SWEEPS = {"sigma_r": (0.0, 0.025, 0.05, 0.1), "beta": (0.0, 0.5, 1.0), "time_scale_r": (3.0, 30.0, 1000.0),
+          "noise": (1.0, 3.0, 10.0), "omega": (1.0, 2.4, 7.0)}
+
+
+def theory_map() -> list[dict]:
+    """The base point and one axis varied at a time, like :mod:`hmac_mini.studies.regime`."""
+    rows = []
+    for axis, values in SWEEPS.items():
+        for value in values:
+            point = TheoryPoint(**{axis: value})
+            errors = filter_errors(point)
+            rows.append({"point": asdict(point), "axis": axis, "errors": errors, "headroom": headroom(errors)})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.kalman_theory", description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    folder = args.out if args.out is not None else output_dir("regime")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
+        return 2
+    rows = theory_map()
+    (folder / "kalman_theory.json").write_text(json.dumps(rows, indent=1, sort_keys=True) + "\n")
+    for row in rows:
+        e = row["errors"]
+        print(f"{row['axis']:>12} = {row['point'][row['axis']]:<7g} position MS [mm^2] HMAC "
+              f"{1e6 * e['HMAC']['position_ms_m2']:.3f} NF5 {1e6 * e['NF5']['position_ms_m2']:.3f} "
+              f"NF {1e6 * e['NF']['position_ms_m2']:.3f}  headroom {row['headroom']:.3f}")
+    print(f"wrote {folder / 'kalman_theory.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

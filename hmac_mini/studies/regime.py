@@ -1,0 +1,157 @@
+"""The regime map with ideal features: where the hierarchy's structure pays (issue 10, step 3; chapter 7).
+
+    python -m hmac_mini.studies.regime [--quick] [--seeds N] [--duration S] [--jobs N]
+                                       [--out DIR] [--overwrite]
+
+The benign world plus a synthetic latent force a(t) psi_beta(v) of chosen size, shape and
+time scale (:mod:`hmac_mini.world.shaped_force`), whose exact shape the ideal phi_r* holds.
+Around one base point, one axis at a time:
+
+* ``size``: the coefficient's scale [N per unit shape];
+* ``beta``: how far the shape lies outside phi_m*'s span (0 inside, 1 outside);
+* ``time_scale``: how fast the coefficient wanders [s];
+* ``noise``: the motion-capture velocity noise as a multiple of the book's, which sets the
+  label noise R and with it how fast the manageable block can adapt.
+
+At every point the latent block's gains are recomputed from the synthetic force's physics
+(:func:`latent_gains`), as for any world: its level is the coefficient's size, its change
+what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom`.
+Writes ``regime.json`` in ``--out`` (default ``<output>/regime``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
+from hmac_mini.paths import output_dir
+from hmac_mini.studies.headroom import PATHS, STRUCTURES, HeadroomConfig, fly_structure, summarise
+from hmac_mini.studies.ideal_features import LatentFeatures, ManageableFeatures
+from hmac_mini.world.params import SensorParams
+from hmac_mini.world.shaped_force import ShapedForce, shape
+from hmac_mini.world.wind import TEST_CONDITION
+from hmac_mini.world.worlds import world
+
+BASE = {"size": 0.05, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}
+AXES = {"size": (0.0, 0.025, 0.05, 0.1), "beta": (0.0, 0.5, 1.0), "time_scale": (3.0, 30.0, 1000.0),
+        "noise": (1.0, 3.0, 10.0)}
+QUICK_AXES = {"size": (0.0, 0.1), "beta": (0.0, 1.0), "time_scale": (3.0, 1000.0), "noise": (1.0, 3.0)}
+
+
+class ShapeFeature:
+    """phi_r*'s extra entries for the synthetic force: psi_beta of the measured velocity. Picklable."""
+
+    def __init__(self, beta: float):
+        self.beta = float(beta)
+
+    def __call__(self, x) -> tuple[float, float]:
+        return shape(self.beta, float(x[0]), float(x[1]))
+
+
+def latent_gains(force: ShapedForce) -> AdaptiveGains:
+    """The benign latent block widened by the synthetic coefficient: level in squares with its
+    size (1 + spread^2)^(1/2), change over 10 s from its wander, 2 (size spread)^2 10 / time_scale."""
+    size = force.size * math.sqrt(1.0 + force.spread**2)
+    wander = 2.0 * (force.size * force.spread) ** 2 * LATENT.time_scale / force.time_scale
+    latent = BlockGains(level=math.hypot(LATENT.level, size),
+                        change=math.sqrt(LATENT.change**2 + wander), time_scale=LATENT.time_scale)
+    return replace(ADAPTIVE_GAINS, latent=latent)
+
+
+def points(quick: bool) -> list[dict]:
+    """The map's points: the base point, then one axis varied at a time (duplicates dropped)."""
+    out, seen = [], set()
+    for axis, values in (QUICK_AXES if quick else AXES).items():
+        for value in values:
+            point = dict(BASE, **{axis: value})
+            key = tuple(sorted(point.items()))
+            if key not in seen:
+                seen.add(key)
+                out.append(point)
+    return out
+
+
+def _task(args) -> dict:
+    point, structure, path, seed, config = args
+    force = ShapedForce(point["size"], point["beta"], point["time_scale"])
+    sensors = SensorParams(velocity_noise=SensorParams().velocity_noise * point["noise"])
+    scenario = replace(world("benign").scenario(config.condition), shaped_force=force)
+    features = {"phi_m": ManageableFeatures(), "phi_r": LatentFeatures(extra=(ShapeFeature(point["beta"]),))}
+    return fly_structure(structure, scenario, features, latent_gains(force), path, seed, config, sensors)
+
+
+def regime_map(config: HeadroomConfig, quick: bool, jobs: int = 1) -> dict:
+    """Fly every point x structure x path x seed; per point the headroom summary."""
+    grid = points(quick)
+    tasks = [(p, s, path, seed, config) for p in grid for path in PATHS for s in STRUCTURES for seed in config.seeds]
+    if jobs > 1:
+        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
+            records = pool.map(_task, tasks, chunksize=2)
+    else:
+        records = [_task(t) for t in tasks]
+    per_point = len(PATHS) * len(STRUCTURES) * len(config.seeds)
+    results = []
+    for i, point in enumerate(grid):
+        chunk = records[i * per_point:(i + 1) * per_point]
+        results.append({"point": point, "latent_gains": latent_gains(ShapedForce(point["size"], point["beta"],
+                                                                                 point["time_scale"])).latent.__dict__,
+                        "records": chunk, "summary": summarise(chunk)})
+    return {"format": "hmac_mini.regime", "base": BASE, "condition": config.condition, "seeds": list(config.seeds),
+            "duration_s": config.duration, "transient_s": config.transient, "points": results}
+
+
+def describe(results: dict) -> str:
+    lines = [f"regime map: {len(results['seeds'])} seeds x {results['duration_s']:g} s, {results['condition']}"]
+    for entry in results["points"]:
+        cells = []
+        for path in PATHS:
+            h = entry["summary"][path]["headroom"]
+            cells.append(f"{path} " + ("crash" if h is None else
+                                       f"{h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}]"))
+        point = ", ".join(f"{k} {v:g}" for k, v in entry["point"].items())
+        lines.append(f"  {point}: " + "; ".join(cells))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.regime", description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer points, 2 seeds of 12 s")
+    parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--duration", type=float, default=None)
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (at most 2)")
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--overwrite", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        config = HeadroomConfig.make(args.quick, args.seeds, args.duration)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    folder = args.out if args.out is not None else output_dir("regime")
+    target = folder / "regime.json"
+    if target.exists() and not args.overwrite:
+        print(f"error: {target} exists; pass --overwrite or another --out", file=sys.stderr)
+        return 2
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
+        return 2
+    results = regime_map(config, args.quick, args.jobs)
+    target.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    print(describe(results))
+    print(f"wrote {target}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
