@@ -3,6 +3,8 @@
 #   make book        run every chapter (full mode) and build the HTML book into book/_build/html
 #   make test        run the test suite
 #   make quick-book  the same book with HMAC_QUICK=1 (every chapter shrunk to seconds)
+#   make deps        install the Debian packages the book and its tests need, if missing
+#                    (chromium for the browser test, mesa-vulkan-drivers for rerun's stills)
 #   make chapters    run every chapter as a plain script
 #   make bench       time the hot paths (python -m hmac_mini.bench)
 #   make serve       serve the built book on http://127.0.0.1:8000 (the recordings viewer needs HTTP)
@@ -22,7 +24,14 @@ BOOK_PORT ?= 8000
 # control imports matplotlib (a dependency of it, never used for pictures here): keep it headless.
 export MPLBACKEND ?= Agg
 
-.PHONY: venv test book quick-book chapters bench serve clean distclean
+.PHONY: venv deps test book quick-book chapters bench serve clean distclean
+
+# Debian packages: binary or file that shows it is there -> package.
+#   chromium             the headless browser of tests/book (the book test)
+#   mesa-vulkan-drivers  lavapipe, the CPU Vulkan driver that rerun's headless viewer draws with
+#                        (hmac_mini/views/stills.py renders the book's figures with it)
+DEB_PACKAGES := chromium mesa-vulkan-drivers libvulkan1 fonts-dejavu-core
+LAVAPIPE_ICD := /usr/share/vulkan/icd.d/lvp_icd.x86_64.json /usr/share/vulkan/icd.d/lvp_icd.aarch64.json
 
 venv: $(STAMP)
 
@@ -64,13 +73,41 @@ $(STAMP): environment.txt
 	touch "$@"; \
 	echo "$(VENV) is ready."
 
-test: venv
+# Installs only what is missing: `apt-get update` once, then `apt-get install` with no prompt
+# (root in CI, else sudo -n). Without apt or root it says what to install and goes on: the book
+# then builds with viewer links instead of figures, and the browser test fails naming chromium.
+# Also turns rerun's usage analytics off for this user (`rerun analytics disable`).
+deps: venv
+	@missing=""; \
+	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
+	found=0; for f in $(LAVAPIPE_ICD); do [ -e "$$f" ] && found=1; done; \
+	[ "$$found" = 1 ] || missing="$$missing mesa-vulkan-drivers libvulkan1"; \
+	fc-list 2>/dev/null | grep -qi dejavu || missing="$$missing fonts-dejavu-core"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(uname -s)" != Linux ] || ! command -v apt-get >/dev/null 2>&1; then \
+	    echo "note: no apt-get here; install by hand:$$missing (figures then render; without them the book keeps links)."; \
+	  else \
+	    if [ "$$(id -u)" = 0 ]; then sudo=""; elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then sudo="sudo -n"; else sudo=none; fi; \
+	    if [ "$$sudo" = none ]; then \
+	      echo "note: not root and no password-less sudo; install by hand: apt-get install$$missing"; \
+	    else \
+	      echo "Installing Debian packages:$$missing"; \
+	      export DEBIAN_FRONTEND=noninteractive; \
+	      { $$sudo apt-get update -qq && \
+	        $$sudo apt-get install -y -qq --no-install-recommends $(DEB_PACKAGES) </dev/null; } \
+	        >.deps-apt.log 2>&1 || { tail -20 .deps-apt.log; echo "note: apt-get failed (log above); continuing without:$$missing"; }; \
+	    fi; \
+	  fi; \
+	fi
+	@"$(VENV)/bin/rerun" analytics disable >/dev/null 2>&1 || echo "note: could not turn rerun's analytics off"
+
+test: venv deps
 	"$(PY)" -m pytest -q tests
 
-book: venv
+book: venv deps
 	"$(PY)" book/build.py
 
-quick-book: venv
+quick-book: venv deps
 	HMAC_QUICK=1 "$(PY)" book/build.py
 
 chapters: venv
@@ -91,7 +128,7 @@ serve:
 	"$(PY)" -m http.server --bind 127.0.0.1 --directory book/_build/html $(BOOK_PORT)
 
 clean:
-	rm -rf book/_build build .pytest_cache
+	rm -rf book/_build build .pytest_cache .deps-apt.log
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean

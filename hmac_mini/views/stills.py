@@ -1,0 +1,258 @@
+"""Still figures of a saved recording, rendered by rerun's own viewer, headless; chapter pages.
+
+A chapter calls :func:`figure` where its text makes a claim that a picture checks:
+
+    views.figure(rec.path, view="position error [cm]", caption="...", alt="...")
+
+The recording is opened in a headless rerun viewer (the ``rerun`` binary of rerun-sdk, drawing
+on the CPU through Mesa's lavapipe Vulkan driver, Debian's ``mesa-vulkan-drivers``), its time
+cursor is put at the end of the recording, and one view of the chapter's own blueprint (named
+as in ``hmac_mini.studies.blueprints``) is captured as a PNG next to the recording
+(``<folder>/figures/<recording>--<view>.png``). In a notebook (the book) the image is shown
+inline with its caption and a link that opens the interactive viewer at that recording; run as
+a script, the chapter prints where the PNG went.
+
+If the viewer cannot render here (no Vulkan driver), the first figure says so once and every
+figure keeps its caption and viewer link.
+"""
+
+from __future__ import annotations
+
+import atexit
+import base64
+import html
+import os
+import re
+import socket
+import subprocess
+import time
+import urllib.parse
+from pathlib import Path
+
+WINDOW_SIZE = "1100x640"   # logical points: text stays legible when the page scales the PNG down
+START_TIMEOUT_S = 30.0
+LOAD_TIMEOUT_S = 30.0
+
+_viewer = None                 # the one headless viewer of this process (client, process)
+_unavailable: str | None = None  # why stills cannot be rendered here, once found out
+
+
+class StillsUnavailable(RuntimeError):
+    """Rerun's headless viewer cannot render in this environment (the reason is the message)."""
+
+
+def rerun_executable() -> Path:
+    """The ``rerun`` binary shipped inside the rerun-sdk wheel."""
+    import rerun_cli
+
+    binary = Path(rerun_cli.__file__).parent / "rerun"
+    if not binary.is_file():
+        raise StillsUnavailable(f"the rerun binary is missing from rerun-sdk ({binary.name})")
+    return binary
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start_viewer():
+    """Start ``rerun --headless`` on a free port and connect a ViewerClient to it."""
+    from rerun.experimental import ViewerClient
+
+    port = _free_port()
+    env = dict(os.environ)
+    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    process = subprocess.Popen(
+        [str(rerun_executable()), "--headless", "--window-size", WINDOW_SIZE, "--port", str(port),
+         "--hide-welcome-screen", "--memory-limit", "25%"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + START_TIMEOUT_S
+    last_error: Exception | None = None
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            err = process.stderr.read().decode(errors="replace") if process.stderr else ""
+            hint = ("no Vulkan driver: install Debian's mesa-vulkan-drivers (`make deps`)"
+                    if re.search(r"adapter|vulkan|wgpu", err, re.I) else err.strip()[-300:])
+            raise StillsUnavailable(f"rerun's headless viewer exited ({hint})")
+        try:
+            client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+            client.get_state()
+            break
+        except Exception as error:  # not listening yet
+            last_error = error
+            time.sleep(0.2)
+    else:
+        process.kill()
+        raise StillsUnavailable(f"rerun's headless viewer did not answer ({last_error})")
+    if process.stderr:
+        process.stderr.close()  # nothing reads it from here on; the viewer must not block on it
+    atexit.register(_stop_viewer)
+    return client, process
+
+
+def _stop_viewer() -> None:
+    global _viewer
+    if _viewer is None:
+        return
+    client, process = _viewer
+    _viewer = None
+    del client  # a connected (not spawned) client cannot quit the viewer: end the process
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def _client():
+    global _viewer
+    if _viewer is None or _viewer[1].poll() is not None:
+        _viewer = _start_viewer()
+    return _viewer[0]
+
+
+def _open(client, recording: Path):
+    """Open ``recording`` alone in the viewer; returns its state once its views exist."""
+    client.close("all")
+    client.open(str(recording))
+    deadline = time.monotonic() + LOAD_TIMEOUT_S
+    while time.monotonic() < deadline:
+        state = client.get_state()
+        if state.views and state.active_recording and not state.loading:
+            return state
+        time.sleep(0.1)
+    raise StillsUnavailable(f"the viewer did not load {recording.name} within {LOAD_TIMEOUT_S:.0f} s")
+
+
+def _end_of_recording(client, state) -> None:
+    """Put the time cursor at the end of the recording's current timeline, paused."""
+    rec = next((r for r in state.recordings if r.store_id == state.active_recording), None)
+    if rec is None:
+        return
+    timeline = next((t for t in rec.timelines if t.name == rec.current_timeline), None)
+    if timeline is None or timeline.end is None:
+        return
+    if timeline.time_type == "duration":
+        client.set_time(timeline.name, duration=timeline.end / 1e9, play_state="paused")
+    elif timeline.time_type == "sequence":
+        client.set_time(timeline.name, sequence=int(timeline.end), play_state="paused")
+
+
+def _maximize(client, view_id) -> None:
+    """Let the view fill the window (the recording's blueprint, with that view maximized and
+    the time panel collapsed): a still of one view at the size a page shows it."""
+    blueprint = dict(client.get_blueprint().blueprint)
+    viewport = dict(blueprint.get("/viewport", {}).get("ViewportBlueprint", {}))
+    viewport["maximized"] = str(view_id)
+    blueprint["/viewport"] = {"ViewportBlueprint": viewport}
+    time_panel = dict(blueprint.get("/time_panel", {}).get("TimePanelBlueprint", {}))
+    time_panel["state"] = "Collapsed"
+    blueprint["/time_panel"] = {"TimePanelBlueprint": time_panel}
+    client.set_blueprint(blueprint, of="recording")
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")[:60] or "view"
+
+
+def render_still(recording: str | Path, view: str, out_png: str | Path | None = None) -> Path:
+    """Render the view named ``view`` of ``recording`` (a saved .rrd) as a PNG; returns its path.
+
+    Raises :class:`StillsUnavailable` when no headless viewer can run here, ``KeyError`` when
+    the recording's blueprint has no view of that name (the message lists the names).
+    """
+    recording = Path(recording)
+    if not recording.is_file():
+        raise FileNotFoundError(f"no recording at {recording}: save it (close the Recording) first")
+    out_png = (Path(out_png) if out_png is not None
+               else recording.parent / "figures" / f"{recording.stem}--{slug(view)}.png")
+    client = _client()
+    state = _open(client, recording)
+    matches = [v for v in state.views if v.name == view]
+    if not matches:
+        names = ", ".join(repr(v.name) for v in sorted(state.views, key=lambda v: v.name))
+        raise KeyError(f"{recording.name} has no view named {view!r}; its views: {names}")
+    view_id = matches[0].view_id
+    _maximize(client, view_id)
+    _end_of_recording(client, state)
+    client.take_screenshot(view_id)  # the first frame after a layout or time change can lag
+    png = client.take_screenshot(view_id)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    out_png.write_bytes(png)
+    return out_png
+
+
+def _in_notebook() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and "IPKernelApp" in getattr(shell, "config", {})
+
+
+def viewer_link(recording: str | Path, page_prefix: str = "../") -> str:
+    """Relative link from a chapter page (``chapters/NN.html``) to the book's viewer page."""
+    key = urllib.parse.quote(Path(recording).name)
+    return f"{page_prefix}viewer.html?rrd={key}"
+
+
+def figure_html(png: bytes | None, title: str, caption: str, alt: str, link: str,
+                note: str = "") -> str:
+    """A ``<figure>`` with the PNG inline (data URI), its caption and the viewer link."""
+    image = (f'<img src="data:image/png;base64,{base64.b64encode(png).decode()}" '
+             f'alt="{html.escape(alt)}" style="width:100%;height:auto" />' if png else
+             f'<p class="hmac-figure-missing">{html.escape(note)}</p>')
+    return (f'<figure class="hmac-figure">{image}<figcaption><strong>{html.escape(title)}.</strong> {html.escape(caption)} '
+            f'<a href="{html.escape(link)}">Open this recording in the interactive viewer</a>.'
+            "</figcaption></figure>")
+
+
+def _relative(path: Path) -> str:
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return str(path) if rel.startswith("..") else rel
+
+
+def figure(recording: str | Path, view: str, caption: str, alt: str):
+    """Show one view of a chapter's recording as a still, with ``caption`` and a viewer link.
+
+    ``alt`` says what the picture shows for a reader who cannot see it. Returns the PNG's path,
+    or None when stills cannot be rendered here (said once per process; the link stays).
+    """
+    global _unavailable
+    recording = Path(recording)
+    png_path, note = None, ""
+    if _unavailable is None:
+        try:
+            png_path = render_still(recording, view)
+        except StillsUnavailable as why:
+            _unavailable = str(why)
+            print(f"Figures are not rendered here: {why}. The book keeps the viewer links.")
+    if png_path is None:
+        note = f"(Figure not rendered in this build: {_unavailable}.)"
+    if _in_notebook():
+        from IPython.display import HTML, display
+
+        png = png_path.read_bytes() if png_path else None
+        display(HTML(figure_html(png, view, caption, alt, viewer_link(recording), note)))
+    elif png_path is not None:
+        print(f"Figure saved: {_relative(png_path)} ({caption})")
+    return png_path
+
+
+def renderer_problem() -> str | None:
+    """None if headless stills work here, else why not (used by book/build.py to say it once)."""
+    try:
+        _client()
+    except StillsUnavailable as why:
+        return str(why)
+    finally:
+        _stop_viewer()
+    return None
