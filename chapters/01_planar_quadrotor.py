@@ -178,6 +178,21 @@ with views.open_recording("01_planar_quadrotor") as rec:
     rec.blueprint(blueprints.chapter1())
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="room (x-z, z up)",
+             caption="The room at the end of the flights: the fans on the left wall, the mean wind "
+                     "as arrows, the reference figure-8 and both flown paths. At the room's scale "
+                     "the paths lie on the reference: the errors are centimetres, shown next.",
+             alt="Two figure-8 paths over an arrow field of wind blowing from the fans on the left.")
+views.figure(rec.path, view="position error [cm]",
+             caption="Position error over time in still air and in wind3: the error in wind is "
+                     "several times larger, as the RMSE ratio above says.",
+             alt="Two error curves over time; the wind3 curve lies mostly above the still-air curve.")
+views.figure(rec.path, view="disturbance force, wind3 [N]",
+             caption="The disturbance force in wind3 per axis. Compare its x component with the "
+                     "wind3 error above: the error follows the force.",
+             alt="Force components f_x and f_z over time; f_x is positive and varies slowly.")
+
 # %% [markdown]
 # ## Summary
 #

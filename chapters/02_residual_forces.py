@@ -296,6 +296,21 @@ with views.open_recording("02_residual_forces") as rec:
     rec.blueprint(blueprints.chapter2())
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="label y vs true force, x [N]",
+             caption="The stencil's label y_x against the true force on one wind3 flight: the "
+                     "label is the force plus zero-mean noise (unbiased), as derived above.",
+             alt="A noisy label curve scattered around a smooth true-force curve.")
+views.figure(rec.path, view="manageable vs latent force [N]",
+             caption="The same flight's force split into its manageable part (set by the fans) "
+                     "and its latent part (battery, plate, draft): the latent part is slow, and on "
+                     "z it is the larger of the two.",
+             alt="Four curves: manageable and latent force on x and z over time.")
+views.figure(rec.path, view="per-condition fit residual [N]",
+             caption="What a coefficient fit per condition leaves over on this flight: it moves "
+                     "with the latent force, which the fit cannot see.",
+             alt="Residual of the per-condition fit over time.")
+
 # %% [markdown]
 # ## Summary
 #

@@ -447,6 +447,17 @@ print("probe bars:", ", ".join(probe))
 print("error bars:", ", ".join(BAR_METHODS))
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="synthetic: discriminator accuracy per epoch",
+             caption="Synthetic problem: the discriminator's accuracy per epoch with and without "
+                     "its loss term (alpha), against chance: where it can learn, alpha pushes the "
+                     "condition out of the features.",
+             alt="Discriminator accuracy curves for alpha=0 and alpha=0.1 and a flat chance line.")
+views.figure(rec.path, view="book data: DAIML loss and discriminator",
+             caption="The book's flights: DAIML's force loss falls while the discriminator's "
+                     "cross-entropy stays at ln 3, the uniform guess: it never leaves chance.",
+             alt="A falling loss curve, a cross-entropy curve and a flat ln 3 line over epochs.")
+
 # %% [markdown]
 # ## Summary
 #

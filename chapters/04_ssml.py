@@ -403,6 +403,12 @@ with views.open_recording("04_ssml") as rec:
 print("error bars:", ", ".join(bars))
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="SSML data loss per step: W = 0 vs schedule",
+             caption="SSML's data loss per step without the movement cost (W = 0) and with the "
+                     "schedule: the two training curves nearly coincide, as the text finds.",
+             alt="Two training-loss curves over SSML steps.")
+
 # %% [markdown]
 # ## Summary
 #

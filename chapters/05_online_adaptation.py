@@ -498,6 +498,25 @@ with views.open_recording("05_online_adaptation") as rec:
     rec.blueprint(blueprints.chapter5())
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="force: true vs Phi a^ and its two blocks [N]",
+             caption="In flight, the estimate Phi a^ against the true force, and its two blocks: "
+                     "the sum tracks the force closely; how it splits between the blocks is only "
+                     "loosely tied to the simulator's split.",
+             alt="True force, total estimate and the manageable and latent blocks over time.")
+views.figure(rec.path, view="a^_m: manageable coefficients",
+             caption="The manageable coefficients a^_m over the flight, with the book's gains and "
+                     "(equal gains) with a^_r's gains set equal to a^_m's.",
+             alt="Coefficient curves of a^_m over time for both gain settings.")
+views.figure(rec.path, view="a^_r: latent coefficients",
+             caption="The latent coefficients a^_r over the same flight: with the book's gains "
+                     "they drift slower than a^_m (as in the paper's Fig. 8); with equal gains they "
+                     "move as fast: the gains, not the data, set the difference.",
+             alt="Coefficient curves of a^_r over time; the equal-gains curves move faster.")
+views.figure(rec.path, view="P: adaptation gain over time",
+             caption="The gain P: large at first, then settled where Q and R balance.",
+             alt="Gain curves that start high and settle.")
+
 # %% [markdown]
 # ## Summary
 #

@@ -924,6 +924,20 @@ with views.open_recording("06_stability") as rec:
     rec.blueprint(blueprints.chapter6())
 print(f"Recording saved: {rec.path}")
 
+# %% tags=["remove-input"]
+views.figure(rec.path, view="HMAC, plate type 1: log10 V, E^2 (6.14), a priori (6.12)",
+             caption="Along an HMAC flight, V stays under its envelope E^2 (6.14), and both stay "
+                     "far under the a priori bound (6.12): the bound is a guarantee, not an estimate.",
+             alt="log10 of V, of its envelope and of the a priori bound over time, in that order upward.")
+views.figure(rec.path, view="log10 realized rate vs log10 alpha from the gains [1/s]",
+             caption="The realized decay rate of V against alpha computed from the gains: the rate "
+                     "is never below alpha.",
+             alt="A realized-rate curve lying above the constant alpha line.")
+views.figure(rec.path, view="bad gains: log10 s^T M s [J] and log10 |q~| [m]",
+             caption="Break a condition (flip K, or fly the paper's printed q-dot_r) and s^T M s "
+                     "and the tracking error grow instead of decaying.",
+             alt="Growing curves of s^T M s and of the tracking error for the bad-gain flights.")
+
 # %% [markdown]
 # ## Summary
 #

@@ -83,7 +83,7 @@ result = experiment.run_experiment(
     config, controllers=CONTROLLERS, jobs=JOBS,
     out_dir=output_dir("07_experiments"), overwrite=True,  # the chapter's own folder, rewritten on every run
     recording_prefix="07_experiments", recording_dir=output_dir())
-print(result.table)
+views.show_markdown(result.table)
 print(f"wall time {result.wall_s:.0f} s for {len(result.records)} flights")
 
 # %% [markdown]
@@ -318,6 +318,18 @@ with views.open_recording("07_experiments_summary") as rec:
                          names=[f"{c} MSE [mm^2]"], colors=[views.flight_colors(c, i)])
     rec.blueprint(blueprints.chapter7())
 print(f"Recording saved: {rec.path}")
+
+# %% tags=["remove-input"]
+for s in scenarios[:2]:
+    views.figure(result.paths["recording:" + s], view="position error ||p - p_d|| [mm]",
+                 caption=f"{s}, seed 0: every controller's position error over the flight. "
+                         "PID's is the largest by far; every controller that models the force "
+                         "stays far below it (Table I above tells them apart).",
+                 alt=f"Position error curves of every controller over time in the {s} scenario.")
+views.figure(result.paths["recording:" + scenarios[0]], view="paths of every controller (one seed)",
+             caption=f"{scenarios[0]}, seed 0: every controller's path in the room at true scale; "
+                     "millimetre errors do not show on a metre-sized path.",
+             alt="Overlapping figure-8 paths of all controllers in the room.")
 
 # %% [markdown]
 # ## Summary

@@ -32,6 +32,9 @@ from pathlib import Path
 WINDOW_SIZE = "1100x640"   # logical points: text stays legible when the page scales the PNG down
 START_TIMEOUT_S = 30.0
 LOAD_TIMEOUT_S = 30.0
+# The viewer's start-up notifications (software renderer, adapter) cover the window's top right
+# for its first seconds; the first still waits until they are gone.
+NOTIFICATIONS_S = 4.0
 
 _viewer = None                 # the one headless viewer of this process (client, process)
 _unavailable: str | None = None  # why stills cannot be rendered here, once found out
@@ -89,14 +92,14 @@ def _start_viewer():
     if process.stderr:
         process.stderr.close()  # nothing reads it from here on; the viewer must not block on it
     atexit.register(_stop_viewer)
-    return client, process
+    return client, process, time.monotonic()
 
 
 def _stop_viewer() -> None:
     global _viewer
     if _viewer is None:
         return
-    client, process = _viewer
+    client, process, _ = _viewer
     _viewer = None
     del client  # a connected (not spawned) client cannot quit the viewer: end the process
     if process.poll() is None:
@@ -179,6 +182,7 @@ def render_still(recording: str | Path, view: str, out_png: str | Path | None = 
     view_id = matches[0].view_id
     _maximize(client, view_id)
     _end_of_recording(client, state)
+    time.sleep(max(0.0, _viewer[2] + NOTIFICATIONS_S - time.monotonic()))
     client.take_screenshot(view_id)  # the first frame after a layout or time change can lag
     png = client.take_screenshot(view_id)
     out_png.parent.mkdir(parents=True, exist_ok=True)
