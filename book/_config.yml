@@ -49,7 +49,12 @@ latex:
   latex_engine: xelatex
 
 sphinx:
+  recursive_update: true   # the theme options below add to Jupyter Book's own
   config:
+    # A fresh browser profile has no stored colour mode; without a default the theme logs
+    # "Got invalid theme mode" (a console error) on the first page it opens.
+    html_theme_options:
+      default_mode: light
     # Jupyter Book's default extensions less sphinx_thebe: no launch buttons here, and it declares
     # its inline script twice on every page (a JavaScript error in each page).
     extensions:

@@ -13,4 +13,7 @@ parts:
       - file: chapters/07_experiments
   - caption: Appendix
     chapters:
+      - file: notation
+      - file: bibliography
+      - file: exercises
       - file: recordings

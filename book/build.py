@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import html
 import importlib.metadata
+import json
 import os
 import re
 import shutil
@@ -41,7 +42,10 @@ from pathlib import Path
 
 BOOK = Path(__file__).resolve().parent
 REPO = BOOK.parent
-BUILD = BOOK / "_build"
+# The build goes to <root>/_build (root: env HMAC_BOOK_ROOT, default book/): the browser test
+# builds its quick book elsewhere, leaving a full `make book` in book/_build alone.
+BUILD_ROOT = Path(os.environ.get("HMAC_BOOK_ROOT") or BOOK).resolve()
+BUILD = BUILD_ROOT / "_build"
 SOURCE = BUILD / "source"
 HTML = BUILD / "html"
 VIEWER_DIR = "rerun-viewer"
@@ -50,6 +54,7 @@ CHAPTER_NAME = re.compile(r"^\d\d_[a-z0-9]+(?:_[a-z0-9]+)*\.py$")
 VIEWER_FILES = ("index.html", "re_viewer.js", "re_viewer_bg.wasm", "favicon.ico")
 RECORDING_LINE = re.compile(r"(Recording saved: )([^\s<>\"']+\.rrd)")
 RECORDINGS_DIV = re.compile(r'<div id="hmac-recordings">.*?</div>', re.S)
+EXECUTING = re.compile(r"chapters/(\d\d_[a-z0-9_]+)\.py: Executing notebook")
 APPENDIX_PAGES = ("notation", "bibliography", "exercises", "recordings")
 MD_LINK = re.compile(r"(?<!!)\[([^\]]+)\]\(([^)\s]+)\)")
 
@@ -160,13 +165,13 @@ def exercises_page(readme: Path) -> str:
     return head + text
 
 
-def install_mathjax(html_dir: Path = HTML) -> None:
+def install_mathjax(html_dir: Path | None = None) -> None:
     """Copy MathJax into ``html/_static/mathjax`` (``mathjax_path`` in _config.yml points there).
 
     Copied after the build, not through the source's ``_static``: Jupyter Book adds every ``.js``
     file found there to every page.
     """
-    target = Path(html_dir) / "_static" / "mathjax"
+    target = Path(html_dir or HTML) / "_static" / "mathjax"
     shutil.rmtree(target, ignore_errors=True)
     shutil.copytree(mathjax_folder(), target)
 
@@ -199,13 +204,28 @@ def run_jupyter_book() -> None:
     env["PATH"] = os.pathsep.join([str(bindir), env.get("PATH", "")])
     env.setdefault("MPLBACKEND", "Agg")
     env.setdefault("PYDEVD_DISABLE_FILE_VALIDATION", "1")  # silences debugpy's frozen-modules note
-    command = [jupyter_book, "build", str(SOURCE), "--path-output", str(BOOK), "--all",
+    command = [jupyter_book, "build", str(SOURCE), "--path-output", str(BUILD_ROOT), "--all",
                "--builder", "html"]
     print("+", " ".join(command), flush=True)
     started = time.monotonic()
-    result = subprocess.run(command, env=env, cwd=REPO)
-    if result.returncode != 0:
-        raise SystemExit(f"jupyter-book build failed (exit {result.returncode}); see the log above.")
+    # The log goes through as it comes; the chapter being executed is remembered, so that a
+    # failure names it.
+    running = None
+    with subprocess.Popen(command, env=env, cwd=REPO, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, errors="replace") as process:
+        for line in process.stdout:
+            sys.stdout.write(line)
+            started_chapter = EXECUTING.search(line)
+            if started_chapter:
+                running = started_chapter.group(1)
+            elif running and f"{running}.py: Executed notebook" in line:
+                running = None
+        returncode = process.wait()
+    sys.stdout.flush()
+    if returncode != 0:
+        where = (f"chapter {running} raised (its traceback is above)" if running
+                 else "see the log above")
+        raise SystemExit(f"jupyter-book build failed (exit {returncode}): {where}.")
     print(f"jupyter-book build took {time.monotonic() - started:.0f} s", flush=True)
 
 
@@ -284,30 +304,60 @@ def web_viewer_files() -> Path:
     return cache
 
 
+# Put in front of rerun's own scripts. The 0.41 web viewer has no option that turns off its
+# update check (GitHub's releases API) or its usage analytics (tel.rerun.io): `notebook=1` and a
+# stored config do not (checked in headless Chromium). Refused by the page's content policy, each
+# logs an error on every load; answered here, neither leaves the machine nor logs anything.
+OFFLINE_FETCH = """<script>
+      // The HMAC book: the viewer stays on this machine (book/build.py).
+      (function () {
+        const VIEWER_VERSION = %s;
+        const pageFetch = window.fetch.bind(window);
+        window.fetch = function (input, init) {
+          const target = new URL(typeof input === "string" || input instanceof URL ? input : input.url,
+                                 location.href);
+          if (target.origin === location.origin || target.protocol === "blob:" ||
+              target.protocol === "data:") {
+            return pageFetch(input, init);
+          }
+          if (target.hostname === "api.github.com") {  // the update check: "this is the latest"
+            return Promise.resolve(new Response(JSON.stringify({tag_name: VIEWER_VERSION}),
+              {status: 200, headers: {"Content-Type": "application/json"}}));
+          }
+          return Promise.resolve(new Response(null, {status: 204}));  // analytics: dropped
+        };
+      })();
+    </script>"""
+
+
 def offline_viewer_page(page: str) -> str:
     """Rerun's index.html, made to stay on the book's own server.
 
-    Drops the web-font links (the page renders without them) and adds a Content-Security-Policy
-    that lets the viewer fetch only from its own origin: the .wasm and the recordings load, while
-    the viewer's update check and usage analytics, which call outside hosts, are refused.
+    Drops the web-font links (the page renders without them), answers the viewer's update check
+    and analytics in the page itself (``OFFLINE_FETCH``), and adds a Content-Security-Policy that
+    lets the viewer fetch only from its own origin, should anything else try to leave.
     """
     page = re.sub(r"<link\b[^>]*fonts\.(?:googleapis|gstatic)\.com[^>]*>\s*", "", page, flags=re.S)
     policy = ('<meta http-equiv="Content-Security-Policy" '
               'content="connect-src \'self\' blob: data:" />')
-    page, n = re.subn(r"<head>", "<head>\n    " + policy, page, count=1)
+    shim = OFFLINE_FETCH % json.dumps(importlib.metadata.version("rerun-sdk"))
+    page, n = re.subn(r"<head>", lambda _: "<head>\n    " + policy + "\n    " + shim, page, count=1)
     if n != 1:
         raise SystemExit("rerun's index.html has no <head>: check the viewer page by hand")
     return page
 
 
-def install_viewer(html_dir: Path = HTML) -> None:
+def install_viewer(html_dir: Path | None = None) -> None:
     """One copy of rerun's web viewer in ``html/rerun-viewer/``, and the book's ``viewer.html``."""
-    viewer = Path(html_dir) / VIEWER_DIR
+    html_dir = Path(html_dir or HTML)
+    viewer = html_dir / VIEWER_DIR
     shutil.rmtree(viewer, ignore_errors=True)
     shutil.copytree(web_viewer_files(), viewer)
     index = viewer / "index.html"
     index.write_text(offline_viewer_page(index.read_text(encoding="utf-8")), encoding="utf-8")
     shutil.copy2(BOOK / "viewer.html", Path(html_dir) / "viewer.html")
+    # Browsers ask every origin for /favicon.ico; the book answers with rerun's.
+    shutil.copy2(viewer / "favicon.ico", Path(html_dir) / "favicon.ico")
 
 
 # --------------------------------------------------------------------------------------------
@@ -378,12 +428,12 @@ def recordings_table(entries: list[tuple[str, int, float]], chapters: list[str])
             + "</tbody></table></div>")
 
 
-def publish_recordings(html_dir: Path = HTML, out_dir: Path | None = None) -> list[str]:
+def publish_recordings(html_dir: Path | None = None, out_dir: Path | None = None) -> list[str]:
     """Copy the viewer and every ``.rrd`` of the output folder into the built book, and link them.
 
     Returns the published recordings, relative to ``recordings/``.
     """
-    html_dir = Path(html_dir)
+    html_dir = Path(html_dir or HTML)
     out_dir = Path(out_dir) if out_dir is not None else output_dir()
     if not (html_dir / "index.html").is_file():
         raise SystemExit(f"no built book in {html_dir}: run `make book` first")

@@ -130,7 +130,8 @@ class Browser:
                 raise RuntimeError(f"{binary} did not start its DevTools endpoint")
             time.sleep(0.1)
         port, path = port_file.read_text().split()[:2]
-        self.ws = connect(f"ws://127.0.0.1:{port}{path}", max_size=None, open_timeout=30)
+        self._connection = connect(f"ws://127.0.0.1:{port}{path}", max_size=None, open_timeout=30)
+        self.ws = self._connection.__enter__()
         self.next_id = 0
         self.pages: dict[str, Page] = {}
         self.stray: list[dict] = []

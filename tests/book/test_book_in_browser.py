@@ -1,0 +1,231 @@
+"""The built book, read in a real browser as a student would.
+
+Builds the book in quick mode (HMAC_QUICK=1) into a temporary folder, serves it on 127.0.0.1
+and opens every page in headless Chromium over the DevTools protocol (tests/book/cdp.py):
+
+* every page loads without a console error, and no request leaves the machine;
+* no internal link (href or src) is broken;
+* math is typeset, with no MathJax error;
+* every chapter page shows at least one figure image, and it has loaded;
+* the book's viewer page renders a recording: rerun's web viewer reports the recording loaded
+  and its canvas then shows drawn content (read from DevTools screenshots, not a fixed sleep).
+
+And: a chapter that raises stops the build, and the build names that chapter.
+
+Chromium comes from the project's set-up (`make deps`, which `make test` runs). Without it
+this test fails and says how to install it: it is never skipped.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import io
+import os
+import subprocess
+import sys
+import threading
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from cdp import Browser, find_browser
+
+REPO = Path(__file__).resolve().parents[2]
+RECORDING = "01_planar_quadrotor.rrd"
+VIEWER_TIMEOUT_S = 240  # software rendering on a loaded 2-core machine; the wait ends when it draws
+
+
+def build_env(tmp: Path) -> dict:
+    env = dict(os.environ)
+    env.update(HMAC_QUICK="1", HMAC_OUT=str(tmp / "out"), HMAC_BOOK_ROOT=str(tmp / "root"),
+               MPLBACKEND="Agg")
+    return env
+
+
+@pytest.fixture(scope="module")
+def browser_binary() -> str:
+    binary = find_browser()
+    if binary is None:
+        pytest.fail("Chromium is not installed: the book's browser test needs it. Run `make deps` "
+                    "(as root, or with password-less sudo) or `apt-get install chromium`.")
+    return binary
+
+
+class QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args) -> None:
+        pass
+
+
+@pytest.fixture(scope="module")
+def served_book(tmp_path_factory, browser_binary):
+    """The quick book, built once for this module, served on 127.0.0.1 (base URL)."""
+    reuse = os.environ.get("HMAC_BOOK_TEST_HTML")  # a book built already (for working on this test)
+    if reuse:
+        html, stdout = Path(reuse), ""
+    else:
+        tmp = tmp_path_factory.mktemp("book")
+        result = subprocess.run([sys.executable, str(REPO / "book" / "build.py")], cwd=REPO,
+                                env=build_env(tmp), capture_output=True, text=True)
+        assert result.returncode == 0, (f"quick book build failed:\n{result.stdout[-4000:]}\n"
+                                        f"{result.stderr[-2000:]}")
+        html, stdout = tmp / "root" / "_build" / "html", result.stdout
+    assert (html / "index.html").is_file()
+    handler = functools.partial(QuietHandler, directory=str(html))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield html, f"http://127.0.0.1:{server.server_address[1]}/", stdout
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def book_pages(html: Path) -> list[str]:
+    """Every page a reader reaches: the book's HTML files, without the viewer's own folder."""
+    skip = {"rerun-viewer", "_static", "_sources", "recordings"}
+    return sorted(p.relative_to(html).as_posix() for p in html.rglob("*.html")
+                  if p.relative_to(html).parts[0] not in skip and p.name != "viewer.html")
+
+
+@pytest.fixture(scope="module")
+def page_reports(served_book, browser_binary):
+    """Open every page once; keep what each logged, requested, linked and showed."""
+    html, base, _ = served_book
+    reports = {}
+    with Browser(browser_binary) as browser:
+        page = browser.new_page()
+        for rel in book_pages(html):
+            page.goto(base + rel)
+            # MathJax typesets after the load event; its startup promise says when it is done.
+            page.evaluate("window.MathJax && MathJax.startup && MathJax.startup.promise "
+                          "? MathJax.startup.promise.then(() => true) : true", await_promise=True)
+            browser.pump(0.2)  # collect the events already sent
+            reports[rel] = {
+                "errors": page.console_errors() + page.failed_requests(),
+                "urls": page.requested_urls(),
+                "links": page.evaluate(
+                    "Array.from(document.querySelectorAll('a[href], img[src], script[src], link[href]'))"
+                    ".map(e => e.href || e.src)"),
+                "math": page.evaluate("document.querySelectorAll('.math, div.math, span.math').length"),
+                "typeset": page.evaluate("document.querySelectorAll('mjx-container').length"),
+                "math_errors": page.evaluate(
+                    "Array.from(document.querySelectorAll('mjx-merror'))"
+                    ".map(e => e.getAttribute('data-mjx-error') || e.textContent)"),
+                "figures": page.evaluate(
+                    "Array.from(document.querySelectorAll('figure.hmac-figure img'))"
+                    ".map(i => ({loaded: i.complete && i.naturalWidth > 0, w: i.naturalWidth}))"),
+            }
+    return reports
+
+
+def test_every_page_loads_without_console_errors(page_reports):
+    bad = {page: r["errors"] for page, r in page_reports.items() if r["errors"]}
+    assert not bad, f"console errors or failed requests: {bad}"
+
+
+def test_no_request_leaves_the_machine(served_book, page_reports):
+    _, base, _ = served_book
+    outside = {page: sorted({u for u in r["urls"] if not u.startswith((base, "data:", "blob:", "about:"))})
+               for page, r in page_reports.items()}
+    outside = {page: urls for page, urls in outside.items() if urls}
+    assert not outside, f"requests off the machine: {outside}"
+
+
+def test_no_internal_link_is_broken(served_book, page_reports):
+    html, base, _ = served_book
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    checked, broken = set(), []
+    for page, report in page_reports.items():
+        for link in report["links"]:
+            target = urllib.parse.urldefrag(link)[0]
+            if not target.startswith(base) or target in checked:
+                continue
+            checked.add(target)
+            try:
+                opener.open(target, timeout=30).close()
+            except OSError as error:
+                broken.append(f"{page} -> {target} ({error})")
+    assert len(checked) > 20, "the pages link to almost nothing: is the book empty?"
+    assert not broken, f"broken internal links: {broken}"
+
+
+def test_math_is_typeset_without_errors(page_reports):
+    chapters = {p: r for p, r in page_reports.items() if p.startswith("chapters/")}
+    assert sum(r["math"] for r in chapters.values()) > 50, "the chapters hold almost no math"
+    errors = {p: r["math_errors"] for p, r in page_reports.items() if r["math_errors"]}
+    assert not errors, f"MathJax errors: {errors}"
+    untypeset = {p: (r["math"], r["typeset"]) for p, r in page_reports.items()
+                 if r["typeset"] < r["math"]}
+    assert not untypeset, f"math left untypeset (math elements, typeset): {untypeset}"
+
+
+def test_every_chapter_page_shows_a_figure_that_loads(served_book, page_reports):
+    chapters = sorted(p for p in page_reports if p.startswith("chapters/"))
+    expected = sorted(f"chapters/{p.stem}.html" for p in (REPO / "chapters").glob("[0-9][0-9]_*.py"))
+    assert chapters == expected
+    for page in chapters:
+        figures = page_reports[page]["figures"]
+        assert figures, f"{page} shows no figure"
+        assert all(f["loaded"] and f["w"] >= 300 for f in figures), f"{page}: a figure did not load: {figures}"
+
+
+def test_book_pages_hold_no_path_of_the_building_machine(served_book):
+    html, _, _ = served_book
+    leaked = [p.relative_to(html).as_posix() for p in html.rglob("*.html")
+              if str(REPO) in p.read_text(encoding="utf-8", errors="replace")]
+    assert not leaked, f"pages that print the builder's repository path: {leaked}"
+
+
+def drawn_colours(png: bytes, top: int) -> int:
+    """How many distinct colours the screenshot holds below ``top`` px (the viewer's area)."""
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    body = image.crop((0, top, image.width, image.height)).reduce(2)
+    return len(set(body.getdata()))
+
+
+def test_the_embedded_viewer_renders_a_recording(served_book, browser_binary):
+    _, base, _ = served_book
+    with Browser(browser_binary) as browser:
+        page = browser.new_page()
+        page.goto(f"{base}viewer.html?rrd={RECORDING}")
+        blank = drawn_colours(page.screenshot(), top=40)
+        # rerun's web viewer logs this line once it has read the whole recording.
+        finished = f"{base}recordings/{RECORDING} has finished"
+        browser.wait_for(lambda e: e.get("method") == "Runtime.consoleAPICalled" and any(
+            finished in str(a.get("value", "")) for a in e["params"].get("args", [])),
+            VIEWER_TIMEOUT_S)
+        # Then its canvas draws the views: poll screenshots until the plots are there.
+        page.wait_until("!!document.querySelector('iframe')", 10)
+        deadline_colours = 0
+        for _ in range(int(VIEWER_TIMEOUT_S / 2)):
+            deadline_colours = drawn_colours(page.screenshot(), top=40)
+            if deadline_colours > max(200, 4 * blank):
+                break
+            browser.pump(2.0)
+        assert deadline_colours > max(200, 4 * blank), (
+            f"the viewer did not draw the recording ({deadline_colours} colours, blank page {blank})")
+        errors = page.console_errors() + page.failed_requests()
+        assert not errors, f"the viewer logged errors: {errors}"
+        outside = sorted({u for u in page.requested_urls()
+                          if not u.startswith((base, "data:", "blob:", "about:"))})
+        assert not outside, f"the viewer made requests off the machine: {outside}"
+
+
+def test_a_chapter_that_raises_stops_the_build_and_is_named(tmp_path):
+    chapters = tmp_path / "chapters"
+    chapters.mkdir()
+    (chapters / "01_fine.py").write_text('# %% [markdown]\n# # A fine chapter\n\n# %%\nprint("fine")\n')
+    (chapters / "02_broken.py").write_text(
+        '# %% [markdown]\n# # A broken chapter\n\n# %%\nraise RuntimeError("broken on purpose")\n')
+    result = subprocess.run([sys.executable, str(REPO / "book" / "build.py"), "--chapters", str(chapters)],
+                            cwd=REPO, env=build_env(tmp_path), capture_output=True, text=True)
+    assert result.returncode != 0
+    assert "chapter 02_broken raised" in result.stderr + result.stdout
+    assert "broken on purpose" in result.stdout
+    assert not (tmp_path / "root" / "_build" / "html" / "recordings").exists()
