@@ -170,3 +170,23 @@ def chapter4() -> rrb.Container:
             rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
         ),
     )
+
+
+def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
+    """A lecture demo (hmac_mini.demo): the room with every flight, then each flight's error,
+    the force estimates against the true force, and a^ per adaptive controller."""
+    legend = rrb.PlotLegend(corner=rrb.components.Corner2D.LeftTop)
+    plots = [rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]",
+                                plot_legend=legend),
+             rrb.TimeSeriesView(origin="/plots/force", name="force x: true vs each Phi a^ [N]",
+                                plot_legend=legend)]
+    if show_latent:
+        plots += [rrb.TimeSeriesView(origin="/plots/latent", name="manageable f_m vs latent f_r [N]",
+                                     plot_legend=legend),
+                  rrb.TimeSeriesView(origin="/plots/latent_state", name="latent state: battery kappa, draft",
+                                     plot_legend=legend)]
+    adaptive = [c for c in controllers if c in ("NF-C", "NF", "HMAC")]
+    a_views = [rrb.TimeSeriesView(origin=f"/plots/a_hat/{c}", name=f"{c}: a^ over time",
+                                  plot_legend=rrb.PlotLegend(visible=False)) for c in adaptive]
+    right = rrb.Vertical(*plots, *a_views)
+    return rrb.Horizontal(world_view(f"{', '.join(controllers)} in the room"), right, column_shares=[2, 3])

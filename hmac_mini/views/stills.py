@@ -126,9 +126,21 @@ def _open(client, recording: Path):
     while time.monotonic() < deadline:
         state = client.get_state()
         if state.views and state.active_recording and not state.loading:
-            return state
+            break
         time.sleep(0.1)
-    raise StillsUnavailable(f"the viewer did not load {recording.name} within {LOAD_TIMEOUT_S:.0f} s")
+    else:
+        raise StillsUnavailable(f"the viewer did not load {recording.name} within {LOAD_TIMEOUT_S:.0f} s")
+    # Recordings of one application share the viewer's active blueprint: drop the one an
+    # earlier recording (or an earlier still's maximized view) left, and use this file's own.
+    before = sorted(v.name for v in state.views)
+    client.run_command("recording.reset_blueprint_to_default")
+    settle = time.monotonic() + 1.0
+    while time.monotonic() < settle:
+        state = client.get_state()
+        if state.views and sorted(v.name for v in state.views) != before:
+            break
+        time.sleep(0.1)
+    return state
 
 
 def _end_of_recording(client, state) -> None:

@@ -1,0 +1,224 @@
+"""Lecture demos: ``python -m hmac_mini.demo NAME [--save FILE.rrd] [--duration S] [--seed N]``.
+
+Each demo flies the book's controllers in one of the book's scenarios and shows the flights in
+rerun: the live viewer where a display exists, else a saved recording and how to open it.
+``python -m hmac_mini.demo`` alone lists the demos.
+
+The learned controllers (NF, HMAC) use the book's quick-mode models
+(:func:`hmac_mini.studies.book_models.book_models` with ``quick=True``): cached in the output
+folder after their first training, which takes a short while once, said on screen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hmac_mini import views
+from hmac_mini.control.factory import make_controller
+from hmac_mini.flight.simulator import FlightLog, Simulator
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.paths import output_dir
+from hmac_mini.studies import blueprints
+from hmac_mini.world.environment import Scenario
+from hmac_mini.world.params import SensorParams
+from hmac_mini.world.wind import FanRowWind, wind_condition
+
+ADAPTIVE = ("NF-C", "NF", "HMAC")
+LEARNED = ("NF", "HMAC")
+
+
+@dataclass(frozen=True)
+class Demo:
+    """One demo: who flies, which path, in which wind, with which air plate, and what is shown."""
+
+    name: str
+    summary: str
+    controllers: tuple[str, ...]
+    trajectory: str
+    condition: str
+    plate: str
+    show_latent: bool = False
+    duration: float = 30.0
+
+
+DEMOS = {d.name: d for d in (
+    Demo("wind-gust", "NF and HMAC side by side in the same gusty wind (wind3): errors and a^ over time",
+         ("NF", "HMAC"), "figure8", "wind3", "type1"),
+    Demo("figure8", "every controller on the figure-8 in the test condition (wind3, plate type 1)",
+         ("PID", "INDI", "NF-C", "NF", "HMAC", "oracle"), "figure8", "wind3", "type1"),
+    Demo("transfer", "NF and HMAC trained with plate type 1, flown with air plate type 2",
+         ("NF-C", "NF", "HMAC"), "figure8", "wind3", "type2"),
+    Demo("latent", "HMAC in wind3: the latent force (battery, draft, plate) drifting beside the "
+         "manageable wind force; a^_m and a^_r follow them",
+         ("HMAC",), "figure8", "wind3", "type1", show_latent=True),
+)}
+
+
+@dataclass
+class DemoFlight:
+    log: FlightLog
+    history: dict | None  # adaptive controllers: t, a (a^ per tick), force (Phi a^)
+
+
+def load_features(controllers) -> dict[str, dict]:
+    """The quick-mode book features of the learned controllers among ``controllers``."""
+    if not any(c in LEARNED for c in controllers):
+        return {}
+    from hmac_mini.studies.book_models import book_models  # late: it imports torch
+
+    print("Loading the book's quick-mode models (NF, HMAC): from the cache in "
+          f"{display_path(output_dir('models'))} if there, else trained now (a short while, once)...",
+          flush=True)
+    started = time.perf_counter()
+    models = book_models(quick=True)
+    print(f"  models ready in {time.perf_counter() - started:.1f} s", flush=True)
+    return {name: models[name].features() for name in LEARNED}
+
+
+def fly_all(demo: Demo, duration: float, seed: int) -> dict[str, DemoFlight]:
+    """Fly every controller of ``demo`` through the same wind, latent draws and sensor noise."""
+    features = load_features(demo.controllers)
+    trajectory = make_trajectory(demo.trajectory)
+    sensors = SensorParams()
+    flights = {}
+    for name in demo.controllers:
+        sim = Simulator(Scenario(demo.condition, demo.plate), sensors=sensors)
+        options = {"sensors": sensors, "record": True} if name in ADAPTIVE else {}
+        controller = make_controller(name, features=features.get(name),
+                                     truth=sim.truth_probe() if name == "oracle" else None, **options)
+        started = time.perf_counter()
+        log = sim.fly(controller, trajectory, duration, seed)
+        status = "crashed" if log.status.crashed else "flew"
+        print(f"  {name:7s} {status} {duration:.0f} s in {time.perf_counter() - started:.1f} s", flush=True)
+        flights[name] = DemoFlight(log, controller.history() if name in ADAPTIVE else None)
+    return flights
+
+
+def write_demo_recording(rec, demo: Demo, flights: dict[str, DemoFlight], duration: float) -> None:
+    """Log the room, each flight, its error, a^ and force estimate, and the demo's layout."""
+    views.log_fans(rec, wind_condition(demo.condition))
+    views.log_wind_field(rec, FanRowWind(wind_condition(demo.condition), np.random.default_rng(0)))
+    views.log_reference(rec, demo.trajectory,
+                        make_trajectory(demo.trajectory).sample(np.linspace(0, duration, 2000)))
+    for i, (name, flight) in enumerate(flights.items()):
+        log, color = flight.log, views.flight_colors(name, i)
+        views.log_flight_path(rec, name, log, index=i)
+        views.log_vehicle_animation(rec, name, log, index=i)
+        views.log_series(rec, f"error/{name}", log.t, 1000 * log.position_error(),
+                         names=[f"{name} error [mm]"], colors=[color])
+        if flight.history is not None and len(flight.history["t"]):
+            h = flight.history
+            a = h["a"]
+            views.log_series(rec, f"a_hat/{name}", h["t"], a,
+                             names=[f"{name} a^[{k}]" for k in range(a.shape[1])])
+            views.log_series(rec, f"force/{name}", h["t"], h["force"][:, 0],
+                             names=[f"{name}: Phi a^, x [N]"], colors=[color])
+    first = next(iter(flights.values())).log
+    views.log_series(rec, "force/true", first.t, first.f_true[:, 0], names=["true force, x [N]"],
+                     colors=[(230, 230, 230)])
+    if demo.show_latent:
+        views.log_series(rec, "latent/f_m", first.t, first.f_m, names=["manageable f_m,x [N]", "manageable f_m,z [N]"],
+                         colors=[(70, 140, 255), (150, 200, 255)])  # blues: the fans
+        views.log_series(rec, "latent/f_r", first.t, first.f_r, names=["latent f_r,x [N]", "latent f_r,z [N]"],
+                         colors=[(255, 140, 40), (255, 210, 120)])  # oranges: the latent part
+        views.log_series(rec, "latent_state/kappa", first.t, first.kappa, names=["battery factor kappa"])
+        views.log_series(rec, "latent_state/draft", first.t, first.draft, names=["draft x [m/s]", "draft z [m/s]"])
+    rec.blueprint(blueprints.demo(list(flights), show_latent=demo.show_latent))
+
+
+def has_display() -> bool:
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def display_path(path: Path) -> str:
+    """``path`` relative to the working folder when below it (what a user types), else as is."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def listing() -> str:
+    lines = ["Lecture demos (python -m hmac_mini.demo NAME [--save FILE.rrd] [--duration S]):"]
+    lines += [f"  {d.name:10s} {d.summary}" for d in DEMOS.values()]
+    return "\n".join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.exit(2, f"error: {message}\n{listing()}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m hmac_mini.demo", description=__doc__.split("\n\n")[0],
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", nargs="?", help="the demo (omit it to list them)")
+    parser.add_argument("--save", type=Path, metavar="FILE.rrd",
+                        help="save the recording to FILE.rrd (a new file) instead of opening the viewer")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="seconds of flight (default: the demo's own, 30 s)")
+    parser.add_argument("--seed", type=int, default=0, help="the flight's random seed (wind, latent, noise)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.name is None:
+        print(listing())
+        return 0
+    if args.name not in DEMOS:
+        print(f"error: unknown demo {args.name!r}.\n{listing()}", file=sys.stderr)
+        return 2
+    demo = DEMOS[args.name]
+    duration = demo.duration if args.duration is None else args.duration
+    if not duration > 0:
+        print(f"error: --duration must be positive, got {duration}", file=sys.stderr)
+        return 2
+    if args.save is not None:
+        if args.save.suffix != ".rrd":
+            print(f"error: --save needs a file name ending in .rrd, got {args.save}", file=sys.stderr)
+            return 2
+        if args.save.exists():
+            print(f"error: {args.save} exists already; remove it or choose another name", file=sys.stderr)
+            return 2
+        if not args.save.resolve().parent.is_dir():
+            print(f"error: the folder of {args.save} does not exist; create it first", file=sys.stderr)
+            return 2
+
+    print(f"Demo {demo.name}: {demo.summary}", flush=True)
+    flights = fly_all(demo, duration, args.seed)
+    stem = f"demo_{demo.name.replace('-', '_')}"
+    if args.save is not None:  # written under a name of its own, then moved to FILE.rrd
+        stem += f"_saving_{os.getpid()}"
+    with views.open_recording(stem) as rec:
+        write_demo_recording(rec, demo, flights, duration)
+    path = rec.path
+    if args.save is not None:
+        shutil.move(str(path), str(args.save))
+        print(f"Recording saved: {display_path(args.save)}  (open it with: rerun {display_path(args.save)})")
+        return 0
+    if has_display():
+        from hmac_mini.views.stills import rerun_executable
+
+        subprocess.Popen([str(rerun_executable()), str(path)], start_new_session=True)
+        print(f"Opened the viewer on {display_path(path)}")
+    else:
+        print(f"No display here: the recording is saved at {display_path(path)}. Open it on a machine "
+              f"with a screen: rerun {display_path(path)}  (or: python -m hmac_mini.demo {demo.name} "
+              "--save FILE.rrd, and copy the file)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
