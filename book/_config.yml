@@ -51,9 +51,10 @@ latex:
 sphinx:
   recursive_update: true   # the theme options below add to Jupyter Book's own
   config:
-    # A fresh browser profile has no stored colour mode; without a default the theme logs
-    # "Got invalid theme mode" (a console error) on the first page it opens.
-    html_theme_options:
+    # A fresh browser profile has no stored colour mode, and this theme version leaves the
+    # page's default empty: it then logs "Got invalid theme mode" (a console error) on the first
+    # page. The template reads the default from the page context.
+    html_context:
       default_mode: light
     # Jupyter Book's default extensions less sphinx_thebe: no launch buttons here, and it declares
     # its inline script twice on every page (a JavaScript error in each page).

@@ -71,11 +71,19 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
                               name=f"errors drawn {magnified_group.split('_')[-1]} larger", visual_bounds=ROOM),
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]"),
-            rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm]"),
-            rrb.TimeSeriesView(origin="/plots/error_z", name="error z [mm]"),
-            rrb.TimeSeriesView(origin="/plots/force_x", name="force x: true vs estimates [N]"),
-            rrb.TimeSeriesView(origin="/plots/force_z", name="force z: true vs estimates [N]"),
+            # The full legend (every controller) where there is room for it; the per-axis views
+            # use the same colours, so theirs would only cover the curves.
+            rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]",
+                               plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop)),
+            rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            rrb.TimeSeriesView(origin="/plots/error_z", name="error z [mm] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            rrb.TimeSeriesView(origin="/plots/force_x", name="force x: true vs estimates [N]",
+                               plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop)),
+            rrb.TimeSeriesView(origin="/plots/force_z", name="force z: true vs estimates [N] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            row_shares=[3, 1, 1, 2, 1],
         ),
         column_shares=[2, 3],
     )
