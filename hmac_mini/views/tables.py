@@ -62,11 +62,44 @@ def show_table(rows: Sequence[Sequence], header: Sequence[str], floatfmt: str = 
         print(table_text(rows, header, floatfmt))
 
 
-def show_markdown(text: str) -> None:
-    """Display Markdown (e.g. a Markdown table): rendered in a notebook, printed in a script."""
-    if _in_notebook():
-        from IPython.display import Markdown, display
+def markdown_blocks(text: str) -> list[tuple[str, object]]:
+    """Split Markdown into ("markdown", text) and ("table", (header, rows)) blocks, in order.
 
-        display(Markdown(text))
-    else:
+    A table is a run of lines starting with ``|`` whose second line is the ``|---|`` rule.
+    """
+    blocks, lines, i = [], text.split("\n"), 0
+    prose: list[str] = []
+    while i < len(lines):
+        run = []
+        while i + len(run) < len(lines) and lines[i + len(run)].lstrip().startswith("|"):
+            run.append(lines[i + len(run)])
+        if len(run) >= 2 and set(run[1].replace("|", "").replace(":", "").strip()) <= {"-", " "}:
+            if prose:
+                blocks.append(("markdown", "\n".join(prose)))
+                prose = []
+            cells = [[c.strip() for c in row.strip().strip("|").split("|")] for row in run]
+            blocks.append(("table", (cells[0], cells[2:])))
+            i += len(run)
+        else:
+            prose.append(lines[i])
+            i += 1
+    if prose:
+        blocks.append(("markdown", "\n".join(prose)))
+    return blocks
+
+
+def show_markdown(text: str) -> None:
+    """Display Markdown with tables (e.g. Table I): its tables as HTML tables and the rest as
+    Markdown in a notebook (the book's output renderer leaves Markdown tables as text);
+    printed as it is in a script."""
+    if not _in_notebook():
         print(text)
+        return
+    from IPython.display import HTML, Markdown, display
+
+    for kind, block in markdown_blocks(text):
+        if kind == "table":
+            header, rows = block
+            display(HTML(table_html([r + [""] * (len(header) - len(r)) for r in rows], header)))
+        elif block.strip():
+            display(Markdown(block))

@@ -186,7 +186,7 @@ def drawn_colours(png: bytes, top: int) -> int:
 
     image = Image.open(io.BytesIO(png)).convert("RGB")
     body = image.crop((0, top, image.width, image.height)).reduce(2)
-    return len(set(body.getdata()))
+    return len(body.getcolors(maxcolors=1 << 24))
 
 
 def test_the_embedded_viewer_renders_a_recording(served_book, browser_binary):

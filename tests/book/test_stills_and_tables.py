@@ -1,0 +1,77 @@
+"""hmac_mini.views.stills (rerun's own headless stills) and hmac_mini.views.tables."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import rerun.blueprint as rrb
+
+from hmac_mini.views import stills, tables
+from hmac_mini.views.recording import Recording
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """A small recording with a blueprint of two named views."""
+    out = tmp_path_factory.mktemp("stills")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HMAC_OUT", str(out))
+        mp.delenv("HMAC_VIEWER", raising=False)
+        with Recording("stills_check") as rec:
+            from hmac_mini import views
+
+            t = np.linspace(0, 5, 500)
+            views.log_series(rec, "wave", t, np.column_stack([np.sin(3 * t), np.cos(2 * t)]),
+                             names=["sin", "cos"])
+            views.log_series(rec, "ramp", t, t, names=["ramp"])
+            rec.blueprint(rrb.Horizontal(rrb.TimeSeriesView(origin="/plots/wave", name="two waves"),
+                                         rrb.TimeSeriesView(origin="/plots/ramp", name="a ramp")))
+    return rec.path
+
+
+def test_a_view_of_a_recording_becomes_a_png_with_its_curves(recording, tmp_path):
+    from PIL import Image
+
+    png = stills.render_still(recording, "two waves", tmp_path / "waves.png")
+    image = Image.open(io.BytesIO(png.read_bytes())).convert("RGB")
+    assert image.width >= 600 and image.height >= 300  # the view maximized, not a thumbnail
+    # Drawn curves: many distinct colours, and more in the wave view than in the ramp's.
+    ramp = Image.open(stills.render_still(recording, "a ramp", tmp_path / "ramp.png")).convert("RGB")
+    assert len(image.reduce(2).getcolors(maxcolors=1 << 24)) > 50
+    assert image.tobytes() != ramp.resize(image.size).tobytes()
+
+
+def test_an_unknown_view_is_refused_with_the_names(recording):
+    with pytest.raises(KeyError, match="'a ramp', 'two waves'"):
+        stills.render_still(recording, "no such view")
+
+
+def test_figure_outside_a_notebook_says_where_the_png_went(recording, capsys):
+    path = stills.figure(recording, view="a ramp", caption="A ramp.", alt="a rising line")
+    assert path is not None and path.is_file() and path.parent.name == "figures"
+    assert "Figure saved:" in capsys.readouterr().out
+
+
+def test_figure_html_has_image_caption_alt_and_viewer_link():
+    html = stills.figure_html(b"\x89PNG", "view", "Caption <b>.", "alt text", "../viewer.html?rrd=x.rrd")
+    assert 'src="data:image/png;base64,' in html and 'alt="alt text"' in html
+    assert "Caption &lt;b&gt;." in html and 'href="../viewer.html?rrd=x.rrd"' in html
+    missing = stills.figure_html(None, "view", "Caption.", "alt", "link", note="not rendered here")
+    assert "<img" not in missing and "not rendered here" in missing and 'href="link"' in missing
+
+
+def test_markdown_tables_become_table_blocks():
+    blocks = tables.markdown_blocks("Intro\n| a | b |\n|---|:-:|\n| 1 | 2 |\n| 3 | 4 |\nAfter\n| x |")
+    assert blocks == [("markdown", "Intro"), ("table", (["a", "b"], [["1", "2"], ["3", "4"]])),
+                      ("markdown", "After\n| x |")]
+
+
+def test_show_table_as_text_outside_a_notebook(capsys):
+    tables.show_table([["NF", 1.23456], ["HMAC", 10.0]], ["controller", "MSE"], floatfmt=".2f")
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["controller", "MSE"] and out[2].split() == ["NF", "1.23"]
+    with pytest.raises(ValueError, match="one value per header"):
+        tables.show_table([[1]], ["a", "b"])
+    assert "<td>&lt;x&gt;</td>" in tables.table_html([["<x>"]], ["h"])
