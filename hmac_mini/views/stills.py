@@ -29,7 +29,7 @@ import time
 import urllib.parse
 from pathlib import Path
 
-WINDOW_SIZE = "1100x640"   # logical points: text stays legible when the page scales the PNG down
+WINDOW_SIZE = "880x520"  # logical points: the page shows the PNG about this wide, so text stays legible
 START_TIMEOUT_S = 30.0
 LOAD_TIMEOUT_S = 30.0
 # The viewer's start-up notifications (software renderer, adapter) cover the window's top right
@@ -236,11 +236,13 @@ def _relative(path: Path) -> str:
     return str(path) if rel.startswith("..") else rel
 
 
-def figure(recording: str | Path, view: str, caption: str, alt: str):
+def figure(recording: str | Path, view: str, caption: str, alt: str) -> None:
     """Show one view of a chapter's recording as a still, with ``caption`` and a viewer link.
 
-    ``alt`` says what the picture shows for a reader who cannot see it. Returns the PNG's path,
-    or None when stills cannot be rendered here (said once per process; the link stays).
+    ``alt`` says what the picture shows for a reader who cannot see it. The PNG is kept in
+    ``<recording's folder>/figures/``. When stills cannot be rendered here, that is said once
+    per process and the caption and link stay. Returns nothing (a notebook cell ending in a
+    figure shows only the figure).
     """
     global _unavailable
     recording = Path(recording)
@@ -260,7 +262,6 @@ def figure(recording: str | Path, view: str, caption: str, alt: str):
         display(HTML(figure_html(png, view, caption, alt, viewer_link(recording), note)))
     elif png_path is not None:
         print(f"Figure saved: {_relative(png_path)} ({caption})")
-    return png_path
 
 
 def renderer_problem() -> str | None:

@@ -49,8 +49,10 @@ def test_an_unknown_view_is_refused_with_the_names(recording):
 
 
 def test_figure_outside_a_notebook_says_where_the_png_went(recording, capsys):
-    path = stills.figure(recording, view="a ramp", caption="A ramp.", alt="a rising line")
-    assert path is not None and path.is_file() and path.parent.name == "figures"
+    png = recording.parent / "figures" / f"{recording.stem}--a-ramp.png"
+    png.unlink(missing_ok=True)
+    assert stills.figure(recording, view="a ramp", caption="A ramp.", alt="a rising line") is None
+    assert png.is_file() and png.stat().st_size > 1000
     assert "Figure saved:" in capsys.readouterr().out
 
 
