@@ -77,3 +77,16 @@ def test_show_table_as_text_outside_a_notebook(capsys):
     with pytest.raises(ValueError, match="one value per header"):
         tables.show_table([[1]], ["a", "b"])
     assert "<td>&lt;x&gt;</td>" in tables.table_html([["<x>"]], ["h"])
+
+
+def test_without_a_renderer_the_figure_says_so_once_and_keeps_going(recording, monkeypatch, capsys):
+    from pathlib import Path
+
+    stills._stop_viewer()
+    monkeypatch.setattr(stills, "rerun_executable", lambda: Path("/bin/false"))
+    monkeypatch.setattr(stills, "_unavailable", None)
+    assert stills.renderer_problem() is not None
+    stills.figure(recording, view="a ramp", caption="A ramp.", alt="a rising line")
+    stills.figure(recording, view="two waves", caption="Waves.", alt="two waves")
+    out = capsys.readouterr().out
+    assert out.count("Figures are not rendered here") == 1 and "Figure saved" not in out
