@@ -59,6 +59,14 @@ class QuietHandler(http.server.SimpleHTTPRequestHandler):
         pass
 
 
+class BookServer(http.server.ThreadingHTTPServer):
+    """Serves the book; a browser closed mid-download (the test's end) is not an error."""
+
+    def handle_error(self, request, client_address) -> None:
+        if not isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError)):
+            super().handle_error(request, client_address)
+
+
 @pytest.fixture(scope="module")
 def served_book(tmp_path_factory, browser_binary):
     """The quick book, built once for this module, served on 127.0.0.1 (base URL)."""
@@ -74,7 +82,7 @@ def served_book(tmp_path_factory, browser_binary):
         html, stdout = tmp / "root" / "_build" / "html", result.stdout
     assert (html / "index.html").is_file()
     handler = functools.partial(QuietHandler, directory=str(html))
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    server = BookServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
