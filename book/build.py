@@ -39,6 +39,8 @@ REPO = BOOK.parent
 sys.path.insert(0, str(BOOK))
 import publish  # noqa: E402  (book/publish.py: the viewer and the recordings, step 4)
 sys.path.remove(str(BOOK))
+# Step 4's functions, also under this module's name (tests/project reads them from build.py).
+from publish import link_recording_lines, offline_viewer_page, publish_recordings  # noqa: E402,F401
 # The build goes to <root>/_build (root: env HMAC_BOOK_ROOT, default book/): the browser test
 # builds its quick book elsewhere, leaving a full `make book` in book/_build alone.
 BUILD_ROOT = Path(os.environ.get("HMAC_BOOK_ROOT") or BOOK).resolve()
