@@ -505,14 +505,16 @@ views.figure(rec.path, view="force: true vs Phi a^ and its two blocks [N]",
                      "loosely tied to the simulator's split.",
              alt="True force, total estimate and the manageable and latent blocks over time.")
 views.figure(rec.path, view="a^_m: manageable coefficients",
-             caption="The manageable coefficients a^_m over the flight, with the book's gains and "
-                     "(equal gains) with a^_r's gains set equal to a^_m's.",
-             alt="Coefficient curves of a^_m over time for both gain settings.")
+             caption="The manageable coefficients a^_m over the flight, with the book's gains.",
+             alt="Six coefficient curves of a^_m over time.")
 views.figure(rec.path, view="a^_r: latent coefficients",
-             caption="The latent coefficients a^_r over the same flight: with the book's gains "
-                     "they drift slower than a^_m (as in the paper's Fig. 8); with equal gains they "
-                     "move as fast: the gains, not the data, set the difference.",
-             alt="Coefficient curves of a^_r over time; the equal-gains curves move faster.")
+             caption="The latent coefficients a^_r over the same flight, with the book's gains: "
+                     "they drift slower than a^_m, as in the paper's Fig. 8.",
+             alt="Four coefficient curves of a^_r over time, drifting slowly.")
+views.figure(rec.path, view="a^_r, equal gains",
+             caption="The same flight's a^_r with its gains set equal to a^_m's: now it moves as "
+                     "fast as a^_m. The gains, not the data, make a^_r the slow block.",
+             alt="Four coefficient curves of a^_r over time, moving as fast as a^_m's.")
 views.figure(rec.path, view="P: adaptation gain over time",
              caption="The gain P: large at first, then settled where Q and R balance.",
              alt="Gain curves that start high and settle.")

@@ -47,10 +47,22 @@ def chapter5() -> rrb.Container:
             row_shares=[3, 2],
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/a_m", name="a^_m: manageable coefficients"),
-            rrb.TimeSeriesView(origin="/plots/a_r", name="a^_r: latent coefficients"),
+            # One gain setting per tab: each coefficient view holds one block's few curves.
+            rrb.Tabs(
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/plots/a_m/book_gains", name="a^_m: manageable coefficients"),
+                    rrb.TimeSeriesView(origin="/plots/a_r/book_gains", name="a^_r: latent coefficients"),
+                    name="the book's gains",
+                ),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/plots/a_m/equal_gains", name="a^_m, equal gains"),
+                    rrb.TimeSeriesView(origin="/plots/a_r/equal_gains", name="a^_r, equal gains"),
+                    name="equal gains",
+                ),
+            ),
             rrb.TimeSeriesView(origin="/plots/psd", name="power spectral density (x: frequency [Hz], log10)"),
             rrb.TimeSeriesView(origin="/plots/gain", name="P: adaptation gain over time"),
+            row_shares=[2, 1, 1],
         ),
         column_shares=[2, 3],
     )
