@@ -47,10 +47,22 @@ def chapter5() -> rrb.Container:
             row_shares=[3, 2],
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/a_m", name="a^_m: manageable coefficients"),
-            rrb.TimeSeriesView(origin="/plots/a_r", name="a^_r: latent coefficients"),
+            # One gain setting per tab: each coefficient view holds one block's few curves.
+            rrb.Tabs(
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/plots/a_m/book_gains", name="a^_m: manageable coefficients"),
+                    rrb.TimeSeriesView(origin="/plots/a_r/book_gains", name="a^_r: latent coefficients"),
+                    name="the book's gains",
+                ),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/plots/a_m/equal_gains", name="a^_m, equal gains"),
+                    rrb.TimeSeriesView(origin="/plots/a_r/equal_gains", name="a^_r, equal gains"),
+                    name="equal gains",
+                ),
+            ),
             rrb.TimeSeriesView(origin="/plots/psd", name="power spectral density (x: frequency [Hz], log10)"),
             rrb.TimeSeriesView(origin="/plots/gain", name="P: adaptation gain over time"),
+            row_shares=[2, 1, 1],
         ),
         column_shares=[2, 3],
     )
@@ -71,11 +83,19 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
                               name=f"errors drawn {magnified_group.split('_')[-1]} larger", visual_bounds=ROOM),
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]"),
-            rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm]"),
-            rrb.TimeSeriesView(origin="/plots/error_z", name="error z [mm]"),
-            rrb.TimeSeriesView(origin="/plots/force_x", name="force x: true vs estimates [N]"),
-            rrb.TimeSeriesView(origin="/plots/force_z", name="force z: true vs estimates [N]"),
+            # The full legend (every controller) where there is room for it; the per-axis views
+            # use the same colours, so theirs would only cover the curves.
+            rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]",
+                               plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop)),
+            rrb.TimeSeriesView(origin="/plots/error_x", name="error x [mm] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            rrb.TimeSeriesView(origin="/plots/error_z", name="error z [mm] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            rrb.TimeSeriesView(origin="/plots/force_x", name="force x: true vs estimates [N]",
+                               plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop)),
+            rrb.TimeSeriesView(origin="/plots/force_z", name="force z: true vs estimates [N] (colours as above)",
+                               plot_legend=rrb.PlotLegend(visible=False)),
+            row_shares=[3, 1, 1, 2, 1],
         ),
         column_shares=[2, 3],
     )
@@ -170,3 +190,23 @@ def chapter4() -> rrb.Container:
             rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
         ),
     )
+
+
+def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
+    """A lecture demo (hmac_mini.demo): the room with every flight, then each flight's error,
+    the force estimates against the true force, and a^ per adaptive controller."""
+    legend = rrb.PlotLegend(corner=rrb.components.Corner2D.LeftTop)
+    plots = [rrb.TimeSeriesView(origin="/plots/error", name="position error ||p - p_d|| [mm]",
+                                plot_legend=legend),
+             rrb.TimeSeriesView(origin="/plots/force", name="force x: true vs each Phi a^ [N]",
+                                plot_legend=legend)]
+    if show_latent:
+        plots += [rrb.TimeSeriesView(origin="/plots/latent", name="manageable f_m vs latent f_r [N]",
+                                     plot_legend=legend),
+                  rrb.TimeSeriesView(origin="/plots/latent_state", name="latent state: battery kappa, draft",
+                                     plot_legend=legend)]
+    adaptive = [c for c in controllers if c in ("NF-C", "NF", "HMAC")]
+    a_views = [rrb.TimeSeriesView(origin=f"/plots/a_hat/{c}", name=f"{c}: a^ over time",
+                                  plot_legend=rrb.PlotLegend(visible=False)) for c in adaptive]
+    right = rrb.Vertical(*plots, *a_views)
+    return rrb.Horizontal(world_view(f"{', '.join(controllers)} in the room"), right, column_shares=[2, 3])
