@@ -3,34 +3,36 @@
     max_h  min_{phi_m, a_m,1..K}  sum_k sum_i ( ||y_m,k^(i) - phi_m(x_k^(i)) a_m,k||^2
                                                - alpha * CE(h(phi_m(x_k^(i))), k) )      eq. (3)
 
-The inner minimisation over a_m,k is not a free variable in the code: for every step it is the
-clipped least-squares fit a*(phi_m) on a small *adaptation batch* of condition k (Alg. 1 lines
-11-13 in :mod:`hmac_mini.learning.lstsq`), and phi_m is trained so that this fitted a predicts a
-separate *training batch* of the same condition well. The discriminator h tries to tell the
+The inner minimisation over a_m is not a free variable in the code: for every step it is the
+clipped least-squares fit a*(phi_m) on a small *adaptation batch* of one flight (Alg. 1 lines
+11-13 in :mod:`hmac_mini.learning.lstsq`), and phi_m is trained so that this fitted a predicts
+a separate *training batch* of the same flight well. The discriminator h tries to tell the
 condition k from the features phi_m(x); phi_m is rewarded (the minus sign) when h fails, so
-phi_m keeps no trace of the condition and everything condition-specific goes into a_m,k.
+phi_m keeps no trace of the condition and everything condition-specific goes into a_m.
 
-One epoch (Neural-Fly's ``training-and-validation.ipynb`` loop):
+Before training, every flight is split once, at random, into two disjoint pools: an
+adaptation pool (a share adapt_batch / (adapt_batch + train_batch) of its samples) and a
+training pool (the rest). One epoch (Neural-Fly's ``training-and-validation.ipynb`` loop):
 
-    for each condition k, in a random order:
-        draw an adaptation batch (32) and a training batch (256) of condition k
-        a = a*(phi_m) on the adaptation batch, clipped to ||a||_F <= gamma       eq. (3) inner min
-        step phi_m (Adam) on  MSE(phi_m(x) a, y) - alpha * CE(h(phi_m(x)), k)   eq. (3) min phi
-        with probability 1/2: step h (Adam) on CE(h(phi_m(x)), k)               eq. (3) max h
+    for each flight, in a random order:
+        draw an adaptation batch (32) from its adaptation pool, a training batch (256)
+        from its training pool
+        a = a*(phi_m) on the adaptation batch, clipped to ||a||_F <= gamma      eq. (3) inner min
+        step phi_m (Adam) on  MSE(phi_m(x) a, y) - alpha * CE(h(phi_m(x)), k)  eq. (3) min phi
+        with probability 1/2: step h (Adam) on CE(h(phi_m(x)), k)              eq. (3) max h
         project every phi_m weight matrix to spectral norm <= 2
 
-so an epoch makes K steps of phi_m. The loss backpropagates through a*(phi_m) as in
-Neural-Fly. Two deliberate differences, both stated in :class:`DAIMLConfig`: the two batches
-are drawn disjoint (Neural-Fly draws them independently, so they may share samples), and the
-targets are divided by their RMS so that alpha and gamma do not depend on the force units.
+so an epoch makes one step of phi_m per flight. The loss backpropagates through a*(phi_m)
+as in Neural-Fly. The class k of h is the flight's condition (``classes="condition"``, eq.
+3's k) or the flight itself (``classes="flight"``); on Neural-Fly's training data, one flight
+per condition, the two are the same. The differences from Neural-Fly's code, each on purpose,
+are listed in :class:`DAIMLConfig` and discussed in chapter 3.
 
-All flights (sub-datasets) with the same ``condition_index`` are pooled into one condition;
-the class label of the discriminator is the condition, not the flight.
-
-Reading eq. (3): it sums over all N_k samples of every condition; the loop above is its
-stochastic version (one condition, one batch per step), and the "min over a_m,k" is replaced
-by the closed-form fit on a separate batch, which is what makes the learned phi_m useful for
-*adapting* to a new condition from a few samples rather than just fitting the training ones.
+**Validation and early stopping.** Given validation flights (never the test flights), every
+``validate_every`` epochs the adapt-then-predict error of the current phi_m is measured on
+them: a fitted on the first ``validation_adapt_fraction`` of each flight, the rest predicted
+(:func:`adapt_then_predict_loss`). The run keeps the weights of the best check and stops
+after ``patience`` checks without improvement; ``epochs`` is the upper limit.
 """
 
 from __future__ import annotations
@@ -38,20 +40,26 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import copy
+
 import numpy as np
 import torch
 from tqdm import tqdm  # the text bar: a widget bar would be lost in the static book
 
 from hmac_mini.learning.features import (
+    PHI_M_CONSTANT,
     PHI_M_DIM,
     PHI_M_HIDDEN,
     SPECTRAL_BOUND,
     FeatureNet,
     project_spectral_norm_,
 )
-from hmac_mini.learning.lstsq import DEFAULT_RIDGE, fit_coefficients_torch
+from hmac_mini.learning.lstsq import DEFAULT_RIDGE, fit_coefficients, fit_coefficients_torch
 from hmac_mini.learning.model_io import save_networks
 from hmac_mini.data.subdataset import SubDataset
+
+
+CLASSES = ("condition", "flight")
 
 
 @dataclass(frozen=True)
@@ -59,9 +67,10 @@ class DAIMLConfig:
     """DAIML's hyperparameters, with where each one comes from.
 
     NF = Neural-Fly's training notebook and ``mlmodel.py``; paper = HMAC paper Sec. IV-C.
+    "ours" marks a difference from Neural-Fly kept on purpose (chapter 3 gives the reasons).
     """
 
-    epochs: int = 200  # NF: the released model is the epoch-200 checkpoint
+    epochs: int = 200  # the most epochs; NF: the released model is the epoch-200 checkpoint
     adapt_batch: int = 32  # NF: K-shot adaptation batch
     train_batch: int = 256  # NF: training batch
     alpha: float = 0.01  # NF: weight of the discriminator loss in eq. (3)
@@ -71,10 +80,15 @@ class DAIMLConfig:
     lr_h: float = 5e-4  # NF: Adam
     h_update_probability: float = 0.5  # NF: frequency_h = 2
     discriminator_hidden: tuple[int, ...] = (20,)  # NF: H_Net_CrossEntropy dim_a -> 20 -> K
-    phi_hidden: tuple[int, ...] = PHI_M_HIDDEN  # paper: 30-40-30
-    dim_a: int = PHI_M_DIM  # paper: 3
-    ridge: float = DEFAULT_RIDGE  # ours: relative ridge of the LS fit (lstsq docstring)
+    phi_hidden: tuple[int, ...] = PHI_M_HIDDEN  # paper: 30-40-30 (NF: 50-60-50)
+    dim_a: int = PHI_M_DIM  # paper and NF: 3, the constant included
+    constant_feature: bool = PHI_M_CONSTANT  # NF: dim_a - 1 learned features and a constant 1
+    classes: str = "condition"  # h's classes: eq. (3)'s condition k, or NF's one per "flight"
+    ridge: float = DEFAULT_RIDGE  # ours: per-feature relative ridge (NF: plain inverse)
     normalise_targets: bool = True  # ours: loss and clip on y / RMS(y) (NF: raw newtons)
+    validate_every: int = 5  # ours: epochs between two validation checks
+    patience: int | None = 10  # ours: checks without improvement before stopping (None: never)
+    validation_adapt_fraction: float = 0.4  # as hmac_mini.learning.evaluation's protocol
 
     def __post_init__(self) -> None:
         if self.epochs < 0 or self.adapt_batch < 1 or self.train_batch < 1:
@@ -84,22 +98,31 @@ class DAIMLConfig:
             )
         if not 0.0 <= self.h_update_probability <= 1.0:
             raise ValueError("h_update_probability is a probability: choose it in [0, 1].")
+        if self.classes not in CLASSES:
+            raise ValueError(f"classes must be one of {CLASSES}; got {self.classes!r}.")
+        if self.validate_every < 1 or (self.patience is not None and self.patience < 1):
+            raise ValueError("validate_every must be >= 1 and patience >= 1 (or None).")
+
+    @property
+    def samples_per_flight(self) -> int:
+        """The fewest samples a training flight needs: one adaptation and one training batch."""
+        return self.adapt_batch + self.train_batch
 
 
 @dataclass
 class DAIMLHistory:
-    """Per-epoch means over the epoch's K steps (one entry per epoch)."""
+    """Per-epoch means over the epoch's steps, and the validation checks."""
 
     loss_f: list[float] = field(default_factory=list)  # MSE on the training batches
     discriminator_ce: list[float] = field(default_factory=list)  # CE(h(phi(x)), k)
     discriminator_accuracy: list[float] = field(default_factory=list)  # h's hit rate
+    check_epochs: list[int] = field(default_factory=list)  # epochs done at each check
+    train_check_loss: list[float] = field(default_factory=list)  # adapt-then-predict, training flights
+    validation_loss: list[float] = field(default_factory=list)  # the same on validation flights
+    best_epoch: int | None = None  # the epoch whose weights were kept (None: the last)
 
     def as_dict(self) -> dict:
-        return {
-            "loss_f": self.loss_f,
-            "discriminator_ce": self.discriminator_ce,
-            "discriminator_accuracy": self.discriminator_accuracy,
-        }
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 
 @dataclass
@@ -107,11 +130,11 @@ class DAIMLResult:
     """What :func:`train_daiml` returns.
 
     Attributes:
-        phi: the trained feature network phi_m.
-        discriminator: the discriminator h (features -> condition logits).
+        phi: the trained feature network phi_m (the best validation check's, if validated).
+        discriminator: the discriminator h (features -> class logits).
         config: the configuration it was trained with.
-        history: per-epoch losses and discriminator accuracy.
-        condition_indices: the condition indices, in the order of h's outputs.
+        history: per-epoch losses and the discriminator's accuracy, and the checks.
+        condition_indices: the class labels, in the order of the discriminator's outputs.
         target_scale: the RMS the targets were divided by during training (1.0 if not).
     """
 
@@ -134,14 +157,7 @@ class DAIMLResult:
         )
 
 
-def group_by_condition(
-    datasets: Sequence[SubDataset], targets: Sequence[np.ndarray] | None = None
-) -> tuple[list[int], list[np.ndarray], list[np.ndarray]]:
-    """Pool the flights of each condition: (condition indices, inputs, targets) per condition.
-
-    ``targets`` replaces ``ds.y`` flight by flight (same order and shapes), e.g. the
-    hierarchical loop's y_m = y - phi_r a_r; ``None`` uses the labels themselves.
-    """
+def _checked_targets(datasets: Sequence[SubDataset], targets) -> list[np.ndarray]:
     if len(datasets) == 0:
         raise ValueError("no sub-datasets given: pass a non-empty list of SubDataset.")
     if targets is None:
@@ -159,6 +175,23 @@ def group_by_condition(
                 f"{np.shape(y)}; every flight needs {d_in} input columns and targets "
                 f"({len(ds)}, {n_axes})."
             )
+        if not (np.all(np.isfinite(ds.x)) and np.all(np.isfinite(y))):
+            raise ValueError(
+                f"sub-dataset {ds.condition!r} ({ds.meta.get('file', 'no file')}) holds NaN or inf "
+                "in its inputs or targets; drop or repair those samples before training."
+            )
+    return list(targets)
+
+
+def group_by_condition(
+    datasets: Sequence[SubDataset], targets: Sequence[np.ndarray] | None = None
+) -> tuple[list[int], list[np.ndarray], list[np.ndarray]]:
+    """Pool the flights of each condition: (condition indices, inputs, targets) per condition.
+
+    ``targets`` replaces ``ds.y`` flight by flight (same order and shapes), e.g. the
+    hierarchical loop's y_m = y - phi_r a_r; ``None`` uses the labels themselves.
+    """
+    targets = _checked_targets(datasets, targets)
     labels = sorted({ds.condition_index for ds in datasets})
     xs = [np.concatenate([ds.x for ds in datasets if ds.condition_index == k]) for k in labels]
     ys = [
@@ -177,6 +210,39 @@ def _pooled_rms(arrays: Sequence[np.ndarray]) -> float:
     return float(rms)
 
 
+def split_pools(n_samples: int, config: DAIMLConfig, rng: np.random.Generator):
+    """One flight's disjoint (adaptation pool, training pool) of sample indices.
+
+    The adaptation pool holds the share adapt_batch / (adapt_batch + train_batch) of the
+    samples (at least adapt_batch), the training pool the rest (at least train_batch).
+    """
+    if n_samples < config.samples_per_flight:
+        raise ValueError(
+            f"a flight has {n_samples} samples, fewer than adapt_batch + train_batch = "
+            f"{config.samples_per_flight}; record longer flights or lower the batch sizes in "
+            "DAIMLConfig."
+        )
+    n_adapt = round(n_samples * config.adapt_batch / config.samples_per_flight)
+    n_adapt = min(max(n_adapt, config.adapt_batch), n_samples - config.train_batch)
+    order = rng.permutation(n_samples)
+    return order[:n_adapt], order[n_adapt:]
+
+
+def adapt_then_predict_loss(phi: FeatureNet, datasets: Sequence[SubDataset], targets,
+                            adapt_fraction: float, ridge: float, scale: float) -> float:
+    """Mean square of (target - phi a) / scale on the last part of each flight, with a fitted
+    by least squares on its first ``adapt_fraction`` (no clip): the validation loss."""
+    total, count = 0.0, 0
+    for ds, y in zip(datasets, targets):
+        n_adapt = int(round(adapt_fraction * len(ds)))
+        phi_x = phi.features(ds.x)
+        a = fit_coefficients(phi_x[:n_adapt], y[:n_adapt] / scale, ridge)
+        err = phi_x[n_adapt:] @ a - y[n_adapt:] / scale
+        total += float(np.sum(err**2))
+        count += err.size
+    return total / count
+
+
 def train_daiml(
     datasets: Sequence[SubDataset],
     config: DAIMLConfig = DAIMLConfig(),
@@ -184,39 +250,49 @@ def train_daiml(
     targets: Sequence[np.ndarray] | None = None,
     phi: FeatureNet | None = None,
     discriminator: FeatureNet | None = None,
+    validation: Sequence[SubDataset] | None = None,
+    validation_targets: Sequence[np.ndarray] | None = None,
     seed: int = 0,
     progress: bool = True,
 ) -> DAIMLResult:
     """Train phi_m with DAIML (eq. 3) on labelled flights.
 
     Args:
-        datasets: the training flights; ``condition_index`` is the discriminator's label.
+        datasets: the training flights; ``condition_index`` is the discriminator's label
+            (or the flight's position, with ``config.classes == "flight"``).
         config: hyperparameters (:class:`DAIMLConfig`).
         targets: per-flight targets replacing ``ds.y`` (the hierarchical loop's y_m).
         phi, discriminator: networks to continue training (fresh Adam states); new ones
             with the config's sizes if ``None``.
-        seed: seeds the initial weights, the condition order, the batches and the coin
-            that decides each discriminator update; same seed, same result.
+        validation, validation_targets: flights held out of training (and their targets,
+            default their labels) for the checks and the early stop; ``None``: no checks,
+            the last epoch's weights are kept.
+        seed: seeds the initial weights, the pools, the flight order, the batches and the
+            coin that decides each discriminator update; same seed, same result.
         progress: show a tqdm bar with the current losses.
 
     Returns:
         a :class:`DAIMLResult`.
     """
-    labels, xs, ys = group_by_condition(datasets, targets)
-    n_needed = config.adapt_batch + config.train_batch
-    for k, x in zip(labels, xs):
-        if len(x) < n_needed:
-            raise ValueError(
-                f"condition {k} has {len(x)} samples, fewer than adapt_batch + train_batch = "
-                f"{n_needed}; record longer flights or lower the batch sizes in DAIMLConfig."
-            )
-    scale = _pooled_rms(ys) if config.normalise_targets else 1.0
-    xs_t = [torch.as_tensor(x, dtype=torch.float64) for x in xs]
-    ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in ys]
+    targets = _checked_targets(datasets, targets)
+    if config.classes == "condition":
+        labels = sorted({ds.condition_index for ds in datasets})
+        flight_class = [labels.index(ds.condition_index) for ds in datasets]
+    else:
+        labels = list(range(len(datasets)))
+        flight_class = labels
+    rng = np.random.default_rng(seed)
+    pools = [split_pools(len(ds), config, rng) for ds in datasets]
+    scale = _pooled_rms(targets) if config.normalise_targets else 1.0
+    xs_t = [torch.as_tensor(ds.x, dtype=torch.float64) for ds in datasets]
+    ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
+    if validation is not None:
+        validation_targets = _checked_targets(validation, validation_targets)
 
-    d_in = xs[0].shape[1]
+    d_in = datasets[0].d_in
     if phi is None:
-        phi = FeatureNet(d_in, config.phi_hidden, config.dim_a, seed=seed)
+        phi = FeatureNet(d_in, config.phi_hidden, config.dim_a, seed=seed,
+                         constant_feature=config.constant_feature)
     if discriminator is None:
         discriminator = FeatureNet(
             phi.dim_a, config.discriminator_hidden, len(labels), seed=seed + 1
@@ -224,25 +300,26 @@ def train_daiml(
     if phi.d_in != d_in or discriminator.d_in != phi.dim_a or discriminator.dim_a != len(labels):
         raise ValueError(
             f"networks do not fit the data: phi {phi.architecture()}, discriminator "
-            f"{discriminator.architecture()}, data d_in={d_in}, {len(labels)} conditions."
+            f"{discriminator.architecture()}, data d_in={d_in}, {len(labels)} classes."
         )
     project_spectral_norm_(phi, config.spectral_bound)  # the constraint holds from the start
     opt_phi = torch.optim.Adam(phi.parameters(), lr=config.lr_phi)
     opt_h = torch.optim.Adam(discriminator.parameters(), lr=config.lr_h)
-    rng = np.random.default_rng(seed)
     history = DAIMLHistory()
+    best = (np.inf, None, None)  # (validation loss, phi state, h state)
+    checks_without_gain = 0
 
     bar = tqdm(range(config.epochs), desc="DAIML", disable=not progress, leave=False)
-    for _ in bar:
+    for epoch in bar:
         sums = np.zeros(3)
-        for c in rng.permutation(len(labels)):
-            x_all, y_all = xs_t[c], ys_t[c]
-            # Disjoint adaptation and training batches of condition c.
-            idx = torch.as_tensor(rng.choice(len(x_all), n_needed, replace=False))
-            adapt, train = idx[: config.adapt_batch], idx[config.adapt_batch :]
-            target_class = torch.full((len(train),), int(c), dtype=torch.long)
+        for f in rng.permutation(len(datasets)):
+            x_all, y_all = xs_t[f], ys_t[f]
+            adapt_pool, train_pool = pools[f]
+            adapt = torch.as_tensor(rng.choice(adapt_pool, config.adapt_batch, replace=False))
+            train = torch.as_tensor(rng.choice(train_pool, config.train_batch, replace=False))
+            target_class = torch.full((len(train),), flight_class[f], dtype=torch.long)
 
-            # eq. (3), inner min over a_m,c: clipped least squares on the adaptation batch.
+            # eq. (3), inner min over a_m: clipped least squares on the adaptation batch.
             a = fit_coefficients_torch(phi(x_all[adapt]), y_all[adapt], config.ridge, config.gamma)
             features = phi(x_all[train])
             loss_f = torch.mean((features @ a - y_all[train]) ** 2)
@@ -253,7 +330,7 @@ def train_daiml(
             (loss_f - config.alpha * loss_c).backward()
             opt_phi.step()
 
-            # eq. (3), max over h: h learns to recognise the condition, on its own schedule,
+            # eq. (3), max over h: h learns to recognise the class, on its own schedule,
             # from the features of the phi just updated (as Neural-Fly does).
             if rng.random() < config.h_update_probability:
                 with torch.no_grad():
@@ -266,10 +343,75 @@ def train_daiml(
             project_spectral_norm_(phi, config.spectral_bound)
             accuracy = (logits.argmax(dim=1) == target_class).double().mean()
             sums += [loss_f.item(), loss_c.item(), accuracy.item()]
-        means = sums / len(labels)
+        means = sums / len(datasets)
         history.loss_f.append(float(means[0]))
         history.discriminator_ce.append(float(means[1]))
         history.discriminator_accuracy.append(float(means[2]))
         bar.set_postfix(loss_f=f"{means[0]:.4f}", ce=f"{means[1]:.3f}", acc=f"{means[2]:.2f}")
+
+        if validation is not None and ((epoch + 1) % config.validate_every == 0
+                                       or epoch + 1 == config.epochs):
+            fraction = config.validation_adapt_fraction
+            loss_v = adapt_then_predict_loss(phi, validation, validation_targets, fraction,
+                                             config.ridge, scale)
+            history.check_epochs.append(epoch + 1)
+            history.validation_loss.append(loss_v)
+            history.train_check_loss.append(
+                adapt_then_predict_loss(phi, datasets, targets, fraction, config.ridge, scale)
+            )
+            if loss_v < best[0]:
+                best = (loss_v, copy.deepcopy(phi.state_dict()),
+                        copy.deepcopy(discriminator.state_dict()))
+                history.best_epoch = epoch + 1
+                checks_without_gain = 0
+            else:
+                checks_without_gain += 1
+                if config.patience is not None and checks_without_gain >= config.patience:
+                    break
     bar.close()
+    if best[1] is not None:
+        phi.load_state_dict(best[1])
+        discriminator.load_state_dict(best[2])
     return DAIMLResult(phi, discriminator, config, history, labels, scale)
+
+
+def discriminator_on_frozen_features(
+    phi: FeatureNet,
+    datasets: Sequence[SubDataset],
+    config: DAIMLConfig = DAIMLConfig(),
+    *,
+    epochs: int | None = None,
+    seed: int = 0,
+) -> list[float]:
+    """Train a fresh h exactly as DAIML's loop does (same batches, schedule and Adam), on the
+    features of a *frozen* phi and with alpha = 0: can h learn the classes at all?
+
+    Returns h's accuracy on each epoch's training batches (mean over the epoch's steps),
+    measured before each step as in :func:`train_daiml`.
+    """
+    _checked_targets(datasets, None)
+    if config.classes == "condition":
+        labels = sorted({ds.condition_index for ds in datasets})
+        flight_class = [labels.index(ds.condition_index) for ds in datasets]
+    else:
+        labels, flight_class = list(range(len(datasets))), list(range(len(datasets)))
+    rng = np.random.default_rng(seed)
+    pools = [split_pools(len(ds), config, rng) for ds in datasets]
+    features = [torch.as_tensor(phi.features(ds.x)) for ds in datasets]
+    h = FeatureNet(phi.dim_a, config.discriminator_hidden, len(labels), seed=seed + 1)
+    opt_h = torch.optim.Adam(h.parameters(), lr=config.lr_h)
+    accuracy = []
+    for _ in range(config.epochs if epochs is None else epochs):
+        hits = []
+        for f in rng.permutation(len(datasets)):
+            rng.choice(pools[f][0], config.adapt_batch, replace=False)  # keep DAIML's draws
+            train = torch.as_tensor(rng.choice(pools[f][1], config.train_batch, replace=False))
+            target_class = torch.full((len(train),), flight_class[f], dtype=torch.long)
+            logits = h(features[f][train])
+            hits.append(float((logits.argmax(dim=1) == target_class).double().mean()))
+            if rng.random() < config.h_update_probability:
+                opt_h.zero_grad()
+                torch.nn.functional.cross_entropy(logits, target_class).backward()
+                opt_h.step()
+        accuracy.append(float(np.mean(hits)))
+    return accuracy

@@ -11,11 +11,14 @@ which is the same as ``f ≈ phi_m(x) @ a_m + phi_r(x) @ a_r`` with ``a`` stored
 Three things live here:
 
 * :class:`FeatureNet`: the torch MLP (ReLU between layers, none after the last), in float64
-  like Neural-Fly. Paper sizes: phi_m d_in -> 30 -> 40 -> 30 -> 3, phi_r d_in -> 20 -> 10 -> 2
-  (:func:`make_phi_m`, :func:`make_phi_r`). Neural-Fly itself uses 50-60-50 and appends a
-  constant feature; we keep the paper's sizes, and the last layer's bias can make a constant.
-  (Sec. IV-C calls these "four" and "three fully-connected hidden layers"; the sizes it lists
-  are four and three *linear layers*, i.e. three and two hidden layers. We follow the sizes.)
+  like Neural-Fly, optionally with Neural-Fly's constant feature: the network computes
+  ``dim_a - 1`` features and a 1 is appended as the last one. Paper sizes (:func:`make_phi_m`,
+  :func:`make_phi_r`): phi_m d_in -> 30 -> 40 -> 30 -> 2 learned + the constant (dim_a = 3,
+  as Neural-Fly's), phi_r d_in -> 20 -> 10 -> 2 with no constant (phi_m holds it once; a
+  second constant column would make the split of a constant force between a_m and a_r
+  undetermined). Neural-Fly's own hidden sizes are 50-60-50; chapter 3 says why we keep
+  the paper's. (Sec. IV-C calls these "four" and "three fully-connected hidden layers"; the
+  sizes it lists are four and three *linear layers*, i.e. three and two hidden layers.)
 * the spectral-norm constraint, kept by projection after every optimiser step
   (:func:`project_spectral_norm_`): each weight matrix whose largest singular value exceeds
   the bound (2, Neural-Fly's ``SN``) is rescaled onto it. With 1-Lipschitz ReLUs the whole
@@ -37,6 +40,7 @@ SPECTRAL_BOUND = 2.0
 
 PHI_M_HIDDEN = (30, 40, 30)
 PHI_M_DIM = 3
+PHI_M_CONSTANT = True  # Neural-Fly's Phi_Net: dim_a - 1 learned features and a constant 1
 PHI_R_HIDDEN = (20, 10)
 PHI_R_DIM = 2
 
@@ -47,17 +51,26 @@ class FeatureNet(nn.Module):
     Args:
         d_in: input size (6 for the planar simulator, 11 for the paper's 3-D vehicle).
         hidden: hidden layer widths, e.g. (30, 40, 30).
-        dim_a: number of output features.
+        dim_a: number of output features, the constant included.
         seed: seed of the initial weights (PyTorch's default uniform init, drawn from a
             private generator so that building a net never disturbs torch's global RNG).
+        constant_feature: if True the last layer has ``dim_a - 1`` outputs and a constant 1
+            is appended as feature ``dim_a - 1`` (Neural-Fly's ``Phi_Net``).
     """
 
-    def __init__(self, d_in: int, hidden: Sequence[int], dim_a: int, seed: int = 0) -> None:
+    def __init__(self, d_in: int, hidden: Sequence[int], dim_a: int, seed: int = 0,
+                 constant_feature: bool = False) -> None:
         super().__init__()
-        sizes = [int(d_in), *[int(h) for h in hidden], int(dim_a)]
+        self.constant_feature = bool(constant_feature)
+        n_learned = int(dim_a) - int(self.constant_feature)
+        sizes = [int(d_in), *[int(h) for h in hidden], n_learned]
         if any(s < 1 for s in sizes):
-            raise ValueError(f"every layer size must be >= 1; got {sizes}.")
-        self.d_in, self.hidden, self.dim_a = sizes[0], tuple(sizes[1:-1]), sizes[-1]
+            raise ValueError(
+                f"every layer size must be >= 1 (with a constant feature dim_a must be >= 2); "
+                f"got layers {sizes}, dim_a={dim_a}."
+            )
+        self.d_in, self.hidden, self.dim_a = sizes[0], tuple(sizes[1:-1]), int(dim_a)
+        self.n_learned = n_learned
         # skip_init: nn.Linear's own initialisation would draw from torch's global RNG.
         self.layers = nn.ModuleList(
             torch.nn.utils.skip_init(nn.Linear, n_in, n_out, dtype=torch.float64)
@@ -78,15 +91,20 @@ class FeatureNet(nn.Module):
             )
         for layer in self.layers[:-1]:
             x = torch.relu(layer(x))
-        return self.layers[-1](x)
+        out = self.layers[-1](x)
+        if self.constant_feature:
+            out = torch.cat([out, torch.ones_like(out[..., :1])], dim=-1)
+        return out
 
     def architecture(self) -> dict:
         """The constructor arguments, JSON-serialisable (stored beside saved weights)."""
-        return {"d_in": self.d_in, "hidden": list(self.hidden), "dim_a": self.dim_a}
+        return {"d_in": self.d_in, "hidden": list(self.hidden), "dim_a": self.dim_a,
+                "constant_feature": self.constant_feature}
 
     @classmethod
     def from_architecture(cls, architecture: dict) -> FeatureNet:
-        return cls(architecture["d_in"], architecture["hidden"], architecture["dim_a"])
+        return cls(architecture["d_in"], architecture["hidden"], architecture["dim_a"],
+                   constant_feature=bool(architecture.get("constant_feature", False)))
 
     def features(self, x: np.ndarray) -> np.ndarray:
         """phi(x) for a numpy batch (N, d_in) -> (N, dim_a), without gradients."""
@@ -95,20 +113,13 @@ class FeatureNet(nn.Module):
 
 
 def make_phi_m(d_in: int, seed: int = 0) -> FeatureNet:
-    """phi_m with the paper's sizes: d_in -> 30 -> 40 -> 30 -> 3 (Sec. IV-C)."""
-    return FeatureNet(d_in, PHI_M_HIDDEN, PHI_M_DIM, seed)
+    """phi_m with the paper's sizes (Sec. IV-C): d_in -> 30 -> 40 -> 30 -> 2, plus the constant."""
+    return FeatureNet(d_in, PHI_M_HIDDEN, PHI_M_DIM, seed, constant_feature=PHI_M_CONSTANT)
 
 
 def make_phi_r(d_in: int, seed: int = 0) -> FeatureNet:
     """phi_r with the paper's sizes: d_in -> 20 -> 10 -> 2 (Sec. IV-C)."""
     return FeatureNet(d_in, PHI_R_HIDDEN, PHI_R_DIM, seed)
-
-
-def spectral_norms(net: nn.Module) -> list[float]:
-    """Largest singular value of every weight matrix of ``net`` (biases are not constrained)."""
-    return [
-        torch.linalg.matrix_norm(p.detach(), ord=2).item() for p in net.parameters() if p.ndim > 1
-    ]
 
 
 @torch.no_grad()
@@ -125,34 +136,6 @@ def project_spectral_norm_(net: nn.Module, bound: float = SPECTRAL_BOUND) -> Non
                 p.mul_(bound / s)
 
 
-def stack_coefficients(a: np.ndarray) -> np.ndarray:
-    """(dim_a, n_axes) matrix -> the vector [a_x; a_y; ...] of eq. (14) (columns stacked)."""
-    return np.asarray(a).T.reshape(-1)
-
-
-def unstack_coefficients(a_vec: np.ndarray, dim_a: int) -> np.ndarray:
-    """Inverse of :func:`stack_coefficients`: vector (n_axes * dim_a,) -> (dim_a, n_axes)."""
-    return np.asarray(a_vec).reshape(-1, dim_a).T
-
-
-def block_diagonal(phi_row: np.ndarray, n_axes: int) -> np.ndarray:
-    """blockdiag(phi, ..., phi) of eq. (14): shape (n_axes, n_axes * dim_a).
-
-    Row j holds phi in columns j*dim_a ... (j+1)*dim_a - 1, so that
-    ``block_diagonal(phi, n) @ stack_coefficients(a) == phi @ a``.
-    """
-    phi_row = np.asarray(phi_row, dtype=float).reshape(-1)
-    return np.kron(np.eye(n_axes), phi_row)
-
-
-def eq14_regressor(phi_m_row: np.ndarray, phi_r_row: np.ndarray, n_axes: int) -> np.ndarray:
-    """The full regressor of eq. (14): [blockdiag(phi_m) | blockdiag(phi_r)].
-
-    Multiply by [stack_coefficients(a_m); stack_coefficients(a_r)] to get the force f.
-    """
-    return np.hstack([block_diagonal(phi_m_row, n_axes), block_diagonal(phi_r_row, n_axes)])
-
-
 class NumpyFeatures:
     """A plain-numpy float64 copy of a trained :class:`FeatureNet` for the control loop.
 
@@ -167,6 +150,7 @@ class NumpyFeatures:
 
     def __init__(self, net: FeatureNet) -> None:
         self.d_in, self.dim_a = net.d_in, net.dim_a
+        self.constant_feature, self.n_learned = net.constant_feature, net.n_learned
         self.architecture = net.architecture()
         # One augmented matrix [W | b] per layer, C-contiguous for np.dot.
         self._weights = [
@@ -184,6 +168,8 @@ class NumpyFeatures:
         self._last_weight = self._weights[-1]
         self._last_input = self._buffers[-1]
         self._out = np.empty(self.dim_a)
+        if self.constant_feature:
+            self._out[-1] = 1.0
 
     def evaluate_into(self, x: np.ndarray, out: np.ndarray) -> np.ndarray:
         """phi(x) for one input (d_in,) written into ``out`` (dim_a,), float64; returns out."""
@@ -193,7 +179,11 @@ class NumpyFeatures:
         for weight, source, target in self._relu_steps:
             np.dot(weight, source, out=target)
             np.maximum(target, 0.0, out=target)
-        np.dot(self._last_weight, self._last_input, out=out)
+        if self.constant_feature:
+            np.dot(self._last_weight, self._last_input, out=out[: self.n_learned])
+            out[-1] = 1.0
+        else:
+            np.dot(self._last_weight, self._last_input, out=out)
         return out
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -209,4 +199,6 @@ class NumpyFeatures:
             h = h @ weight[:, :-1].T + weight[:, -1]
             if k < len(self._weights) - 1:
                 np.maximum(h, 0.0, out=h)
+        if self.constant_feature:
+            h = np.hstack([h, np.ones((len(h), 1))])
         return h

@@ -29,6 +29,9 @@ Choices the paper leaves open:
   (not c random ones): here the fit is an estimate, not a training signal.
 * The networks, the discriminator and the W schedule of SSML carry over from round to round;
   each call starts fresh optimiser states (Adam's moments, SGD has none).
+* Validation flights (held out of training), if given, decide every DAIML call's stop
+  (:mod:`hmac_mini.learning.daiml`): step 1 on their labels, step (d) on their y_m, made from
+  them by steps (a) and (c) with the current networks exactly as for the training flights.
 """
 
 from __future__ import annotations
@@ -116,6 +119,17 @@ def latent_coefficients(
     return rolling_fits(phi_r.features(flight.x), y_r, window, "centred", gamma=gamma)
 
 
+def _manageable_targets(result, flights, y_m, config, gamma_m, gamma_r) -> list[np.ndarray]:
+    """Steps (a) and (c) on other flights (the validation ones): their new y_m."""
+    a_m = manageable_coefficients(result.phi_m, flights, y_m, gamma_m)
+    out = []
+    for ds in flights:
+        y_r = ds.y - result.phi_m.features(ds.x) @ a_m[ds.condition_index]
+        a_r = latent_coefficients(result.phi_r, ds, y_r, config.ssml.window, gamma_r)
+        out.append(ds.y - np.einsum("nd,nda->na", result.phi_r.features(ds.x), a_r))
+    return out
+
+
 def _rms(arrays: Sequence[np.ndarray]) -> float:
     return float(np.sqrt(np.mean(np.concatenate([a.ravel() for a in arrays]) ** 2)))
 
@@ -124,6 +138,7 @@ def train_hierarchical(
     datasets: Sequence[SubDataset],
     config: HierarchicalConfig = HierarchicalConfig(),
     *,
+    validation: Sequence[SubDataset] | None = None,
     seed: int = 0,
     progress: bool = True,
 ) -> HierarchicalResult:
@@ -132,11 +147,13 @@ def train_hierarchical(
     Args:
         datasets: the training flights (condition labels for DAIML, sequences for SSML).
         config: schedule and learner settings.
+        validation: flights held out of training that decide each DAIML call's stop.
         seed: one seed for the whole run (each learner call derives its own from it).
         progress: show progress bars with the current losses.
     """
     run = train_daiml(  # step 1
-        datasets, replace(config.daiml, epochs=config.initial_epochs), seed=seed, progress=progress
+        datasets, replace(config.daiml, epochs=config.initial_epochs), validation=validation,
+        seed=seed, progress=progress
     )
     result = HierarchicalResult(
         phi_m=run.phi,
@@ -149,6 +166,7 @@ def train_hierarchical(
         condition_indices=run.condition_indices,
     )
     y_m = [ds.y for ds in datasets]
+    y_m_validation = None if validation is None else [ds.y for ds in validation]
     gamma_m = config.daiml.gamma * run.target_scale  # the training clip, in the labels' units
     iteration = 0
     bar = tqdm(range(config.rounds), desc="hierarchical", disable=not progress, leave=False)
@@ -174,6 +192,9 @@ def train_hierarchical(
             a_r = latent_coefficients(result.phi_r, ds, yr, config.ssml.window, gamma_r)
             latent.append(np.einsum("nd,nda->na", result.phi_r.features(ds.x), a_r))
         y_m = [ds.y - part for ds, part in zip(datasets, latent)]
+        if validation is not None:
+            y_m_validation = _manageable_targets(result, validation, y_m_validation, config,
+                                                 gamma_m, gamma_r)
         # (d) DAIML continues on the manageable target.
         daiml_run = train_daiml(
             datasets,
@@ -181,6 +202,8 @@ def train_hierarchical(
             targets=y_m,
             phi=result.phi_m,
             discriminator=result.discriminator,
+            validation=validation,
+            validation_targets=y_m_validation,
             seed=seed + 100 * (round_index + 1) + 1,
             progress=progress,
         )

@@ -11,22 +11,29 @@ and shrink it back onto the ball ||a|| <= gamma if it leaves it     (Alg. 1 line
 Conventions (the same as Neural-Fly's code):
 
 * ``a`` is one matrix shared by the axes: column j holds the coefficients of axis j, so
-  ``y ≈ phi @ a``. Stacking the columns gives the vector [a_x; a_y; a_z] of eq. (14), see
-  :func:`hmac_mini.learning.features.stack_coefficients`.
+  ``y ≈ phi @ a``. Stacking the columns gives the vector [a_x; a_y; a_z] of eq. (14), whose
+  regressor blockdiag(phi, ..., phi) the controller builds
+  (:meth:`hmac_mini.control.composite.CompositeAdaptation.regressor_slots`).
 * The clip is on the **Frobenius norm** of the whole matrix (Neural-Fly's
   ``torch.norm(a, 'fro')``); the paper writes ||a*|| without naming the norm.
 
 Ridge (our addition, stated because it changes the numbers slightly): the normal equations
 are solved as
 
-    (Phi^T Phi / N + lam I) a = Phi^T Y / N,      lam = ridge * trace(Phi^T Phi / N) / dim_a
+    (G + ridge * D) a = Phi^T Y / N,    G = Phi^T Phi / N,    D = diag(G_11, ..., G_dd) + floor
 
+a ridge on each feature *relative to that feature's own mean square* (a Jacobi ridge).
 A 32-sample batch of ReLU features can be rank deficient (a feature that is zero on every
-sample, two features that are collinear); Neural-Fly's plain inverse then returns inf/NaN or a
-huge ``a`` whose gradient wrecks a training step. Tying ``lam`` to the mean eigenvalue makes
-the ridge scale-free (rescaling the features does not change the fit) and with the default
-``ridge = 1e-4`` it bounds the condition number at about 1e4 * dim_a while biasing a
-well-conditioned fit by about 0.01 %. ``ridge=0`` gives the plain closed form.
+sample, two features that are collinear); Neural-Fly's plain inverse then returns inf/NaN or
+a huge ``a`` whose gradient wrecks a training step. The ridge keeps the solve finite, and
+because each column is compared with itself it is scale-free feature by feature: rescaling
+any one feature rescales its coefficient and changes nothing else. A ridge tied to the
+*trace* of G (one lambda for all columns) is not: next to the constant feature 1 (mean square
+1) small learned features get a ridge that is large for them, their coefficients shrink, the
+training gradient that would grow them back shrinks with it, and features collapse (chapter 3).
+``floor`` = 1e-15 times the mean of the diagonal (and at least the smallest float) gives a
+feature that is zero on every sample the coefficient 0 instead of a singular solve.
+``ridge = 0`` is the plain closed form.
 """
 
 from __future__ import annotations
@@ -35,7 +42,10 @@ import numpy as np
 import torch
 
 DEFAULT_RIDGE = 1e-4
-"""Relative ridge: lam = DEFAULT_RIDGE * (mean eigenvalue of Phi^T Phi / N)."""
+"""Relative ridge: each feature's diagonal entry of Phi^T Phi / N grows by this fraction."""
+
+_FLOOR = 1e-15
+"""Share of the mean diagonal added to D, so an all-zero feature gets a finite (zero) fit."""
 
 
 def _check_shapes(phi_shape: tuple, y_shape: tuple) -> None:
@@ -59,6 +69,20 @@ def clip_frobenius(a: np.ndarray, gamma: float | None) -> np.ndarray:
     return a * (gamma / np.maximum(norm, gamma))
 
 
+def _ridge_diagonal(gram: np.ndarray) -> np.ndarray:
+    """D of the module docstring (numpy, batched): shape (..., d, d), diagonal."""
+    diagonal = np.diagonal(gram, axis1=-2, axis2=-1)
+    scale = diagonal + _FLOOR * diagonal.mean(-1, keepdims=True) + np.finfo(np.float64).tiny
+    return scale[..., None] * np.eye(gram.shape[-1])
+
+
+def _ridge_diagonal_torch(gram: torch.Tensor) -> torch.Tensor:
+    """D of the module docstring (torch, batched, differentiable)."""
+    diagonal = torch.diagonal(gram, dim1=-2, dim2=-1)
+    scale = diagonal + _FLOOR * diagonal.mean(-1, keepdim=True) + torch.finfo(gram.dtype).tiny
+    return torch.diag_embed(scale)
+
+
 def fit_from_moments(
     gram: np.ndarray, cross: np.ndarray, ridge: float = DEFAULT_RIDGE, gamma: float | None = None
 ) -> np.ndarray:
@@ -67,15 +91,13 @@ def fit_from_moments(
     Args:
         gram: Phi^T Phi / N, shape (..., dim_a, dim_a).
         cross: Phi^T Y / N, shape (..., dim_a, n_axes).
-        ridge: relative ridge (module docstring); 0 for the plain closed form.
+        ridge: per-feature relative ridge (module docstring); 0 for the plain closed form.
         gamma: Frobenius-norm bound of Alg. 1 lines 12-13, or None for no clip.
 
     Returns:
         a, shape (..., dim_a, n_axes).
     """
-    dim_a = gram.shape[-1]
-    lam = ridge * np.trace(gram, axis1=-2, axis2=-1)[..., None, None] / dim_a
-    a = np.linalg.solve(gram + lam * np.eye(dim_a), cross)  # Alg. 1 line 11 (normal equations)
+    a = np.linalg.solve(gram + ridge * _ridge_diagonal(gram), cross)  # Alg. 1 line 11
     return clip_frobenius(a, gamma)
 
 
@@ -109,13 +131,11 @@ def fit_coefficients_torch(
     Shapes as :func:`fit_coefficients`; any leading batch axes are solved in one call.
     """
     _check_shapes(tuple(phi.shape), tuple(y.shape))
-    n, dim_a = phi.shape[-2], phi.shape[-1]
+    n = phi.shape[-2]
     phi_t = phi.transpose(-1, -2)
     gram = phi_t @ phi / n
     cross = phi_t @ y / n
-    lam = ridge * torch.diagonal(gram, dim1=-2, dim2=-1).sum(-1)[..., None, None] / dim_a
-    eye = torch.eye(dim_a, dtype=phi.dtype, device=phi.device)
-    a = torch.linalg.solve(gram + lam * eye, cross)  # Alg. 1 line 11 (normal equations)
+    a = torch.linalg.solve(gram + ridge * _ridge_diagonal_torch(gram), cross)  # Alg. 1 line 11
     if gamma is None:
         return a
     # Alg. 1 lines 12-13. Dividing by max(||a||, gamma) is the same rule without a branch

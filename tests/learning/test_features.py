@@ -11,13 +11,8 @@ from hmac_mini.learning.features import (
     SPECTRAL_BOUND,
     FeatureNet,
     NumpyFeatures,
-    block_diagonal,
-    eq14_regressor,
     make_phi_m,
     make_phi_r,
-    spectral_norms,
-    stack_coefficients,
-    unstack_coefficients,
 )
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
 from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
@@ -26,10 +21,23 @@ from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
 
 
-def test_paper_sizes():
-    assert make_phi_m(11).architecture() == {"d_in": 11, "hidden": [30, 40, 30], "dim_a": 3}
-    assert make_phi_r(6).architecture() == {"d_in": 6, "hidden": [20, 10], "dim_a": 2}
-    assert make_phi_m(6)(torch.zeros(5, 6, dtype=torch.float64)).shape == (5, 3)
+def spectral_norms(net):
+    """Largest singular value of every weight matrix (biases are not constrained)."""
+    return [torch.linalg.matrix_norm(p.detach(), ord=2).item() for p in net.parameters() if p.ndim > 1]
+
+
+def test_paper_sizes_and_neural_flys_constant_feature():
+    phi_m = make_phi_m(11)
+    assert phi_m.architecture() == {"d_in": 11, "hidden": [30, 40, 30], "dim_a": 3,
+                                    "constant_feature": True}
+    assert phi_m.layers[-1].out_features == 2  # dim_a - 1 learned features ...
+    out = phi_m(torch.randn(5, 11, dtype=torch.float64))
+    assert out.shape == (5, 3)
+    assert torch.equal(out[:, -1], torch.ones(5, dtype=torch.float64))  # ... and a constant 1
+    assert make_phi_r(6).architecture() == {"d_in": 6, "hidden": [20, 10], "dim_a": 2,
+                                            "constant_feature": False}
+    with pytest.raises(ValueError, match="dim_a must be >= 2"):
+        FeatureNet(6, (4,), 1, constant_feature=True)
 
 
 def test_same_seed_same_weights_and_the_global_rng_untouched():
@@ -58,7 +66,8 @@ def test_every_layer_stays_under_the_bound_after_training():
 
 def test_numpy_forward_equals_torch_to_1e_10():
     rng = np.random.default_rng(0)
-    for net in (make_phi_m(6, seed=1), make_phi_r(11, seed=2), FeatureNet(3, (), 4, seed=3)):
+    for net in (make_phi_m(6, seed=1), make_phi_r(11, seed=2), FeatureNet(3, (), 4, seed=3),
+                FeatureNet(3, (5,), 4, seed=4, constant_feature=True)):
         x = rng.normal(size=(50, net.d_in)) * 3
         expected = net.features(x)
         fast = NumpyFeatures(net)
@@ -79,23 +88,6 @@ def test_numpy_copy_is_independent_of_later_training():
         for p in net.parameters():
             p.add_(1.0)
     np.testing.assert_array_equal(fast(x), before)
-
-
-def test_block_diagonal_structure_of_eq14():
-    rng = np.random.default_rng(0)
-    phi_m, phi_r = rng.normal(size=3), rng.normal(size=2)
-    a_m, a_r = rng.normal(size=(3, 3)), rng.normal(size=(2, 3))
-    block = block_diagonal(phi_m, 3)
-    assert block.shape == (3, 9)
-    for j in range(3):
-        np.testing.assert_array_equal(block[j, 3 * j : 3 * j + 3], phi_m)
-        assert np.count_nonzero(block[j]) == 3  # zeros outside the axis's own block
-    np.testing.assert_allclose(block @ stack_coefficients(a_m), phi_m @ a_m)
-    regressor = eq14_regressor(phi_m, phi_r, 3)
-    assert regressor.shape == (3, 15)
-    a_vec = np.concatenate([stack_coefficients(a_m), stack_coefficients(a_r)])
-    np.testing.assert_allclose(regressor @ a_vec, phi_m @ a_m + phi_r @ a_r)
-    np.testing.assert_array_equal(unstack_coefficients(stack_coefficients(a_r), 2), a_r)
 
 
 def test_wrong_input_size_is_named():

@@ -32,8 +32,8 @@ def test_ridge_fit_is_the_stated_formula_and_barely_moves_a_good_fit(problem):
     phi, y = problem
     n, d = phi.shape
     gram = phi.T @ phi / n
-    lam = DEFAULT_RIDGE * np.trace(gram) / d
-    stated = np.linalg.solve(gram + lam * np.eye(d), phi.T @ y / n)
+    floor = 1e-15 * np.mean(np.diag(gram)) + np.finfo(float).tiny
+    stated = np.linalg.solve(gram + DEFAULT_RIDGE * np.diag(np.diag(gram) + floor), phi.T @ y / n)
     a = fit_coefficients(phi, y)
     np.testing.assert_allclose(a, stated, rtol=1e-10, atol=1e-12)
     # The stated effect: on a well-conditioned batch the ridge changes a by ~1e-4 relative.
@@ -114,3 +114,24 @@ def test_bad_shapes_give_clear_errors():
         fit_coefficients(np.ones(3), np.ones(3))
     with pytest.raises(ValueError, match="align"):
         rolling_fits(np.ones((5, 1)), np.ones((5, 1)), 2, "forward")
+
+
+def test_ridge_is_scale_free_feature_by_feature(problem):
+    """Rescaling one feature rescales only its coefficient: a small learned feature next to a
+    constant 1 gets the same relative ridge as the constant (the trace ridge did not)."""
+    phi, y = problem
+    phi = np.column_stack([phi, np.ones(len(phi))])
+    scale = np.array([1e-2, 1.0, 10.0, 1.0])
+    a = fit_coefficients(phi, y, ridge=1e-2)
+    a_scaled = fit_coefficients(phi * scale, y, ridge=1e-2)
+    np.testing.assert_allclose(a_scaled * scale[:, None], a, rtol=1e-9, atol=1e-12)
+
+
+def test_a_feature_that_is_zero_on_every_sample_gets_coefficient_zero(problem):
+    phi, y = problem
+    dead = np.column_stack([phi, np.zeros(len(phi))])
+    a = fit_coefficients(dead, y)
+    assert np.all(np.isfinite(a)) and np.all(a[-1] == 0.0)
+    np.testing.assert_allclose(a[:-1], fit_coefficients(phi, y), rtol=1e-9)
+    a_t = fit_coefficients_torch(torch.tensor(dead), torch.tensor(y))
+    np.testing.assert_allclose(a_t.numpy(), a, rtol=1e-9, atol=1e-15)
