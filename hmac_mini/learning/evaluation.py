@@ -23,6 +23,7 @@ Methods (rows of the report):
     constant, fixed          phi = 1: a per-flight constant force fitted on the adaptation part
     constant, streaming      the same constant refitted on the trailing window (an integrator)
     linear x, fixed          phi = [x, 1]: least squares on the raw inputs, with a constant
+    linear x, streaming      the same regressor refitted on the trailing window
     <model>, fixed           the model's features, a (or [a_m; a_r] jointly) fitted once
     <model>, streaming       as above, but a (DAIML alone) or a_r (two networks) refitted online
     <model>, streaming a_m+a_r   two networks only: a_m and a_r both refitted on the window
@@ -150,6 +151,8 @@ def _predictions(flight: SubDataset, models, n_adapt, window, delay, ridge) -> d
     out["constant, streaming"] = np.einsum("nd,nda->na", ones[future], a_t)
     linear = np.hstack([x, ones])
     out["linear x, fixed"] = linear[future] @ fit_coefficients(linear[past], y[past], ridge)
+    a_t = _streaming_coefficients(linear, y, window, delay, n_adapt)
+    out["linear x, streaming"] = np.einsum("nd,nda->na", linear[future], a_t)
 
     for name, model in models.items():
         phi_m = _as_numpy(model.phi_m).batch(x)

@@ -16,12 +16,14 @@ the measured aerodynamic residual force [N]).
 
 Command line::
 
-    python -m hmac_mini.neuralfly --data DIR [--train COND ...] [--test COND ...]
-                                  [--epochs N] [--quick] [--seed S] [--no-progress]
+    python -m hmac_mini.neuralfly --data DIR [--split condition|flight] [--train COND ...]
+                                  [--test COND ...] [--epochs N] [--seeds N] [--window SAMPLES]
+                                  [--quick] [--seed S] [--no-progress]
 
-trains DAIML alone and DAIML + SSML (hierarchical) on the training conditions and prints
-adapt-then-predict force errors (:mod:`hmac_mini.learning.evaluation`) per held-out condition, next to
-the baselines. :func:`write_synthetic_csv` writes a small *synthetic* file in the same format,
+trains DAIML alone and DAIML + SSML (hierarchical) on the training flights, for several
+seeds, with the epochs chosen on validation flights held out of training, and prints
+adapt-then-predict force errors (:mod:`hmac_mini.learning.evaluation`) on the held-out flights
+next to fixed and streaming baselines, with the spread over the seeds. :func:`write_synthetic_csv` writes a small *synthetic* file in the same format,
 for the tests and for trying the command without the real data.
 """
 
@@ -45,6 +47,8 @@ from hmac_mini.data.subdataset import SubDataset
 COLUMNS = ("t", "p", "p_d", "v", "v_d", "q", "R", "w", "T_sp", "q_sp", "hover_throttle", "fa", "pwm")
 INPUT_COLUMNS = ("v", "q", "pwm")  # Neural-Fly's format_data(features=['v', 'q', 'pwm'])
 LABEL_COLUMN = "fa"
+WIDTHS = {"t": 1, "v": 3, "q": 4, "pwm": 4, "fa": 3}
+"""Numbers per row of each column this module reads."""
 ENV_VAR = "NEURALFLY_DATA"
 
 # Wind speed [m/s] of each condition name, from Neural-Fly's paper and data (peers.md);
@@ -62,6 +66,14 @@ educational use only, so we neither ship nor download them). To use them:
 or set {ENV_VAR}=neural-fly/data/training."""
 
 
+FOLDER_LAYOUT = """\
+Expected layout: one folder of Neural-Fly CSV logs, one file per flight, named
+<vehicle>_<trajectory>_<method>_<condition>.csv (the condition is the last part), e.g.
+    neural-fly/data/experiment/custom_figure8_baseline_35wind.csv
+    neural-fly/data/training/custom_random3_baseline_nowind.csv
+The folder is not searched recursively."""
+
+
 class NeuralFlyDataError(ValueError):
     """The data folder or a file in it is missing or not in Neural-Fly's format."""
 
@@ -76,22 +88,49 @@ def _sort_key(condition: str):
 
 
 def _parse_vectors(cells: list[str], path: Path, column: str) -> np.ndarray:
-    """A column of bracketed lists (or plain numbers) -> (N, width) float array."""
+    """A column of bracketed lists (or plain numbers) -> (N, width) float array.
+
+    Every row must hold exactly ``WIDTHS[column]`` finite numbers; the first row that does
+    not is named (line numbers count the header as line 1).
+    """
+    width = WIDTHS[column]
+    for i, cell in enumerate(cells):
+        if cell.count(",") + 1 != width:
+            found = len([v for v in cell.strip("[] ").split(",") if v.strip()])
+            raise NeuralFlyDataError(
+                f"{path}, line {i + 2}: column {column!r} holds {found} number(s), a Neural-Fly "
+                f"log has {width} ({cell!r}); repair or remove that row."
+            )
     flat = ",".join(cell.replace("[", "").replace("]", "") for cell in cells)
     try:
-        values = np.array(flat.split(","), dtype=float)
-    except ValueError as err:
-        raise NeuralFlyDataError(f"{path}: column {column!r} holds a non-number ({err}).") from err
-    if len(values) % len(cells):
-        raise NeuralFlyDataError(f"{path}: column {column!r} has rows of different lengths.")
-    return values.reshape(len(cells), -1)
+        values = np.array(flat.split(","), dtype=float).reshape(len(cells), width)
+    except ValueError:
+        for i, cell in enumerate(cells):
+            try:
+                [float(v) for v in cell.replace("[", "").replace("]", "").split(",")]
+            except ValueError:
+                raise NeuralFlyDataError(
+                    f"{path}, line {i + 2}: column {column!r} holds a non-number ({cell!r}); "
+                    "repair or remove that row."
+                ) from None
+        raise
+    bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+    if len(bad):
+        raise NeuralFlyDataError(
+            f"{path}, line {bad[0] + 2}: column {column!r} holds NaN or inf ({cells[bad[0]]!r}; "
+            f"{len(bad)} such row(s) in the file); repair or remove those rows."
+        )
+    return values
 
 
 def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL_COLUMN)) -> dict:
     """Read the named columns of one Neural-Fly CSV file into float arrays (N, width)."""
     path = Path(path)
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise NeuralFlyDataError(f"{path}: cannot be read as a CSV text file ({err}).") from None
     if not rows:
         raise NeuralFlyDataError(f"{path}: empty file.")
     header = rows[0]
@@ -101,8 +140,14 @@ def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL
             f"{path}: missing column(s) {missing}; a Neural-Fly log has the columns {list(COLUMNS)}."
         )
     body = rows[1:]
-    if not body or any(len(r) != len(header) for r in body):
-        raise NeuralFlyDataError(f"{path}: no data rows, or rows of unequal length (truncated?).")
+    if not body:
+        raise NeuralFlyDataError(f"{path}: a header but no data rows.")
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise NeuralFlyDataError(
+                f"{path}, line {i + 2}: {len(r)} fields where the header has {len(header)} "
+                "(a truncated or damaged row); repair or remove it."
+            )
     index = {name: i for i, name in enumerate(header)}
     return {c: _parse_vectors([r[index[c]] for r in body], path, c) for c in columns}
 
@@ -110,6 +155,11 @@ def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL
 def flight_files(folder: str | os.PathLike) -> list[Path]:
     """The CSV files of a folder (not recursive), sorted by name."""
     folder = Path(folder)
+    if folder.is_file():
+        raise NeuralFlyDataError(
+            f"{folder} is a file, not a folder: give --data the folder that holds the CSV logs "
+            "(e.g. neural-fly/data/experiment); --help shows the expected layout."
+        )
     if not folder.is_dir():
         raise NeuralFlyDataError(f"data folder {folder} does not exist.\n{HOW_TO_GET_THE_DATA}")
     files = sorted(folder.glob("*.csv"))
@@ -126,11 +176,13 @@ def available_conditions(folder: str | os.PathLike) -> list[str]:
     return sorted({condition_of(f.name) for f in flight_files(folder)}, key=_sort_key)
 
 
-def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None) -> list[SubDataset]:
+def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None, *,
+                 min_samples: int = 1) -> list[SubDataset]:
     """Load the flights of the named conditions (default: all) as 3-D :class:`SubDataset`.
 
     ``condition_index`` is the condition's position in :func:`available_conditions`, so the
-    same name has the same index whichever subset is loaded.
+    same name has the same index whichever subset is loaded. A flight with fewer than
+    ``min_samples`` rows (what the caller's protocol needs) is refused by name.
     """
     found = available_conditions(folder)
     conditions = found if conditions is None else list(conditions)
@@ -145,6 +197,11 @@ def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None)
         if condition not in conditions:
             continue
         data = read_flight_csv(path)
+        if len(data["t"]) < min_samples:
+            raise NeuralFlyDataError(
+                f"{path}: {len(data['t'])} rows, too short for the protocol, which needs at least "
+                f"{min_samples} per flight; remove the file from the folder or record a longer flight."
+            )
         x = np.hstack([data["v"], data["q"], data["pwm"] / 1000.0])  # format_data: pwm / 1000
         flights.append(
             SubDataset(
@@ -225,7 +282,8 @@ def write_synthetic_csv(
 
 
 def _configs(epochs: int, quick: bool) -> tuple[DAIMLConfig, HierarchicalConfig]:
-    """DAIML alone gets as many epochs as the hierarchical run's DAIML calls together."""
+    """DAIML alone may run as many epochs as the hierarchical run's DAIML calls together;
+    both stop early on the validation flights."""
     if quick:
         ssml = SSMLConfig(stride=16)
         hierarchical = HierarchicalConfig(
@@ -237,19 +295,84 @@ def _configs(epochs: int, quick: bool) -> tuple[DAIMLConfig, HierarchicalConfig]
     return replace(hierarchical.daiml, epochs=total), hierarchical
 
 
+def min_flight_samples(daiml: DAIMLConfig, ssml: SSMLConfig, window: int,
+                       adapt_fraction: float = 0.4, label_delay: int = 2) -> int:
+    """The fewest rows a flight needs for the whole protocol: DAIML's two batches, SSML's
+    window, and an adaptation part that holds the streaming window plus the label delay."""
+    evaluation = int(np.ceil((window + label_delay + 0.5) / adapt_fraction)) + 1
+    return max(daiml.samples_per_flight, ssml.window, evaluation)
+
+
+def split_flights(flights: list[SubDataset], split: str, test: list[str]):
+    """(training, test) flights: by condition (the named test conditions held out whole) or
+    by flight (each condition's last flight, by file name, held out)."""
+    if split == "condition":
+        return ([f for f in flights if f.condition not in test],
+                [f for f in flights if f.condition in test])
+    by_condition: dict[str, list[SubDataset]] = {}
+    for f in sorted(flights, key=lambda f: f.meta["file"]):
+        by_condition.setdefault(f.condition, []).append(f)
+    single = [c for c, fs in by_condition.items() if len(fs) < 2]
+    if single:
+        raise NeuralFlyDataError(
+            f"--split flight needs at least two flights per condition; {single} have one. "
+            "Use --split condition, or a folder with more flights (data/experiment has six each)."
+        )
+    return ([f for fs in by_condition.values() for f in fs[:-1]],
+            [fs[-1] for fs in by_condition.values()])
+
+
+def validation_split(training: list[SubDataset]) -> tuple[list[SubDataset], list[SubDataset]]:
+    """(fit, validation): each training condition's last flight (by file name) is a
+    validation flight where the condition has two or more; if none has, the last 20 % of
+    every training flight is cut off as its validation segment. Never the test flights."""
+    by_condition: dict[str, list[SubDataset]] = {}
+    for f in sorted(training, key=lambda f: f.meta["file"]):
+        by_condition.setdefault(f.condition, []).append(f)
+    if any(len(fs) >= 2 for fs in by_condition.values()):
+        fit = [f for fs in by_condition.values() for f in (fs[:-1] if len(fs) >= 2 else fs)]
+        return fit, [fs[-1] for fs in by_condition.values() if len(fs) >= 2]
+    fit, validation = [], []
+    for f in training:
+        cut = int(round(0.8 * len(f)))
+        for part, rows in ((fit, slice(0, cut)), (validation, slice(cut, None))):
+            part.append(replace(f, t=f.t[rows], x=f.x[rows], y=f.y[rows]))
+    return fit, validation
+
+
+def _seed_table(reports: list, methods: list[str], window: int, rate_hz: float) -> str:
+    """One line per method: total RMSE over all scored samples, mean over the seeds and spread."""
+    lines = [f"adapt on the first 40 % of each flight, predict the rest; streaming window {window} "
+             f"samples ({window / rate_hz:.2f} s at {rate_hz:.0f} Hz); {len(reports)} training seed(s)",
+             f"{'method':<28} {'RMSE mean':>10} {'sd':>8} {'min':>8} {'max':>8}  [N]"]
+    for method in methods:
+        values = np.array([r.rmse(method) for r in reports])
+        lines.append(f"{method:<28} {values.mean():10.4f} {values.std():8.4f} "
+                     f"{values.min():8.4f} {values.max():8.4f}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m hmac_mini.neuralfly",
         description="Train DAIML and DAIML+SSML on Neural-Fly's flight logs and print "
-        "adapt-then-predict force errors per held-out condition.",
-        epilog=HOW_TO_GET_THE_DATA,
+        "adapt-then-predict force errors on held-out flights, next to fixed and streaming "
+        "baselines (a constant, and least squares on the 11 raw inputs).",
+        epilog=f"{FOLDER_LAYOUT}\n\n{HOW_TO_GET_THE_DATA}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--data", help=f"folder of Neural-Fly CSV logs (default: ${ENV_VAR})")
+    parser.add_argument("--split", choices=("condition", "flight"), default="condition",
+                        help="hold out whole conditions (default) or each condition's last flight")
     parser.add_argument("--train", nargs="+", metavar="COND", help="training conditions")
     parser.add_argument("--test", nargs="+", metavar="COND",
-                        help="held-out conditions (default: the strongest wind found)")
-    parser.add_argument("--epochs", type=int, help="DAIML epochs before the alternation (200; quick: 20)")
+                        help="held-out conditions with --split condition (default: the strongest wind)")
+    parser.add_argument("--epochs", type=int,
+                        help="most DAIML epochs before the alternation; validation flights stop it "
+                        "earlier (300; quick: 20)")
+    parser.add_argument("--seeds", type=int, help="training seeds, from --seed on (3; quick: 2)")
+    parser.add_argument("--window", type=int, default=64,
+                        help="streaming window in samples (default 64 = 1.28 s at 50 Hz)")
     parser.add_argument("--quick", action="store_true", help="a few seconds of training, for a smoke test")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
@@ -260,39 +383,70 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: give the data folder with --data DIR or {ENV_VAR}.\n{HOW_TO_GET_THE_DATA}",
               file=sys.stderr)
         return 2
+    epochs = args.epochs if args.epochs is not None else (20 if args.quick else 300)
+    n_seeds = args.seeds if args.seeds is not None else (2 if args.quick else 3)
+    if epochs < 1 or n_seeds < 1 or args.window < 1:
+        print("error: --epochs, --seeds and --window must be >= 1.", file=sys.stderr)
+        return 2
+    daiml_config, hierarchical_config = _configs(epochs, args.quick)
     try:
         found = available_conditions(folder)
-        test = args.test or [found[-1]]
-        train = args.train or [c for c in found if c not in test]
+        if args.split == "condition":
+            test = args.test or [found[-1]]
+            train = args.train or [c for c in found if c not in test]
+        else:
+            test = args.test or found
+            train = args.train or found
         for role, names in (("training", train), ("test", test)):
             unknown = [c for c in names if c not in found]
             if unknown:
                 raise NeuralFlyDataError(
                     f"unknown {role} condition(s) {unknown}; the conditions in {folder} are {found}."
                 )
-        if not train or set(train) & set(test):
+        if args.split == "condition" and (not train or set(train) & set(test)):
             raise NeuralFlyDataError(
                 f"training {train} and test {test} conditions must be non-empty and disjoint."
             )
-        train_flights = load_flights(folder, train)
-        test_flights = load_flights(folder, test)
+        need = min_flight_samples(daiml_config, hierarchical_config.ssml, args.window)
+        flights = load_flights(folder, sorted(set(train) | set(test), key=_sort_key), min_samples=need)
+        train_flights, test_flights = split_flights(flights, args.split, test)
+        train_flights = [f for f in train_flights if f.condition in train]
+        test_flights = [f for f in test_flights if f.condition in test]
+        fit_flights, validation_flights = validation_split(train_flights)
+        if not fit_flights or not test_flights:
+            raise NeuralFlyDataError("no training or no test flights are left after the split.")
     except NeuralFlyDataError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 
-    epochs = args.epochs if args.epochs is not None else (20 if args.quick else 200)
-    daiml_config, hierarchical_config = _configs(epochs, args.quick)
     progress = not args.no_progress
-    n_train = sum(len(f) for f in train_flights)
-    print(f"training on {train} ({len(train_flights)} flights, {n_train} samples); "
-          f"testing on {test} ({len(test_flights)} flights)")
-    daiml = train_daiml(train_flights, daiml_config, seed=args.seed, progress=progress)
-    hmac = train_hierarchical(train_flights, hierarchical_config, seed=args.seed, progress=progress)
-    models = {"DAIML": FeatureModel(daiml.phi), "HMAC": FeatureModel(hmac.phi_m, hmac.phi_r)}
-    print("\nHeld-out conditions (never seen in training) [N]:")
-    print(evaluate(test_flights, models).table())
-    print("\nTraining conditions (seen in training: optimistic) [N]:")
-    print(evaluate(train_flights, models).table())
+    print(f"split by {args.split}: training on {train} ({len(fit_flights)} flights, "
+          f"{sum(len(f) for f in fit_flights)} samples; {len(validation_flights)} validation "
+          f"flights or segments choose the epochs); testing on {test} ({len(test_flights)} flights)")
+    reports, train_reports = [], []
+    try:
+        for seed in range(args.seed, args.seed + n_seeds):
+            daiml = train_daiml(fit_flights, daiml_config, validation=validation_flights,
+                                seed=seed, progress=progress)
+            hmac = train_hierarchical(fit_flights, hierarchical_config, validation=validation_flights,
+                                      seed=seed, progress=progress)
+            models = {"DAIML": FeatureModel(daiml.phi), "HMAC": FeatureModel(hmac.phi_m, hmac.phi_r)}
+            reports.append(evaluate(test_flights, models, window=args.window))
+            train_reports.append(evaluate(fit_flights, models, window=args.window))
+            print(f"seed {seed}: DAIML kept epoch {daiml.history.best_epoch}, HMAC's first DAIML "
+                  f"epoch {hmac.initial_daiml.best_epoch}")
+    except ValueError as err:  # the data passed the loader's checks; this names what else failed
+        print(f"error: training or scoring failed on these flights: {err}", file=sys.stderr)
+        return 2
+    rate = 1.0 / float(np.median(np.diff(test_flights[0].t)))
+    held_out = f"conditions {test} (never seen in training)" if args.split == "condition" else \
+        f"the last flight of each of {test} (never seen in training)"
+    print(f"\nHeld-out: {held_out}:")
+    print(_seed_table(reports, reports[0].methods, args.window, rate))
+    print("\nTraining flights (seen in training: optimistic):")
+    print(_seed_table(train_reports, train_reports[0].methods, args.window, rate))
+    best = min(reports[0].methods, key=lambda m: np.mean([r.rmse(m) for r in reports]))
+    print(f"\nlowest held-out error (mean over seeds): {best}")
     return 0
 
 

@@ -75,8 +75,9 @@ def test_command_trains_and_prints_the_table(data_dir, capsys):
     out = capsys.readouterr().out
     assert code == 0, out
     assert "training on ['nowind', '20wind']" in out and "testing on ['35wind']" in out
-    held_out = out.split("Held-out conditions")[1].split("Training conditions")[0]
-    for method in ("zero", "constant, fixed", "linear x, fixed", "DAIML, streaming", "HMAC, fixed"):
+    held_out = out.split("Held-out:")[1].split("Training flights")[0]
+    for method in ("zero", "constant, fixed", "linear x, fixed", "linear x, streaming",
+                   "DAIML, streaming", "HMAC, fixed"):
         assert method in held_out
     assert "35wind" in held_out and "nowind" not in held_out
 
@@ -98,3 +99,108 @@ def test_command_explains_wrong_conditions_and_missing_data(data_dir, tmp_path, 
     monkeypatch.delenv(neuralfly.ENV_VAR, raising=False)
     assert main([]) == 2
     assert "--data DIR" in capsys.readouterr().err
+
+
+# --- Bad input: each case of issue 9, on synthetic files in the published format ------------
+
+
+def _edit_cell(path, line, column, new_value):
+    """Replace one cell (line counts the header as 1) of a written log."""
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    rows[line - 1][rows[0].index(column)] = new_value
+    with path.open("w", newline="") as f:
+        csv.writer(f).writerows(rows)
+
+
+@pytest.fixture
+def three_conditions(tmp_path):
+    folder = tmp_path / "nf3"
+    paths = {c: write_synthetic_csv(folder, c, n_samples=400, seed=s)
+             for s, c in enumerate(["nowind", "20wind", "35wind"])}
+    return folder, paths
+
+
+def _fails_cleanly(argv, capsys):
+    """The command ends with exit code 2 and one line on stderr (no traceback)."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    return err
+
+
+def test_wrong_vector_lengths_are_refused_even_when_the_total_divides(three_conditions, capsys):
+    folder, paths = three_conditions
+    # Row 5 loses a number and row 6 gains one: the column's total still divides by 3,
+    # which the old loader accepted, shifting values from one row into the next.
+    _edit_cell(paths["20wind"], 5, "v", "[0.1, 0.2]")
+    _edit_cell(paths["20wind"], 6, "v", "[0.1, 0.2, 0.3, 0.4]")
+    with pytest.raises(NeuralFlyDataError, match=r"20wind\.csv, line 5: column 'v' holds 2 number\(s\), "
+                                                 r"a Neural-Fly log has 3"):
+        load_flights(folder)
+    err = _fails_cleanly(["--data", str(folder), "--quick", "--no-progress"], capsys)
+    assert "20wind.csv, line 5" in err
+
+
+@pytest.mark.parametrize("condition, column, value", [
+    ("35wind", "fa", "[nan, 0.1, 0.2]"),   # NaN in a test flight (the labels)
+    ("nowind", "v", "[inf, 0.1, 0.2]"),    # inf in training inputs
+    ("20wind", "fa", "[0.1, -inf, 0.2]"),  # inf in training targets
+    ("nowind", "pwm", "[1000.0, NaN, 1000.0, 1000.0]"),
+])
+def test_non_finite_values_are_refused_with_file_and_line(three_conditions, capsys, condition, column, value):
+    folder, paths = three_conditions
+    _edit_cell(paths[condition], 17, column, value)
+    err = _fails_cleanly(["--data", str(folder), "--test", "35wind", "--quick", "--no-progress"], capsys)
+    assert f"{condition}.csv, line 17: column '{column}' holds NaN or inf" in err
+
+
+def test_a_non_number_and_a_truncated_row_name_the_line(three_conditions, capsys):
+    folder, paths = three_conditions
+    _edit_cell(paths["nowind"], 9, "q", "[0.0, 0.0, x, 1.0]")
+    err = _fails_cleanly(["--data", str(folder), "--quick", "--no-progress"], capsys)
+    assert "nowind.csv, line 9: column 'q' holds a non-number" in err
+    lines = paths["nowind"].read_text().splitlines()
+    paths["nowind"].write_text("\n".join([lines[0], lines[1][: len(lines[1]) // 2], *lines[2:]]) + "\n")
+    err = _fails_cleanly(["--data", str(folder), "--quick", "--no-progress"], capsys)
+    assert "nowind.csv, line 2:" in err and "truncated" in err
+
+
+def test_a_flight_too_short_for_the_protocol_is_named(three_conditions, capsys):
+    folder, _ = three_conditions
+    short = write_synthetic_csv(folder, "20wind", n_samples=99, seed=5, name_prefix="short_figure8_NF")
+    err = _fails_cleanly(["--data", str(folder), "--quick", "--no-progress"], capsys)
+    assert f"{short.name}: 99 rows, too short for the protocol, which needs at least 288" in err
+    with pytest.raises(NeuralFlyDataError, match="99 rows"):
+        load_flights(folder, min_samples=100)
+
+
+def test_data_pointing_at_a_file_says_so_and_help_shows_the_layout(three_conditions, capsys):
+    _, paths = three_conditions
+    err = _fails_cleanly(["--data", str(paths["nowind"])], capsys)
+    assert "is a file, not a folder" in err and "does not exist" not in err
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    help_text = capsys.readouterr().out
+    assert "<vehicle>_<trajectory>_<method>_<condition>.csv" in help_text
+    assert "data/experiment" in help_text and "data/training" in help_text
+
+
+def test_split_by_flight_and_several_seeds_with_streaming_baselines(tmp_path, capsys):
+    folder = tmp_path / "nf_flights"
+    for s, condition in enumerate(["nowind", "35wind"]):
+        for k in range(3):
+            write_synthetic_csv(folder, condition, n_samples=400, seed=10 * s + k,
+                                name_prefix=f"synthetic_figure8_m{k}")
+    code = main(["--data", str(folder), "--split", "flight", "--quick", "--epochs", "5",
+                 "--seeds", "2", "--window", "32", "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    # two flights per condition train (one of them validates), the third of each is the test
+    assert "split by flight" in out and "testing on ['nowind', '35wind'] (2 flights)" in out
+    held_out = out.split("Held-out")[1].split("Training flights")[0]
+    assert "2 training seed(s)" in held_out and "window 32 samples (0.64 s at 50 Hz)" in held_out
+    for method in ("constant, fixed", "constant, streaming", "linear x, fixed", "linear x, streaming",
+                   "DAIML, fixed", "DAIML, streaming", "HMAC, streaming"):
+        assert method in held_out
+    assert "seed 0:" in out and "seed 1:" in out and "lowest held-out error" in out
