@@ -83,3 +83,90 @@ def test_bad_input_is_explained(separable_flights):
         train_daiml([], progress=False)
     with pytest.raises(ValueError, match="probability"):
         DAIMLConfig(h_update_probability=2.0)
+
+
+# --- The loop's defining properties (Neural-Fly's, issue 9), pinned ----------------------------
+
+
+def test_pools_are_disjoint_one_step_per_flight_and_the_solve_sees_the_adaptation_batch(monkeypatch):
+    import hmac_mini.learning.daiml as daiml
+
+    flights = two_source_flights(TwoSourceSpec(duration_s=6.0, n_conditions=2, flights_per_condition=2))
+    config = DAIMLConfig(epochs=4)
+    # The pools the run will draw: the first thing its seeded generator does.
+    rng = np.random.default_rng(7)
+    pools = [daiml.split_pools(len(f), config, rng) for f in flights]
+    for (adapt, train), f in zip(pools, flights):
+        assert not set(adapt) & set(train) and len(adapt) + len(train) == len(f)
+    solves = []
+    real_fit = daiml.fit_coefficients_torch
+
+    def spy(phi, y, ridge, gamma):
+        solves.append((y.detach().numpy().copy(), ridge, gamma))
+        return real_fit(phi, y, ridge, gamma)
+
+    monkeypatch.setattr(daiml, "fit_coefficients_torch", spy)
+    run = train_daiml(flights, config, seed=7, progress=False)
+    assert len(solves) == config.epochs * len(flights)  # one phi update per flight per epoch
+    adapt_rows = {k: {tuple(r) for r in flights[k].y[adapt] / run.target_scale} for k, (adapt, _) in enumerate(pools)}
+    train_rows = {k: {tuple(r) for r in flights[k].y[train] / run.target_scale} for k, (_, train) in enumerate(pools)}
+    for y, ridge, gamma in solves:
+        assert y.shape == (config.adapt_batch, 2) and ridge == config.ridge and gamma == config.gamma
+        owner = [k for k in adapt_rows if {tuple(r) for r in y} <= adapt_rows[k]]
+        assert len(owner) == 1  # every adaptation batch comes from one flight's adaptation pool ...
+        assert not {tuple(r) for r in y} & train_rows[owner[0]]  # ... never from its training pool
+
+
+def test_classes_are_conditions_or_flights_and_the_constant_column_is_one():
+    flights = two_source_flights(TwoSourceSpec(duration_s=6.0, n_conditions=2, flights_per_condition=3))
+    by_condition = train_daiml(flights, DAIMLConfig(epochs=1), progress=False)
+    by_flight = train_daiml(flights, DAIMLConfig(epochs=1, classes="flight"), progress=False)
+    assert by_condition.discriminator.dim_a == 2 and by_flight.discriminator.dim_a == 6
+    features = by_condition.phi.features(flights[0].x)
+    assert features.shape[1] == 3 and np.all(features[:, -1] == 1.0)
+    assert by_condition.phi.n_learned == 2
+
+
+def test_the_constant_feature_trains_stably_on_every_seed(separable_flights):
+    """With the per-feature ridge, no seed collapses a learned feature (the trace ridge did):
+    each seed ends near the plain solve's loss (Neural-Fly's inverse), every learned feature alive."""
+    config = DAIMLConfig(epochs=150)
+    for seed in range(5):
+        ridge = train_daiml(separable_flights, config, seed=seed, progress=False)
+        plain = train_daiml(separable_flights, replace(config, ridge=0.0), seed=seed, progress=False)
+        final, final_plain = np.mean(ridge.history.loss_f[-20:]), np.mean(plain.history.loss_f[-20:])
+        assert final < 1.25 * final_plain + 0.005, (seed, final, final_plain)
+        learned = ridge.phi.features(np.concatenate([f.x for f in separable_flights]))[:, :-1]
+        spread = learned.std(axis=0)
+        assert spread.min() > 0.05 * spread.max(), (seed, spread)
+
+
+def test_validation_checks_choose_the_kept_epoch(separable_flights):
+    train, validation = separable_flights[:2], separable_flights[2:]
+    config = DAIMLConfig(epochs=40, validate_every=5, patience=None)
+    run = train_daiml(train, config, validation=validation, seed=0, progress=False)
+    h = run.history
+    assert h.check_epochs == list(range(5, 41, 5))
+    assert len(h.validation_loss) == len(h.train_check_loss) == 8
+    assert h.best_epoch == h.check_epochs[int(np.argmin(h.validation_loss))]
+    # the kept weights are the best check's: re-measuring gives that check's loss
+    from hmac_mini.learning.daiml import adapt_then_predict_loss
+    again = adapt_then_predict_loss(run.phi, validation, [f.y for f in validation], 0.4, config.ridge,
+                                    run.target_scale)
+    assert again == pytest.approx(min(h.validation_loss), rel=1e-12)
+    stopped = train_daiml(train, replace(config, epochs=400, patience=2), validation=validation,
+                          seed=0, progress=False)
+    assert len(stopped.history.loss_f) < 400  # patience ends the run ...
+    assert stopped.history.check_epochs[-1] - stopped.history.best_epoch == 2 * 5  # ... 2 checks on
+
+
+def test_the_discriminator_alone_learns_separable_conditions(separable_flights):
+    from hmac_mini.learning.daiml import discriminator_on_frozen_features
+
+    run = train_daiml(separable_flights, DAIMLConfig(epochs=20, alpha=0.0), seed=0, progress=False)
+    accuracy = discriminator_on_frozen_features(run.phi, separable_flights, DAIMLConfig(lr_h=5e-3),
+                                                epochs=200, seed=0)
+    # Every batch holds one class, so h learns slowly (its bias chases the last class seen),
+    # but on conditions that x separates it does rise above chance: the instrument works.
+    assert len(accuracy) == 200 and accuracy[0] == pytest.approx(1 / 3, abs=0.05)
+    assert np.mean(accuracy[-50:]) > 1 / 3 + 0.03
