@@ -43,7 +43,7 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
 from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import network_input
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.studies import blueprints
@@ -287,7 +287,7 @@ print(f"ratios: Q_m/Q_r = {MANAGEABLE.process_noise / LATENT.process_noise:.0f},
 # unseen wind3. We keep $\hat a$ at every tick and $P$ too.
 
 # %%
-features = book_features("HMAC")
+features = book_features("HMAC", QUICK, output_dir())
 hmac = RecordP(make_controller("HMAC", features=features, record=True))
 sim = Simulator(Scenario("wind3", "type1"))
 log = sim.fly(hmac, make_trajectory("figure8"), DURATION, seed=SEED)

@@ -51,7 +51,7 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
 from hmac_mini.world.params import SensorParams, VehicleParams
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.studies import blueprints
 
@@ -60,7 +60,7 @@ DURATION = 6.0 if QUICK else 30.0  # seconds per flight
 SEEDS = (1, 2) if QUICK else (1, 2, 3, 4, 5)
 PLATES = ("type1", "type2")
 vehicle = VehicleParams()
-features = book_features("HMAC")  # chapters 3-4's trained phi_m and phi_r (cached)
+features = book_features("HMAC", QUICK, output_dir())  # chapters 3-4's trained phi_m and phi_r (cached)
 print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seeds {SEEDS}, plates {PLATES}")
 
 # %% [markdown]

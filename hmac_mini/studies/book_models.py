@@ -3,35 +3,38 @@
 Three models, all trained on ``book_dataset("training")`` (12 PID flights in nowind, wind1,
 wind2; plate type 1) from one seed:
 
-* ``"NF"``: phi_m by DAIML alone (eq. 3), Neural-Fly's representation (3 features);
-* ``"HMAC"``: phi_m (3 features) and phi_r (2 features) by hierarchical iterative learning
-  (Sec. III-A, Fig. 3: DAIML, then rounds of SSML (Alg. 1) and DAIML);
-* ``"NF5"``: phi_m with 5 features by DAIML alone: a control for HMAC's 3 + 2 features,
-  to tell what the second network adds from what five features instead of three add.
+* ``"NF"``: phi_m by DAIML alone (eq. 3), Neural-Fly's representation (2 learned features
+  and the constant);
+* ``"HMAC"``: phi_m (the same three features) and phi_r (2 features) by hierarchical
+  iterative learning (Sec. III-A, Fig. 3: DAIML, then rounds of SSML (Alg. 1) and DAIML);
+* ``"NF5"``: phi_m with 5 features (4 learned and the constant) by DAIML alone: a control for
+  HMAC's 3 + 2 features, to tell what the second network adds from what five features add.
 
-DAIML alone gets exactly as many DAIML epochs as the hierarchical schedule uses in total
-(``initial_epochs + rounds * epochs_per_round``), so the comparison is fair in phi_m's
-training; HMAC gets its SSML passes on top (they are what is being compared).
+**Validation.** The last flight of each condition (by position in the dataset) is held out of
+training as a validation flight: it decides every DAIML call's stop (the early stop of
+:mod:`hmac_mini.learning.daiml`), and nothing else. The held-out *test* flights of the
+chapters (``book_dataset("heldout")``) are never seen here. DAIML alone may run as many DAIML
+epochs as the hierarchical schedule has in total (``initial_epochs + rounds *
+epochs_per_round``); both stop when the validation flights stop improving.
 
 Every number of :data:`FULL` and :data:`QUICK` is stated with its reason below and was fixed
 before any control result was computed.
 
-**Output normalisation.** The controller's gains (:mod:`hmac_mini.control.gains`) are in newtons per
-unit feature and assume features of order one. Trained networks come out smaller (output
-RMS over the full-mode training inputs, measured: NF's phi_m 0.15, HMAC's phi_m 0.19 and
-phi_r 0.51, NF5's phi_m 0.21; quick mode 0.19, 0.19, 0.30, 0.21). So each
-trained network's last layer is divided by that network's output RMS over all training
-inputs (one number per network, all its features and samples): the exported features have
-RMS exactly 1 on the training inputs. This changes no prediction (the least-squares
-coefficients absorb the scale, and the relative ridge of :mod:`hmac_mini.learning.lstsq` is
-scale-free), only the units of a. The divisor is stored beside the weights.
+**Output normalisation.** The controller's gains (:mod:`hmac_mini.control.gains`) are in
+newtons per unit feature and assume features of order one. Trained networks come out smaller,
+so each trained network's last layer is divided by the RMS of its *learned* outputs over all
+training inputs (one number per network; the constant feature is 1 already): the exported
+features have RMS exactly 1 on the training inputs. This changes no prediction (the
+least-squares coefficients absorb the scale, and the per-feature ridge of
+:mod:`hmac_mini.learning.lstsq` is scale-free), only the units of a. The divisor is stored
+beside the weights.
 
-**Cache.** Trained models are saved to ``<output>/models/<name>[_quick]_<simulator
-fingerprint>_<config hash>.npz`` (:mod:`hmac_mini.learning.model_io`: no pickles, architecture and
-configuration stored beside the weights). The hash covers the training configuration, the
-seed, the normalisation rule and a digest of the training data, so a model trained on other
-data or with other settings is never reused. A file whose stored configuration or data
-digest does not match the request is refused, never overwritten.
+**Cache.** Trained models are saved to ``<out_dir>/models/<name>[_quick]_<simulator
+fingerprint>_<config hash>.npz`` (:mod:`hmac_mini.learning.model_io`: no pickles, architecture
+and configuration stored beside the weights). The hash covers the training configuration, the
+seed, the normalisation and validation rules and a digest of the training data, so a model
+trained on other data or with other settings is never reused. A file whose stored
+configuration or data digest does not match the request is refused, never overwritten.
 """
 
 from __future__ import annotations
@@ -54,14 +57,13 @@ from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import DEFAULT_RIDGE
 from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
 from hmac_mini.learning.model_io import ModelFileError, load_networks, save_networks
-from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.learning.ssml import SSMLConfig
 from hmac_mini.data.subdataset import SubDataset
 
 MODEL_NAMES = ("NF", "HMAC", "NF5")
 """The models :func:`book_models` trains (see the module docstring)."""
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 """Bumped whenever this module changes what a model file means (part of the hash)."""
 
 SEED = 0
@@ -108,36 +110,35 @@ class BookModelsConfig:
 
 # --- The configuration, with its reasons ------------------------------------------------------
 #
-# DAIML (eq. 3): Neural-Fly's training notebook, unchanged (DAIMLConfig's defaults): alpha =
-# 0.01, adaptation batch 32, training batch 256, Adam 5e-4 for phi and h, h updated with
-# probability 1/2, gamma = 10, spectral norm <= 2; the paper's 30-40-30 phi_m with 3 features.
+# DAIML (eq. 3): Neural-Fly's training notebook (DAIMLConfig's defaults): alpha = 0.01,
+# adaptation batch 32, training batch 256 from disjoint pools per flight, one step per flight
+# per epoch, Adam 5e-4 for phi and h, h updated with probability 1/2, gamma = 10, spectral
+# norm <= 2; the paper's 30-40-30 phi_m with Neural-Fly's 2 learned features + the constant.
 #
-# Epochs: Neural-Fly's released model is its epoch-200 checkpoint with 6 conditions, i.e.
-# about 1,200 updates of phi (one per condition per epoch). We have 3 conditions, 3 updates per
-# epoch: 200 initial epochs + 3 rounds x 50 = 350 epochs = 1,050 updates, the same order.
+# Epochs: chosen by the validation flights (early stop: a check every 5 epochs, stop after 10
+# checks without improvement, keep the best check). The cap only bounds the time: Neural-Fly
+# trains 1,000 epochs and keeps epoch 200 (about 1,200 steps with six flights); with 9
+# training flights our cap of 400 initial epochs is 3,600 steps, three times that.
 #
-# SSML (Alg. 1) at our 100 Hz (chapter 2's measured time scales):
+# SSML (Alg. 1) at our 100 Hz (chapter 2's time scales):
 #   b = 200 samples (2 s). a_r must be nearly constant within a window: the slowest-moving
-#     latent states decorrelate in 8 s (the draft) to 13 s (the battery), so 2 s is a quarter
-#     of the fastest of them. And the window must not follow the wind the vehicle meets
-#     (e-folding 0.9 s), which is phi_m's business: 2 s spans a bit over two of its times.
-#   c = 100 points (half the window). Least squares of 2 coefficients per axis from 100 labels
-#     with 19.5 mN noise: a standard error of about 19.5 / sqrt(100) = 2 mN per coefficient,
-#     small against the latent force (about 12 mN standard deviation and a -31 mN mean on z);
-#     the other 100 points are the training loss.
+#     latent states decorrelate in several seconds (chapter 2), so 2 s is a fraction of the
+#     fastest of them; and the window must not follow the wind the vehicle meets (e-folding
+#     under a second), which is phi_m's business.
+#   c = 100 points (half the window): least squares of 2 coefficients per axis from 100 labels
+#     has a standard error of a tenth of the label noise; the other 100 points are the loss.
 #   stride 1: the paper's "slide this window by a single data".
 #   lr 0.1, movement cost w_max = 0.1 growing by halves, anchored at the previous pass:
-#     SSMLConfig's defaults (hmac_mini/ssml.py explains each; chapter 4 measures the cost).
-#   20-10-2 phi_r: the paper's.
+#     SSMLConfig's defaults (hmac_mini/learning/ssml.py explains each; chapter 4 measures it).
+#   20-10-2 phi_r: the paper's, with no constant feature (phi_m holds it).
 #
-# Hierarchical schedule (Fig. 3; the paper gives no numbers): 200 initial DAIML epochs (as
-# Neural-Fly's single run), then 3 rounds of (1 SSML pass, 50 DAIML epochs): HierarchicalConfig's
-# defaults. Three passes of SSML over 72,000 samples and the 150 extra DAIML epochs.
+# Hierarchical schedule (Fig. 3; the paper gives no numbers): DAIML (cap 400 epochs), then 3
+# rounds of (1 SSML pass, DAIML with cap 50 epochs), every DAIML call stopped on validation.
 _SSML_100HZ = SSMLConfig(window=200, adapt_points=100, stride=1)
 
 FULL = BookModelsConfig(
     hierarchical=HierarchicalConfig(
-        daiml=DAIMLConfig(), ssml=_SSML_100HZ, initial_epochs=200, rounds=3,
+        daiml=DAIMLConfig(), ssml=_SSML_100HZ, initial_epochs=400, rounds=3,
         passes_per_round=1, epochs_per_round=50,
     ),
 )
@@ -145,12 +146,24 @@ FULL = BookModelsConfig(
 
 QUICK = BookModelsConfig(
     hierarchical=HierarchicalConfig(
-        daiml=DAIMLConfig(), ssml=replace(_SSML_100HZ, stride=2), initial_epochs=100, rounds=2,
+        daiml=DAIMLConfig(), ssml=replace(_SSML_100HZ, stride=2), initial_epochs=150, rounds=2,
         passes_per_round=1, epochs_per_round=25,
     ),
 )
 """Quick mode (tests): the same learners on the shortened flights, with a shorter schedule
-(150 DAIML epochs in all, 2 SSML passes at stride 2). Its numbers are not the book's."""
+(at most 200 DAIML epochs in all, 2 SSML passes at stride 2). Its numbers are not the book's."""
+
+
+def validation_split(flights: Sequence[SubDataset]) -> tuple[list[SubDataset], list[SubDataset]]:
+    """(training, validation): the last flight of each condition with two or more flights
+    is a validation flight; the rest train."""
+    last = {}
+    for i, ds in enumerate(flights):
+        last[ds.condition_index] = i
+    counts = {k: sum(ds.condition_index == k for ds in flights) for k in last}
+    held = {i for k, i in last.items() if counts[k] >= 2}
+    return ([ds for i, ds in enumerate(flights) if i not in held],
+            [ds for i, ds in enumerate(flights) if i in held])
 
 
 # --- What a trained model is ------------------------------------------------------------------
@@ -192,9 +205,8 @@ class BookModel:
 def single_thread() -> Iterator[None]:
     """Train on one torch thread, then restore the caller's setting.
 
-    The networks are tiny, so threads only add overhead: on the book's 2-core machine, 100
-    DAIML epochs took 2.3 s on one thread and 6.6 s on two, one SSML pass (stride 4) 3.1 s
-    against 59 s. A fixed thread count also makes the floating-point reductions, hence the
+    The networks are tiny, so more threads only add overhead (``python -m hmac_mini.bench``
+    measures it). A fixed thread count also makes the floating-point reductions, hence the
     weights, reproducible bit for bit.
     """
     previous = torch.get_num_threads()
@@ -206,8 +218,9 @@ def single_thread() -> Iterator[None]:
 
 
 def _normalised(net: FeatureNet, x: np.ndarray) -> tuple[FeatureNet, float]:
-    """A copy of ``net`` whose outputs have RMS 1 on the inputs x, and the divisor used."""
-    rms = float(np.sqrt(np.mean(net.features(x) ** 2)))
+    """A copy of ``net`` whose learned outputs have RMS 1 on the inputs x (the constant
+    feature, if any, is 1 already), and the divisor used."""
+    rms = float(np.sqrt(np.mean(net.features(x)[:, : net.n_learned] ** 2)))
     if not np.isfinite(rms) or rms == 0.0:
         raise ValueError("a trained network's outputs are all zero (or not finite) on the training inputs.")
     scaled = copy.deepcopy(net)
@@ -218,14 +231,16 @@ def _normalised(net: FeatureNet, x: np.ndarray) -> tuple[FeatureNet, float]:
 
 
 def _daiml_history(history) -> dict:
-    return {key: [float(v) for v in values] for key, values in history.as_dict().items()}
+    return {key: values if not isinstance(values, list) else [float(v) for v in values]
+            for key, values in history.as_dict().items()}
 
 
-def _train_one(name: str, training: Sequence[SubDataset], config: BookModelsConfig,
-               progress: bool) -> tuple[dict[str, FeatureNet], dict]:
+def _train_one(name: str, training: Sequence[SubDataset], validation: Sequence[SubDataset],
+               config: BookModelsConfig, progress: bool) -> tuple[dict[str, FeatureNet], dict]:
     """Train model ``name``; returns its raw networks and its history."""
     if name == "HMAC":
-        run = train_hierarchical(training, config.hierarchical, seed=config.seed, progress=progress)
+        run = train_hierarchical(training, config.hierarchical, validation=validation,
+                                 seed=config.seed, progress=progress)
         history = {
             "initial_daiml": _daiml_history(run.initial_daiml),
             "rounds": [
@@ -238,7 +253,7 @@ def _train_one(name: str, training: Sequence[SubDataset], config: BookModelsConf
         }
         return {"phi_m": run.phi_m, "phi_r": run.phi_r}, history
     daiml = config.daiml_alone if name == "NF" else config.daiml_wide
-    run = train_daiml(training, daiml, seed=config.seed, progress=progress)
+    run = train_daiml(training, daiml, validation=validation, seed=config.seed, progress=progress)
     return {"phi_m": run.phi}, {"daiml": _daiml_history(run.history)}
 
 
@@ -251,7 +266,8 @@ def _stored_config(name: str, config: BookModelsConfig) -> dict:
         "trainer": "hierarchical" if name == "HMAC" else "daiml",
         "training_config": dataclasses.asdict(trained_by),
         "seed": config.seed,
-        "normalisation": "last layer divided by the output RMS over all training inputs",
+        "normalisation": "last layer divided by the learned outputs' RMS over all training inputs",
+        "validation": "the last flight of each condition, for the early stop only",
         "cache_version": CACHE_VERSION,
     }))
 
@@ -266,14 +282,14 @@ def data_digest(training: Sequence[SubDataset]) -> str:
     return digest.hexdigest()[:16]
 
 
-def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool) -> Path:
+def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, out_dir: Path) -> Path:
     """The cache file of model ``name`` for this configuration and training data."""
     from hmac_mini.studies.book_data import simulator_fingerprint  # late: book_data imports the simulator
 
     key = json.dumps({"config": _stored_config(name, config), "data": digest}, sort_keys=True)
     config_hash = hashlib.sha256(key.encode()).hexdigest()[:10]
     stem = f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}_{config_hash}"
-    return output_dir("models") / f"{stem}.npz"
+    return Path(out_dir) / "models" / f"{stem}.npz"
 
 
 def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> BookModel:
@@ -294,16 +310,18 @@ def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> 
                      meta["history"], saved.config, path)
 
 
-def book_models(quick: bool | None = None, progress: bool = False, *,
+def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
                 config: BookModelsConfig | None = None,
                 training: Sequence[SubDataset] | None = None) -> dict[str, BookModel]:
     """The book's trained models {"NF": ..., "HMAC": ..., "NF5": ...}, from the cache or trained.
 
     Args:
-        quick: quick mode (default: ``HMAC_QUICK``); picks the dataset and :data:`QUICK`.
+        quick: quick mode; picks the dataset and :data:`QUICK`.
+        out_dir: the output folder; the model cache is its ``models/`` folder.
         progress: show the training progress bars.
         config: override the configuration (tests and exercises); default FULL or QUICK.
-        training: override the training flights (default ``book_dataset("training", quick)``).
+        training: override the training flights (default ``book_dataset("training", quick)``);
+            :func:`validation_split` takes the validation flights out of them.
 
     Returns:
         one :class:`BookModel` per name of :data:`MODEL_NAMES`, trained on the same data.
@@ -312,21 +330,22 @@ def book_models(quick: bool | None = None, progress: bool = False, *,
         BookModelCacheError: a cache file under the expected name is damaged or holds a
             different model (it is left untouched).
     """
-    quick = quick_mode() if quick is None else quick
     config = (QUICK if quick else FULL) if config is None else config
     if training is None:
         from hmac_mini.studies.book_data import book_dataset
 
         training = book_dataset("training", quick=quick, progress=progress)
     digest = data_digest(training)
-    x_train = np.concatenate([ds.x for ds in training])
+    fit, validation = validation_split(training)
+    x_train = np.concatenate([ds.x for ds in fit])
     models = {}
     for name in MODEL_NAMES:
-        path = model_path(name, config, digest, quick)
+        path = model_path(name, config, digest, quick, out_dir)
+        path.parent.mkdir(parents=True, exist_ok=True)
         expected = _stored_config(name, config)
         if not path.exists():
             with single_thread():
-                raw, history = _train_one(name, training, config, progress)
+                raw, history = _train_one(name, fit, validation, config, progress)
             networks, rms = {}, {}
             for key, net in raw.items():
                 networks[key], rms[key] = _normalised(net, x_train)
@@ -340,21 +359,22 @@ def book_models(quick: bool | None = None, progress: bool = False, *,
     return models
 
 
-def book_features(name: str, quick: bool | None = None) -> dict[str, NumpyFeatures]:
+def book_features(name: str, quick: bool, out_dir: Path) -> dict[str, NumpyFeatures]:
     """The feature functions of book model ``name`` for the controller.
 
     ``"HMAC"`` gives ``{"phi_m": ..., "phi_r": ...}``; ``"NF"`` and ``"NF5"`` give
-    ``{"phi_m": ...}``. Use as ``make_controller("HMAC", features=book_features("HMAC"))``.
+    ``{"phi_m": ...}``. Use as ``make_controller("HMAC", features=book_features("HMAC",
+    QUICK, OUT))`` with the entry point's quick mode and output folder.
     """
     if name not in MODEL_NAMES:
         raise ValueError(f"unknown book model {name!r}; valid: {', '.join(MODEL_NAMES)}")
-    return book_models(quick)[name].features()
+    return book_models(quick, out_dir)[name].features()
 
 
 # --- Scoring against the simulator's truth --------------------------------------------------
 #
 # hmac_mini.learning.evaluation scores predictions against the labels y, the only thing real flight data
-# offers. The labels carry 19.5 mN of noise per axis (chapter 2), larger than most of the
+# offers. The labels carry the stencil's noise (chapter 2 measures it), larger than most of the
 # differences between the models, and the inputs x are not independent of that noise (x holds
 # the measured attitude that the label's rotor-force term uses, and the PID's previous command,
 # which reacted to the measured velocity): a model can predict part of the label noise and look
@@ -369,7 +389,7 @@ def evaluate_against_truth(flights: Sequence[SubDataset], models: dict[str, Feat
 
     Same methods, same fits on the same labels, same rows and table; only the reference of
     the score is the simulator's true force instead of the noisy label (which puts every
-    method near the label's 19.5 mN noise floor).
+    method near the label's noise floor).
     """
     return evaluate(flights, models, window=window, adapt_fraction=adapt_fraction,
                     label_delay=label_delay, ridge=ridge, score_against="truth")
@@ -384,5 +404,5 @@ def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]
 
 
 __all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
-           "book_models", "book_features", "data_digest", "model_path", "single_thread",
+           "book_models", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
            "evaluate_against_truth", "pooled_rmse"]

@@ -222,7 +222,7 @@ class BookFeatures:
         # this process or another, load the cache. Its features() are book_features(name).
         from hmac_mini.studies.book_models import book_models
 
-        models = book_models(self.quick)
+        models = book_models(self.quick, output_dir())
         features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
         features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
         return features

@@ -197,16 +197,15 @@ def _tiny_config(seed=0):
 
 @pytest.fixture(scope="module")
 def tiny_flights():
-    return two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=0)
+    return two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=2), seed=0)
 
 
 def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, monkeypatch):
-    runs = []
-    for folder in ("a", "b"):
-        monkeypatch.setenv("HMAC_OUT", str(tmp_path / folder))
-        runs.append(bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights))
-    monkeypatch.setenv("HMAC_OUT", str(tmp_path / "c"))
-    other = bm.book_models(quick=True, config=_tiny_config(seed=1), training=tiny_flights)
+    monkeypatch.delenv("HMAC_OUT", raising=False)  # the folder is an argument, never the environment
+    runs = [bm.book_models(True, tmp_path / folder, config=_tiny_config(), training=tiny_flights)
+            for folder in ("a", "b")]
+    other = bm.book_models(True, tmp_path / "c", config=_tiny_config(seed=1), training=tiny_flights)
+    assert runs[0]["NF"].path.parent == tmp_path / "a" / "models"
     a, b = runs
     assert set(a) == set(bm.MODEL_NAMES)
     assert a["HMAC"].path.name == b["HMAC"].path.name  # same config, same data: same name
@@ -218,42 +217,51 @@ def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, mo
                 assert torch.equal(p, q)
                 assert not torch.equal(p, r)
             # the exported features have RMS 1 on the training inputs (the stated normalisation)
-            x = np.concatenate([d.x for d in tiny_flights])
+            fit, validation = bm.validation_split(tiny_flights)
+            x = np.concatenate([d.x for d in fit])
             assert np.sqrt(np.mean(a[name].features()[key].batch(x) ** 2)) == pytest.approx(1.0, rel=1e-9)
-    # NF (DAIML alone) got as many DAIML epochs as the hierarchical schedule in total
+    # one validation flight per condition, never trained on; the rest train
+    assert [d.condition_index for d in validation] == [0, 1, 2] and len(fit) == 3
+    assert not {id(d) for d in fit} & {id(d) for d in validation}
+    # NF (DAIML alone) may run as many DAIML epochs as the hierarchical schedule in total,
+    # and its kept epoch is the best validation check
     tiny = _tiny_config()
-    assert len(a["NF"].history["daiml"]["loss_f"]) == tiny.daiml_epochs == 4 + 1 * 2
+    history = a["NF"].history["daiml"]
+    assert len(history["loss_f"]) <= tiny.daiml_epochs == 4 + 1 * 2
+    assert history["best_epoch"] == history["check_epochs"][int(np.argmin(history["validation_loss"]))]
     assert a["NF5"].networks["phi_m"].dim_a == 5 and a["HMAC"].networks["phi_r"].dim_a == 2
+    # phi_m carries Neural-Fly's constant feature, phi_r none
+    assert np.all(a["NF"].features()["phi_m"].batch(x)[:, -1] == 1.0)
+    assert not a["HMAC"].networks["phi_r"].constant_feature
 
 
-def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path, monkeypatch):
-    monkeypatch.setenv("HMAC_OUT", str(tmp_path))
-    first = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
-    again = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
+def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path):
+    first = bm.book_models(True, tmp_path, config=_tiny_config(), training=tiny_flights)
+    again = bm.book_models(True, tmp_path, config=_tiny_config(), training=tiny_flights)
     assert again["NF"].path == first["NF"].path
     # A file under the expected name that holds another model is refused, never overwritten.
     changed = replace(_tiny_config(), wide_dim=4)
-    target = bm.model_path("NF", changed, bm.data_digest(tiny_flights), quick=True)
+    target = bm.model_path("NF", changed, bm.data_digest(tiny_flights), True, tmp_path)
     shutil.copy(first["HMAC"].path, target)  # a different model under NF's expected name
     before = target.read_bytes()
     with pytest.raises(bm.BookModelCacheError, match="another configuration|unusable"):
-        bm.book_models(quick=True, config=changed, training=tiny_flights)
+        bm.book_models(True, tmp_path, config=changed, training=tiny_flights)
     assert target.read_bytes() == before
     # A damaged file gives a clear error too.
     target.write_bytes(before[: len(before) // 2])
     with pytest.raises(bm.BookModelCacheError, match="delete it"):
-        bm.book_models(quick=True, config=changed, training=tiny_flights)
+        bm.book_models(True, tmp_path, config=changed, training=tiny_flights)
     # Other training data never hits the cached files.
     other_data = two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=1)
-    assert bm.model_path("NF", _tiny_config(), bm.data_digest(other_data), quick=True) != first["NF"].path
+    assert bm.model_path("NF", _tiny_config(), bm.data_digest(other_data), True, tmp_path) != first["NF"].path
 
 
 def test_book_features_names(chapter3, book_out, monkeypatch):
     monkeypatch.setenv("HMAC_OUT", str(book_out))  # chapter 3 trained the quick models here
     with pytest.raises(ValueError, match="valid: NF, HMAC, NF5"):
-        bm.book_features("DAIML", quick=True)
-    hmac = bm.book_features("HMAC", quick=True)
-    assert set(hmac) == {"phi_m", "phi_r"} and set(bm.book_features("NF", quick=True)) == {"phi_m"}
+        bm.book_features("DAIML", True, book_out)
+    hmac = bm.book_features("HMAC", True, book_out)
+    assert set(hmac) == {"phi_m", "phi_r"} and set(bm.book_features("NF", True, book_out)) == {"phi_m"}
     x = np.array([0.1, -0.2, 1.0, 0.0, 1.0, 1.0])
     assert hmac["phi_m"](x).shape == (3,) and hmac["phi_r"](x).shape == (2,)
 
@@ -265,7 +273,7 @@ def test_the_hmac_controller_flies_with_book_features(chapter3, book_out, monkey
     from hmac_mini.flight.trajectories import make_trajectory
 
     monkeypatch.setenv("HMAC_OUT", str(book_out))
-    controller = make_controller("HMAC", features=bm.book_features("HMAC", quick=True))
+    controller = make_controller("HMAC", features=bm.book_features("HMAC", True, book_out))
     log = Simulator(Scenario("wind3", "type1")).fly(controller, make_trajectory("figure8"), 6.0, seed=1)
     assert not log.status.crashed
     assert np.sqrt(np.mean(log.position_error()[log.t >= 3.0] ** 2)) < 0.05  # within 5 cm
