@@ -37,16 +37,18 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies import book_data
 from hmac_mini.studies import book_models as bm
-from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, discriminator_on_frozen_features, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients
-from hmac_mini.paths import quick_mode
+from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
+OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
 # The networks are tiny: on two cores one torch thread is about three times faster than two
 # (measured in hmac_mini/book_models.py), and a fixed thread count keeps runs bit-identical.
@@ -137,18 +139,26 @@ def probe_accuracy(phi, train_flights, test_flights, steps=600 if QUICK else 150
 
 
 def pooled(flights):
-    """The same flights with one condition label for all: one a for everything."""
-    return [replace(d, condition_index=0) for d in flights]
+    """All flights as one long flight of one condition: one a for everything."""
+    x, y = np.concatenate([d.x for d in flights]), np.concatenate([d.y for d in flights])
+    return [SubDataset("pooled", 0, np.arange(len(x), dtype=float), x, y)]
+
+
+def pooled_config(config, n_flights):
+    """As many steps of phi, and checks as often in steps, as the per-flight runs get."""
+    return replace(config, alpha=0.0, epochs=n_flights * config.epochs,
+                   validate_every=n_flights * config.validate_every)
 
 # %% [markdown]
 # ### Three ways to train a representation
 #
 # 1. **Pooled**: one coefficient matrix for all conditions, i.e. plain regression
 #    $y \approx \phi(x)\, a$. Nothing stops $\phi$ from reading the condition out of $x$.
-# 2. **Meta-learning, $\alpha = 0$**: for every step, one condition $k$; $a_k$ is the clipped
-#    least-squares fit on a small *adaptation* batch of $k$, and $\phi$ is trained so that
-#    this $a_k$ predicts a separate *training* batch of $k$. The condition-specific part now
-#    has a better place to go than the weights: $a_k$.
+# 2. **Meta-learning, $\alpha = 0$**: for every step, one flight of condition $k$; $a$ is
+#    the clipped least-squares fit on a small *adaptation* batch of that flight, and $\phi$
+#    is trained so that this $a$ predicts a separate *training* batch of the same flight
+#    (drawn from a disjoint pool of its samples). The condition-specific part now has a
+#    better place to go than the weights: $a$.
 # 3. **DAIML, $\alpha > 0$** (eq. 3): the same, plus a discriminator $h$ that tries to tell
 #    $k$ from $\phi(x)$, and a reward for $\phi$ when it fails:
 #
@@ -160,15 +170,20 @@ def pooled(flights):
 # through it line by line); $\alpha = 0$ switches the discriminator's influence off. For the
 # synthetic problem the discriminator learns ten times faster than Neural-Fly's (Adam 5e-3
 # instead of 5e-4), so that there is something for the adversary to oppose; the pooled
-# network gets as many updates of $\phi$ as the others (one condition, three times the epochs).
+# network (all flights as one) gets as many updates of $\phi$ as the others. Every run stops
+# on its own validation flights (other flights of the training conditions, never the test
+# flights): a check every 5 epochs, the best check kept, a stop after 10 checks without gain.
 
 # %%
 SYNTH_DAIML = DAIMLConfig(epochs=300, lr_h=5e-3)
+synth_validation = two_source_flights(SYNTH_SPEC, seed=0, flight_seed=2, conditions=[0, 1, 2])
 synth_runs = {
-    "pooled": train_daiml(pooled(synth_train), replace(SYNTH_DAIML, alpha=0.0, epochs=3 * SYNTH_DAIML.epochs),
-                          seed=0, progress=False),
-    "alpha=0": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.0), seed=0, progress=False),
-    "alpha=0.1": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.1), seed=0, progress=False),
+    "pooled": train_daiml(pooled(synth_train), pooled_config(SYNTH_DAIML, len(synth_train)),
+                          validation=synth_validation, seed=0, progress=False),
+    "alpha=0": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.0), validation=synth_validation,
+                           seed=0, progress=False),
+    "alpha=0.1": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.1), validation=synth_validation,
+                             seed=0, progress=False),
 }
 synth_seen = [d for d in synth_test if d.condition_index < 3]
 synth_report = evaluate(synth_test, {name: FeatureModel(run.phi) for name, run in synth_runs.items()}, window=64)
@@ -217,13 +232,20 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 # %%
 training = book_data.book_dataset("training")
 heldout = book_data.book_dataset("heldout")
-models = bm.book_models(progress=not QUICK)
+fit_flights, validation_flights = bm.validation_split(training)  # what book_models trains on
+models = bm.book_models(QUICK, OUT, progress=not QUICK)
 nf = models["NF"]
 daiml_history = nf.history["daiml"]
-print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples; "
-      f"{len(heldout)} held-out flights in {sorted({d.condition for d in heldout})}")
-print(f"NF model: {len(daiml_history['loss_f'])} epochs, final training loss "
+print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples: {len(fit_flights)} train, "
+      f"{len(validation_flights)} validate (the last of each condition); "
+      f"{len(heldout)} held-out test flights in {sorted({d.condition for d in heldout})}")
+print(f"NF model: ran {len(daiml_history['loss_f'])} epochs ({len(daiml_history['loss_f']) * len(fit_flights)} "
+      f"steps of phi), kept epoch {daiml_history['best_epoch']} (lowest validation loss); training loss "
       f"{np.mean(daiml_history['loss_f'][-20:]):.3f} (relative to the labels' mean square)")
+print(f"validation loss (adapt-then-predict, relative): first check {daiml_history['validation_loss'][0]:.4f}, "
+      f"best {min(daiml_history['validation_loss']):.4f}; the same on the training flights "
+      f"{daiml_history['train_check_loss'][0]:.4f} -> "
+      f"{daiml_history['train_check_loss'][int(np.argmin(daiml_history['validation_loss']))]:.4f}")
 label_noise_share = np.mean(np.concatenate([(d.y - d.truth_m - d.truth_r) ** 2 for d in training])) / np.mean(
     np.concatenate([d.y**2 for d in training]))
 print(f"share of the labels' mean square that is label noise: {label_noise_share:.3f} (a floor for that loss)")
@@ -249,11 +271,12 @@ print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accur
 
 # %%
 alpha_runs = {
-    "alpha=0": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.0), seed=BOOK.seed, progress=False),
-    "alpha=0.1": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.1), seed=BOOK.seed, progress=False),
+    name: train_daiml(fit_flights, replace(BOOK.daiml_alone, alpha=alpha), validation=validation_flights,
+                      seed=BOOK.seed, progress=False)
+    for name, alpha in (("alpha=0", 0.0), ("alpha=0.1", 0.1))
 }
-pooled_run = train_daiml(pooled(training), replace(BOOK.daiml_alone, alpha=0.0, epochs=3 * BOOK.daiml_epochs),
-                         seed=BOOK.seed, progress=False)
+pooled_run = train_daiml(pooled(fit_flights), pooled_config(BOOK.daiml_alone, len(fit_flights)),
+                         validation=validation_flights, seed=BOOK.seed, progress=False)
 seen_heldout = [d for d in heldout if d.condition in TRAINING_CONDITIONS]
 probe = {
     "input x": probe_accuracy(None, training, seen_heldout),
@@ -266,7 +289,19 @@ for name, accuracy in probe.items():
     print(f"probe accuracy from {name:16s}: {accuracy:.2f}")
 for name, run in alpha_runs.items():
     print(f"{name}: discriminator accuracy during training {np.mean(run.history.discriminator_accuracy):.3f}, "
-          f"final force loss {np.mean(run.history.loss_f[-20:]):.3f}")
+          f"kept epoch {run.history.best_epoch}, best validation loss {min(run.history.validation_loss):.4f}")
+# Can h learn at all? A fresh h, trained exactly as in DAIML's loop (same batches, Adam 5e-4 on
+# half the steps), on NF's frozen features and with alpha = 0: nothing opposes it.
+H_EPOCHS = 200 if QUICK else 600
+frozen_accuracy = {
+    "Neural-Fly's h (Adam 5e-4)": discriminator_on_frozen_features(
+        nf.networks["phi_m"], fit_flights, BOOK.daiml_alone, epochs=H_EPOCHS, seed=BOOK.seed),
+    "10x faster h (Adam 5e-3)": discriminator_on_frozen_features(
+        nf.networks["phi_m"], fit_flights, replace(BOOK.daiml_alone, lr_h=5e-3), epochs=H_EPOCHS, seed=BOOK.seed),
+}
+for name, accuracy in frozen_accuracy.items():
+    print(f"{name} on frozen NF features, alpha = 0: accuracy over the last 50 of {H_EPOCHS} epochs "
+          f"{np.mean(accuracy[-50:]):.3f} (chance 1/3; probe on the same features {probe['NF (alpha=0.01)']:.2f})")
 
 # %% [markdown]
 # On the book's data the condition *is* readable from $x$: the vehicle leans into the wind
@@ -321,20 +356,10 @@ print(f"one wind3 flight ({flight.meta['trajectory']}): RMSE of the prediction a
 # first kind of score exists; here we show both.
 
 # %%
-def raw_inputs(d_in=6):
-    """The features [x, 1] as a network without hidden layers: least squares on the raw inputs."""
-    net = FeatureNet(d_in, (), d_in + 1)
-    with torch.no_grad():
-        net.layers[0].weight.copy_(torch.vstack([torch.eye(d_in), torch.zeros(1, d_in)]))
-        net.layers[0].bias.zero_()
-        net.layers[0].bias[d_in] = 1.0
-    return net
-
-
-eval_models = {"NF": nf.feature_model(), "pooled": FeatureModel(pooled_run.phi), "raw x": FeatureModel(raw_inputs())}
+eval_models = {"NF": nf.feature_model(), "pooled": FeatureModel(pooled_run.phi)}
 by_label = evaluate(heldout, eval_models, window=EVAL_WINDOW)
 by_truth = bm.evaluate_against_truth(heldout, eval_models, window=EVAL_WINDOW)
-METHODS = ["zero", "constant, fixed", "constant, streaming", "linear x, fixed", "raw x, streaming",
+METHODS = ["zero", "constant, fixed", "constant, streaming", "linear x, fixed", "linear x, streaming",
            "pooled, fixed", "pooled, streaming", "NF, fixed", "NF, streaming"]
 groups = {"train": TRAINING_CONDITIONS, "test": (TEST_CONDITION,)}
 # The labels' own noise on the scored samples (the last 60 % of each flight), per group.
@@ -369,7 +394,7 @@ for method in METHODS:
 
 # %%
 WINDOWS = (50, 100, 200) if QUICK else (50, 100, 200, 400)
-STREAMING = ["constant, streaming", "raw x, streaming", "pooled, streaming", "NF, streaming"]
+STREAMING = ["constant, streaming", "linear x, streaming", "pooled, streaming", "NF, streaming"]
 window_sweep = {method: {"train": [], "test": []} for method in STREAMING}
 for window in WINDOWS:
     report = by_truth if window == EVAL_WINDOW else bm.evaluate_against_truth(heldout, eval_models, window=window)
@@ -430,7 +455,7 @@ def log_bars(rec, entity, values):
     rec.stream.log(f"plots/{entity}", rr.BarChart(np.asarray(values, dtype=float)), static=True)
 
 
-BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "raw x, streaming", "pooled, streaming",
+BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "linear x, streaming", "pooled, streaming",
                "NF, fixed", "NF, streaming"]
 with views.open_recording("03_daiml") as rec:
     for name, entity in (("alpha=0", "alpha_0"), ("alpha=0.1", "alpha_0_1")):
@@ -439,6 +464,12 @@ with views.open_recording("03_daiml") as rec:
     log_curve(rec, "daiml/loss_f", daiml_history["loss_f"], "force loss (relative)")
     log_curve(rec, "daiml/discriminator_ce", daiml_history["discriminator_ce"], "h cross-entropy")
     log_curve(rec, "daiml/ln3", np.full(len(ce), np.log(3)), "ln 3 (uniform guess)")
+    # Learning curves of the NF model: the adapt-then-predict loss on the training flights
+    # and on the validation flights, at every check (the time axis counts epochs).
+    views.log_series(rec, "learning/train", daiml_history["check_epochs"], daiml_history["train_check_loss"],
+                     names=["training flights"])
+    views.log_series(rec, "learning/validation", daiml_history["check_epochs"], daiml_history["validation_loss"],
+                     names=["validation flights"])
     log_bars(rec, "probe", list(probe.values()))
     log_bars(rec, "errors/train", [1000 * heldout_errors[m]["train_truth"] for m in BAR_METHODS])
     log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS])
@@ -519,6 +550,10 @@ RESULTS = {
     "windows": list(WINDOWS),
     "window_sweep": window_sweep,
     "nf_epochs": len(daiml_history["loss_f"]),
+    "nf_best_epoch": daiml_history["best_epoch"],
+    "nf_validation": {"epochs": daiml_history["check_epochs"], "validation": daiml_history["validation_loss"],
+                      "train": daiml_history["train_check_loss"]},
+    "frozen_discriminator": {k: float(np.mean(v[-50:])) for k, v in frozen_accuracy.items()},
     "probe_names": list(probe),
     "bar_methods": BAR_METHODS,
     "recording": str(rec.path),

@@ -41,12 +41,13 @@ from hmac_mini.studies import book_models as bm
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import manageable_coefficients
 from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
-from hmac_mini.paths import quick_mode
+from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.learning.ssml import train_ssml
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
+OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
 BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
 SSML = BOOK.hierarchical.ssml
 B, C = SSML.window, SSML.adapt_points  # Alg. 1's b and c
@@ -56,7 +57,7 @@ print(f"{'quick' if QUICK else 'full'} mode; SSML window b = {B} samples ({B / b
 
 training = book_data.book_dataset("training")
 heldout = book_data.book_dataset("heldout")
-models = bm.book_models(progress=not QUICK)  # the very models chapters 5-7 fly
+models = bm.book_models(QUICK, OUT, progress=not QUICK)  # the very models chapters 5-7 fly
 nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
 print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
 

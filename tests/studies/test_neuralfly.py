@@ -12,9 +12,9 @@ from hmac_mini.studies.neuralfly import (
     NeuralFlyDataError,
     available_conditions,
     load_flights,
-    main,
     write_synthetic_csv,
 )
+from hmac_mini.studies.neuralfly_command import main
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py
