@@ -172,7 +172,7 @@ def pooled_config(config, n_flights):
 # instead of 5e-4), so that there is something for the adversary to oppose; the pooled
 # network (all flights as one) gets as many updates of $\phi$ as the others. Every run stops
 # on its own validation flights (other flights of the training conditions, never the test
-# flights): a check every 5 epochs, the best check kept, a stop after 10 checks without gain.
+# flights): a check every 5 epochs, the best check kept, a stop after 20 checks without gain.
 
 # %%
 SYNTH_DAIML = DAIMLConfig(epochs=300, lr_h=5e-3)
@@ -222,12 +222,57 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 #
 # ## The book's flights
 #
-# Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2). The book's
-# $\phi_m$ is trained once, in `hmac_mini/book_models.py`, with Neural-Fly's settings:
-# $\alpha = 0.01$, adaptation batch 32, training batch 256, Adam 5e-4, $h$ updated on half of
-# the steps, $\gamma = 10$, spectral norm ≤ 2, and 350 epochs (3 conditions × 350 = 1,050
-# updates of $\phi$, Neural-Fly's 1,200 with six conditions). Chapters 5-7 fly this very model
-# (the "NF" controller).
+# Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2; quick mode
+# has 6). The book's $\phi_m$ is trained once, in `hmac_mini/studies/book_models.py`, and
+# chapters 5-7 fly this very model (the "NF" controller).
+#
+# ### Neural-Fly's loop, and where we differ on purpose
+#
+# `train_daiml` follows Neural-Fly's released code (`mlmodel.py` and its training notebook;
+# read, never copied: their licence), and tests in `tests/learning/test_daiml.py` pin each
+# property below so that it cannot drift again:
+#
+# * **The network.** $\phi_m$ computes $\dim a - 1 = 2$ learned features and appends a
+#   constant 1 as the third, as Neural-Fly's `Phi_Net` does. A constant force per condition
+#   is the first thing a wind changes; with the constant in $\phi$ the network's two outputs
+#   are free for the *shape* of the force. Hidden layers: the HMAC paper's 30-40-30, not
+#   Neural-Fly's 50-60-50: this book reproduces the paper, and its sizes are the ones it
+#   states for $\phi_m$ (Sec. IV-C); our planar vehicle has 6 inputs where Neural-Fly's has 11.
+# * **The classes of $h$** are the conditions, eq. (3)'s $k$ (three classes here), not the
+#   flights. Neural-Fly gives each flight its own class, but its training set has one flight
+#   per condition, so there the two are the same; with four flights per condition, flight
+#   classes would ask $\phi_m$ to hide *which path* was flown, which is not the domain shift
+#   eq. (3) is about. (`DAIMLConfig(classes="flight")` is Neural-Fly's choice, for comparison.)
+# * **One step per flight per epoch, from disjoint pools.** Each flight is split once, at
+#   random, into an adaptation pool and a training pool (in the proportion 32 : 256); every
+#   epoch visits the flights in a random order and makes one step of $\phi_m$ per flight,
+#   with its $a$ fitted on 32 samples of the flight's adaptation pool and scored on 256 of
+#   its training pool. The fit is per *flight* (as the controller adapts per flight), the
+#   discriminator's label per condition.
+# * **The solve.** Neural-Fly inverts $\Phi^\top\Phi$ plainly. A 32-sample batch of ReLU
+#   features can be singular, so we add a small ridge, but one that is relative to *each
+#   feature's own* mean square (`hmac_mini/learning/lstsq.py`). A ridge relative to the trace
+#   of $\Phi^\top\Phi$ (what this book used before) is dominated by the constant feature,
+#   whose mean square is 1 while the learned ones are much smaller: it shrank the learned
+#   features' coefficients, the gradient that would have grown them shrank too, and on two
+#   of three seeds a learned feature collapsed. The per-feature ridge is scale-free feature
+#   by feature; a test trains five seeds with it and checks each against the plain solve.
+# * **Targets divided by their RMS** (kept on purpose): our vehicle's forces are tens of
+#   millinewtons, Neural-Fly's newtons. In raw units the clip $\gamma = 10$ would never act
+#   and $\alpha = 0.01$ times a cross-entropy near 1 would outweigh the force loss; relative
+#   to the labels' RMS both mean what they mean on Neural-Fly's data.
+# * **Spectral norms projected once at the start**, besides after every step (kept): for
+#   these sizes PyTorch's initial weights are already under the bound, so it changes nothing
+#   here; it makes the bound hold for every iterate whatever the sizes.
+# * **Epochs chosen on validation flights.** Neural-Fly trains 1,000 epochs and keeps the
+#   epoch-200 checkpoint. We hold the last flight of each condition out of training as a
+#   validation flight (never a test flight) and measure the loop's own loss on it every 5
+#   epochs, with $\phi_m$ frozen: 8 fixed pairs of batches per flight, drawn once from its
+#   two pools, $a$ fitted on the 32 and the error measured on the 256 (relative to the
+#   labels' mean square). We keep the best check's weights and stop after 20 checks without
+#   improvement; the same measure on the training flights is the training curve.
+#   The other settings are Neural-Fly's: $\alpha = 0.01$, Adam 5e-4 for $\phi$ and $h$, $h$
+#   updated on half of the steps, $\gamma = 10$, spectral norm ≤ 2.
 
 # %%
 training = book_data.book_dataset("training")
@@ -242,7 +287,7 @@ print(f"{len(training)} training flights, {sum(len(d) for d in training)} sample
 print(f"NF model: ran {len(daiml_history['loss_f'])} epochs ({len(daiml_history['loss_f']) * len(fit_flights)} "
       f"steps of phi), kept epoch {daiml_history['best_epoch']} (lowest validation loss); training loss "
       f"{np.mean(daiml_history['loss_f'][-20:]):.3f} (relative to the labels' mean square)")
-print(f"validation loss (adapt-then-predict, relative): first check {daiml_history['validation_loss'][0]:.4f}, "
+print(f"validation loss (the loop's loss, phi frozen, relative): first check {daiml_history['validation_loss'][0]:.4f}, "
       f"best {min(daiml_history['validation_loss']):.4f}; the same on the training flights "
       f"{daiml_history['train_check_loss'][0]:.4f} -> "
       f"{daiml_history['train_check_loss'][int(np.argmin(daiml_history['validation_loss']))]:.4f}")
@@ -513,28 +558,42 @@ print(f"Recording saved: {rec.path}")
 # Everything above is simulated. Neural-Fly published real flight logs of a 2.6 kg
 # quadrotor in a wind tunnel (github.com/aerorobotics/neural-fly, folder `data/`): 50 Hz,
 # inputs $x = [v, q, \text{pwm}/1000]$ (11 numbers) and the measured residual force `fa`,
-# one CSV per flight with the wind condition in its name. Their licence allows personal
-# and educational use only, so this book never ships or downloads them: clone that
-# repository yourself and set `NEURALFLY_DATA` to its `data/training` folder. The same
-# DAIML and hierarchical code then runs on 3-D real data, with the same honest
-# adapt-then-predict scoring (`python -m hmac_mini.neuralfly --data DIR` does the same
-# from the command line):
+# one CSV per flight with the wind condition in its name (`data/experiment` holds 30
+# figure-8 flights: 5 conditions × 6 controllers). Their licence allows personal and
+# educational use only, so this book never ships or downloads them: clone that repository
+# yourself and set `NEURALFLY_DATA` to one of its data folders. Without it, this appendix
+# runs on *synthetic* files written in the same format (`neuralfly.write_synthetic_csv`:
+# drag in a wind along x, a slowly drifting offset, noise), so the numbers below are the
+# synthetic files' unless you point it at the real flights.
+#
+# The comparison is like with like (`python -m hmac_mini.neuralfly --data DIR` runs the same
+# from the command line): the same adapt-then-predict protocol for every row; a constant and
+# least squares on the 11 raw inputs ("linear x"), each fixed *and* streaming, next to DAIML
+# and HMAC fixed and streaming; the streaming window in samples (64 = 1.28 s at 50 Hz); the
+# strongest wind held out whole (`--split condition`; `--split flight` holds out each
+# condition's last flight instead); the epochs chosen on validation flights taken out of the
+# training ones; several training seeds, with their spread.
 
 # %%
 import os
 from pathlib import Path
 
-from hmac_mini.studies import neuralfly
+from hmac_mini.studies import neuralfly, neuralfly_command
 
 real_data = os.environ.get(neuralfly.ENV_VAR, "")
 if real_data and Path(real_data).is_dir():
-    print(f"training on Neural-Fly's flights in {real_data} (quick: {QUICK})")
-    neuralfly.main(["--data", real_data, "--no-progress"] + (["--quick"] if QUICK else []))
+    nf_folder, nf_source = Path(real_data), "Neural-Fly's flights"
 else:
-    print(f"{neuralfly.ENV_VAR} is not set to a folder: the real-data section is skipped.\n"
-          "To run it: git clone https://github.com/aerorobotics/neural-fly (mind its licence:\n"
-          "personal and educational use only), then set NEURALFLY_DATA=<clone>/data/training\n"
-          "and run this chapter again, or: python -m hmac_mini.neuralfly --data <folder>")
+    nf_folder, nf_source = OUT / "neuralfly_synthetic", "synthetic files in Neural-Fly's format"
+    for i, condition in enumerate(["nowind", "20wind", "35wind", "50wind"]):
+        for k in range(2):  # two flights per condition: one trains, one validates
+            neuralfly.write_synthetic_csv(nf_folder, condition, n_samples=1500, seed=10 * i + k,
+                                          name_prefix=f"synthetic_figure8_m{k}")
+print(f"{nf_source} (quick: {QUICK})")
+real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progress"] + (["--quick"] if QUICK else []))
+
+# %% [markdown]
+# APPENDIX_VERDICT
 
 # %%
 RESULTS = {
@@ -557,4 +616,7 @@ RESULTS = {
     "probe_names": list(probe),
     "bar_methods": BAR_METHODS,
     "recording": str(rec.path),
+    "neuralfly_source": nf_source,
+    "neuralfly_winner": real_comparison.winner,
+    "neuralfly_rmse": {m: real_comparison.mean_rmse(m) for m in real_comparison.held_out[0].methods},
 }

@@ -29,10 +29,13 @@ per condition, the two are the same. The differences from Neural-Fly's code, eac
 are listed in :class:`DAIMLConfig` and discussed in chapter 3.
 
 **Validation and early stopping.** Given validation flights (never the test flights), every
-``validate_every`` epochs the adapt-then-predict error of the current phi_m is measured on
-them: a fitted on the first ``validation_adapt_fraction`` of each flight, the rest predicted
-(:func:`adapt_then_predict_loss`). The run keeps the weights of the best check and stops
-after ``patience`` checks without improvement; ``epochs`` is the upper limit.
+``validate_every`` epochs the loop's own loss is measured on them with phi_m frozen
+(:func:`meta_loss`): for ``validation_draws`` fixed pairs of batches per flight, drawn once
+from its two pools, a fitted on the adaptation batch (clipped as in training) and the
+error on the training batch, relative to the training targets' mean square. The same
+measure on the training flights gives the training curve. The run keeps the weights of the
+best check and stops after ``patience`` checks without improvement; ``epochs`` is the
+upper limit.
 """
 
 from __future__ import annotations
@@ -54,7 +57,7 @@ from hmac_mini.learning.features import (
     FeatureNet,
     project_spectral_norm_,
 )
-from hmac_mini.learning.lstsq import DEFAULT_RIDGE, fit_coefficients, fit_coefficients_torch
+from hmac_mini.learning.lstsq import DEFAULT_RIDGE, fit_coefficients_torch
 from hmac_mini.learning.model_io import save_networks
 from hmac_mini.data.subdataset import SubDataset
 
@@ -87,8 +90,8 @@ class DAIMLConfig:
     ridge: float = DEFAULT_RIDGE  # ours: per-feature relative ridge (NF: plain inverse)
     normalise_targets: bool = True  # ours: loss and clip on y / RMS(y) (NF: raw newtons)
     validate_every: int = 5  # ours: epochs between two validation checks
-    patience: int | None = 10  # ours: checks without improvement before stopping (None: never)
-    validation_adapt_fraction: float = 0.4  # as hmac_mini.learning.evaluation's protocol
+    patience: int | None = 20  # ours: checks without improvement before stopping (None: never)
+    validation_draws: int = 8  # ours: fixed batch pairs per flight for each check
 
     def __post_init__(self) -> None:
         if self.epochs < 0 or self.adapt_batch < 1 or self.train_batch < 1:
@@ -100,8 +103,10 @@ class DAIMLConfig:
             raise ValueError("h_update_probability is a probability: choose it in [0, 1].")
         if self.classes not in CLASSES:
             raise ValueError(f"classes must be one of {CLASSES}; got {self.classes!r}.")
-        if self.validate_every < 1 or (self.patience is not None and self.patience < 1):
-            raise ValueError("validate_every must be >= 1 and patience >= 1 (or None).")
+        if self.validate_every < 1 or self.validation_draws < 1 or (
+            self.patience is not None and self.patience < 1
+        ):
+            raise ValueError("validate_every, validation_draws and patience must be >= 1.")
 
     @property
     def samples_per_flight(self) -> int:
@@ -117,7 +122,7 @@ class DAIMLHistory:
     discriminator_ce: list[float] = field(default_factory=list)  # CE(h(phi(x)), k)
     discriminator_accuracy: list[float] = field(default_factory=list)  # h's hit rate
     check_epochs: list[int] = field(default_factory=list)  # epochs done at each check
-    train_check_loss: list[float] = field(default_factory=list)  # adapt-then-predict, training flights
+    train_check_loss: list[float] = field(default_factory=list)  # meta_loss on the training flights
     validation_loss: list[float] = field(default_factory=list)  # the same on validation flights
     best_epoch: int | None = None  # the epoch whose weights were kept (None: the last)
 
@@ -228,19 +233,32 @@ def split_pools(n_samples: int, config: DAIMLConfig, rng: np.random.Generator):
     return order[:n_adapt], order[n_adapt:]
 
 
-def adapt_then_predict_loss(phi: FeatureNet, datasets: Sequence[SubDataset], targets,
-                            adapt_fraction: float, ridge: float, scale: float) -> float:
-    """Mean square of (target - phi a) / scale on the last part of each flight, with a fitted
-    by least squares on its first ``adapt_fraction`` (no clip): the validation loss."""
-    total, count = 0.0, 0
+def fixed_draws(datasets: Sequence[SubDataset], targets: Sequence[np.ndarray], scale: float,
+                config: DAIMLConfig, seed: int) -> list[tuple[torch.Tensor, ...]]:
+    """``validation_draws`` (x_adapt, y_adapt, x_train, y_train) per flight, from its pools,
+    drawn once (from their own generator) so that every check scores the same samples."""
+    rng = np.random.default_rng([seed, 1])
+    draws = []
     for ds, y in zip(datasets, targets):
-        n_adapt = int(round(adapt_fraction * len(ds)))
-        phi_x = phi.features(ds.x)
-        a = fit_coefficients(phi_x[:n_adapt], y[:n_adapt] / scale, ridge)
-        err = phi_x[n_adapt:] @ a - y[n_adapt:] / scale
-        total += float(np.sum(err**2))
-        count += err.size
-    return total / count
+        adapt_pool, train_pool = split_pools(len(ds), config, rng)
+        for _ in range(config.validation_draws):
+            adapt = rng.choice(adapt_pool, config.adapt_batch, replace=False)
+            train = rng.choice(train_pool, config.train_batch, replace=False)
+            draws.append(tuple(torch.as_tensor(v, dtype=torch.float64)
+                               for v in (ds.x[adapt], y[adapt] / scale, ds.x[train], y[train] / scale)))
+    return draws
+
+
+@torch.no_grad()
+def meta_loss(phi: FeatureNet, draws, config: DAIMLConfig) -> float:
+    """The loop's force loss with phi frozen, averaged over fixed draws (:func:`fixed_draws`):
+    a fitted on each adaptation batch (clipped), the mean square error on its training batch."""
+    losses = [
+        torch.mean((phi(x_t) @ fit_coefficients_torch(phi(x_a), y_a, config.ridge, config.gamma)
+                    - y_t) ** 2).item()
+        for x_a, y_a, x_t, y_t in draws
+    ]
+    return float(np.mean(losses))
 
 
 def train_daiml(
@@ -288,6 +306,8 @@ def train_daiml(
     ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
     if validation is not None:
         validation_targets = _checked_targets(validation, validation_targets)
+        validation_draws = fixed_draws(validation, validation_targets, scale, config, seed)
+        training_draws = fixed_draws(datasets, targets, scale, config, seed)
 
     d_in = datasets[0].d_in
     if phi is None:
@@ -351,14 +371,10 @@ def train_daiml(
 
         if validation is not None and ((epoch + 1) % config.validate_every == 0
                                        or epoch + 1 == config.epochs):
-            fraction = config.validation_adapt_fraction
-            loss_v = adapt_then_predict_loss(phi, validation, validation_targets, fraction,
-                                             config.ridge, scale)
+            loss_v = meta_loss(phi, validation_draws, config)
             history.check_epochs.append(epoch + 1)
             history.validation_loss.append(loss_v)
-            history.train_check_loss.append(
-                adapt_then_predict_loss(phi, datasets, targets, fraction, config.ridge, scale)
-            )
+            history.train_check_loss.append(meta_loss(phi, training_draws, config))
             if loss_v < best[0]:
                 best = (loss_v, copy.deepcopy(phi.state_dict()),
                         copy.deepcopy(discriminator.state_dict()))

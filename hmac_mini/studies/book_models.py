@@ -115,7 +115,7 @@ class BookModelsConfig:
 # per epoch, Adam 5e-4 for phi and h, h updated with probability 1/2, gamma = 10, spectral
 # norm <= 2; the paper's 30-40-30 phi_m with Neural-Fly's 2 learned features + the constant.
 #
-# Epochs: chosen by the validation flights (early stop: a check every 5 epochs, stop after 10
+# Epochs: chosen by the validation flights (early stop: a check every 5 epochs, stop after 20
 # checks without improvement, keep the best check). The cap only bounds the time: Neural-Fly
 # trains 1,000 epochs and keeps epoch 200 (about 1,200 steps with six flights); with 9
 # training flights our cap of 400 initial epochs is 3,600 steps, three times that.

@@ -150,10 +150,10 @@ def test_validation_checks_choose_the_kept_epoch(separable_flights):
     assert len(h.validation_loss) == len(h.train_check_loss) == 8
     assert h.best_epoch == h.check_epochs[int(np.argmin(h.validation_loss))]
     # the kept weights are the best check's: re-measuring gives that check's loss
-    from hmac_mini.learning.daiml import adapt_then_predict_loss
-    again = adapt_then_predict_loss(run.phi, validation, [f.y for f in validation], 0.4, config.ridge,
-                                    run.target_scale)
-    assert again == pytest.approx(min(h.validation_loss), rel=1e-12)
+    from hmac_mini.learning.daiml import fixed_draws, meta_loss
+    draws = fixed_draws(validation, [f.y for f in validation], run.target_scale, config, seed=0)
+    assert len(draws) == len(validation) * config.validation_draws
+    assert meta_loss(run.phi, draws, config) == pytest.approx(min(h.validation_loss), rel=1e-12)
     stopped = train_daiml(train, replace(config, epochs=400, patience=2), validation=validation,
                           seed=0, progress=False)
     assert len(stopped.history.loss_f) < 400  # patience ends the run ...
