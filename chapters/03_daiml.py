@@ -300,19 +300,29 @@ print(f"discriminator cross-entropy: first 10 epochs {ce[:10].mean():.4f}, last 
 print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accuracy']):.3f} over all epochs")
 
 # %% [markdown]
-# The force loss settles within a few epochs at a level well above the noise floor it could
-# reach in principle, because three features per axis cannot follow everything (chapter 4
-# is about what is left). The discriminator tells a story the paper does not: **its accuracy
-# never leaves 1/3 and its cross-entropy stays at ln 3**, a uniform guess, from the first
-# epoch to the last. It is not that DAIML drove it down to chance; it never got off chance.
-# Two things in Neural-Fly's loop cause that here: every update of $h$ sees a batch of *one*
-# condition only (so its bias chases the last condition it saw), and with Adam at 5e-4 on
-# half of about a thousand steps it has little time to find the weaker differences between
-# our conditions in $\phi(x)$. With $\alpha = 0.01$ and a cross-entropy of about 1.1, the
-# adversarial term is also a hundred times smaller than the force loss.
+# Training is slow but steady (full-mode numbers; quick mode trains on three flights, with
+# a shorter cap). The validation loss falls from 0.46 at the first check to 0.25, above the
+# floor of 0.16 that label noise sets (three features per axis cannot follow everything:
+# chapter 4 is about what is left), and it was still creeping down when the cap of 550
+# epochs (4,950 steps of $\phi$, four times Neural-Fly's 1,200) ended the run: the best check
+# is epoch 465. The training flights' curve follows the validation curve closely (0.48 to
+# 0.22): no sign of overfitting; the recording shows both.
+#
+# The discriminator tells a story the paper does not: **its accuracy stays at 1/3 and its
+# cross-entropy at ln 3**, a uniform guess, from the first epoch to the last. It is not that
+# DAIML drove it down to chance; it never got off chance. Is $h$ able to learn at all? Train
+# a fresh $h$ exactly as the loop does (the same batches, Adam at 5e-4 on half of the steps)
+# on NF's *frozen* features with $\alpha = 0$, so that nothing opposes it (below): over 600
+# epochs it gets to 0.375 (0.386 with a ten times faster Adam), while a probe with mixed
+# batches reads the condition from the same features at 0.56. The reason is in Neural-Fly's
+# loop: every update of $h$ sees a batch of *one* condition only, so its bias chases the last
+# condition it saw, and the weak differences between our conditions in $\phi(x)$ hardly get
+# learned. And with $\alpha = 0.01$ and a cross-entropy of about 1.1, the adversarial term is
+# twenty times smaller than the force loss. On this data the adversarial term cannot matter;
+# the next cell checks that it does not.
 #
 # So does $\alpha$ matter at all on our data? Train the same DAIML with $\alpha = 0$ and with
-# $\alpha = 0.1$, and a pooled network, and let the probe decide.
+# $\alpha = 0.1$, and a pooled network, and let the validation loss and the probe decide.
 
 # %%
 alpha_runs = {
@@ -332,6 +342,8 @@ probe = {
 }
 for name, accuracy in probe.items():
     print(f"probe accuracy from {name:16s}: {accuracy:.2f}")
+print(f"pooled: kept epoch {pooled_run.history.best_epoch}, best validation loss "
+      f"{min(pooled_run.history.validation_loss):.4f}; NF: {min(daiml_history['validation_loss']):.4f}")
 for name, run in alpha_runs.items():
     print(f"{name}: discriminator accuracy during training {np.mean(run.history.discriminator_accuracy):.3f}, "
           f"kept epoch {run.history.best_epoch}, best validation loss {min(run.history.validation_loss):.4f}")
@@ -350,13 +362,16 @@ for name, accuracy in frozen_accuracy.items():
 
 # %% [markdown]
 # On the book's data the condition *is* readable from $x$: the vehicle leans into the wind
-# and its rotors work differently, and the probe on $x$ finds the condition far above
-# chance. The **pooled** network keeps most of that: this is the domain-shift problem,
-# concretely, on our own flights. Meta-learning removes most of it. The discriminator's
-# weight does not move the probe measurably (the differences between $\alpha$ = 0, 0.01 and
-# 0.1 are the probe's own noise): with a discriminator stuck at chance, the adversarial
-# gradient carries no information. On this data, as on the synthetic one, the invariance
-# comes from the per-condition least squares, not from the adversary.
+# and its rotors work differently, and the probe on $x$ finds the condition far above chance
+# (0.69 in full mode). Every trained $\phi$ holds much less of it (0.43-0.56), but the
+# differences *between* the trained networks are not systematic: in full mode the pooled
+# network's probe (0.50) lies between those of the three DAIML runs, in quick mode above
+# them. The discriminator's weight moves neither the probe in one direction nor the
+# validation loss at all (0.2457, 0.2457 and 0.2459 for $\alpha$ = 0, 0.01 and 0.1 in full
+# mode): with a discriminator stuck at chance, the adversarial gradient carries no
+# information. Unlike on the synthetic problem, on our flights the domain shift is not
+# visible in the representation beyond the probe's own noise, and the adversary of eq. (3)
+# does nothing measurable.
 #
 # ## Adapt, then predict
 #
@@ -370,8 +385,9 @@ for name, accuracy in frozen_accuracy.items():
 # * *streaming*: before each sample, $a$ is refitted on a trailing window of labels that ends
 #   two samples back (the stencil needs two samples ahead). The window is SSML's $b$ = 2 s,
 #   the time over which chapter 4's latent coefficients are assumed constant;
-# * baselines: no model (zero), a constant force (fixed and streaming), and least squares on
-#   the raw inputs with a constant ("linear x", fixed; "raw x", the same regressor streaming).
+# * baselines: no model (zero), a constant force, and least squares on the raw inputs with a
+#   constant ("linear x"), each fixed and streaming, so that every learned row has a baseline
+#   adapted the same way.
 #
 # Here is the fixed fit written out for one wind3 flight, which is all `evaluate` does per
 # flight and method:
@@ -461,30 +477,35 @@ for method in STREAMING:
 # * Streaming beats fixed for every representation: the force's coefficients change within
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
-# * Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
-#   inputs: about 12 mN on the training conditions and 11 mN on wind3 for both.
-# * Streaming, $\phi_m$ is where the learning pays: at its best window (1 s) it predicts the
-#   force to about 5 mN on the training conditions and 6 mN on wind3, below the best a
-#   streaming constant or streaming raw inputs reach at any window. At 2 s the raw inputs
-#   overtake it on wind3: the wind met by the vehicle changes within a second (chapter 2),
-#   and three coefficients refitted over 2 s lag behind it.
-# * The pooled network, whose features carry the condition, predicts almost as well as
-#   DAIML's on our flights (0.5-1 mN worse at the best window): here the domain shift is
-#   plain in the representation (the probe) but costs little in prediction, unlike on the
-#   synthetic problem, where the conditions differ much more in their coefficients.
+# * **Adapted once (fixed), the learned $\phi_m$ loses to least squares on the raw inputs**:
+#   13.3 against 12.4 mN on the training conditions, 12.4 against 10.8 mN on wind3.
+# * **At the 2 s window it loses streaming too**: 8.6 against 5.7 mN (training conditions)
+#   and 10.7 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
+# * Only at a short window does $\phi_m$ win: refitted over 0.5 s it predicts the force to
+#   5.1 mN on the training conditions and 6.0 mN on wind3, below the best a streaming
+#   constant (6.0 / 7.7 mN) or the streaming raw inputs (5.7 / 6.6 mN, at 1-2 s) reach at
+#   any window. The margin is about 10 %, and it needs the window tuned for it; the wind met
+#   by the vehicle changes within a second (chapter 2), and three coefficients refitted over
+#   2 s lag behind it, where eleven raw inputs can follow more of it.
+# * The pooled network predicts as well as DAIML's on our flights (5.2 / 6.0 mN at its best
+#   window, against 5.1 / 6.0 mN): the per-condition fits of meta-learning buy nothing
+#   measurable here, unlike on the synthetic problem, where the conditions differ much more
+#   in their coefficients.
 # * The noise leak, measured. If a method's errors had nothing to do with the label noise,
 #   its score against the labels would be $\sqrt{\text{truth score}^2 + \text{noise}^2}$; the
 #   "gap" column is the label score minus that. It is near zero or positive for the learned
-#   features and constants and clearly negative for the raw inputs (about -1 mN, fixed or
+#   features and constants and clearly negative for the raw inputs (about -0.7 mN, fixed or
 #   streaming): least squares on $x$ predicts part of the label *noise*, and against the
-#   labels alone it would look better than it is.
+#   labels alone it would look better than it is. Against the true force it wins anyway.
 #
 # ## The picture
 #
 # The recording shows the discriminator's accuracy per epoch on the synthetic problem (with
 # and without the adversary), the book's DAIML loss and discriminator cross-entropy next to
-# ln 3, the probe accuracies, and the held-out errors against the true force for the
-# training conditions and for wind3. Time series run on the `epoch` timeline.
+# ln 3, the NF model's learning curves (the loop's loss on the training and on the
+# validation flights at every check, under `/plots/learning`, whose time axis counts
+# epochs), the probe accuracies, and the held-out errors against the true force for the
+# training conditions and for wind3. The other time series run on the `epoch` timeline.
 
 # %%
 def log_curve(rec, entity, values, name):
@@ -528,17 +549,18 @@ print(f"Recording saved: {rec.path}")
 #
 # * A shared $\phi_m$ with a few coefficients per condition puts the condition where a
 #   controller can re-estimate it: in $a$. The coefficients are a (clipped) least-squares fit.
-# * Left alone (pooled), a network memorises the condition from $x$; on the book's flights
-#   the probe reads the condition from the pooled features almost as well as from $x$.
-# * The per-condition least squares of meta-learning removes most of that. The discriminator
-#   of eq. (3) lowers the condition content further where it can learn (synthetic problem),
-#   without lowering the error on a new condition there; on the book's flights, with
-#   Neural-Fly's settings, it never leaves chance and $\alpha$ makes no measurable difference.
+# * Left alone (pooled), a network memorises the condition from $x$ where the conditions
+#   differ enough (the synthetic problem); meta-learning's per-condition least squares fixes
+#   the errors that causes. The discriminator of eq. (3) lowers the condition content
+#   further where it can learn, without lowering the error on a new condition there.
+# * On the book's flights, with Neural-Fly's loop (one condition per batch), the
+#   discriminator never leaves chance, a fresh one on frozen features barely leaves it, and
+#   $\alpha$ makes no measurable difference; the pooled network does as well as DAIML's.
 # * Scored honestly (adapt on the past, predict the future, against the true force),
-#   adapting online beats adapting once for every representation; adapted once, $\phi_m$ is
-#   no better than the raw inputs; refitted online over about a second, it predicts the force
-#   better than a constant or the raw inputs can at any window, on the training conditions
-#   and on the unseen wind3.
+#   adapting online beats adapting once for every representation. **Least squares on the
+#   raw inputs beats the learned $\phi_m$** adapted once, and streaming at 2 s; only
+#   refitted over half a second does $\phi_m$ predict the force about 10 % better than the
+#   best streaming raw inputs, on the training conditions and on the unseen wind3.
 # * Against the noisy labels all of this is nearly invisible, and partly inverted: a
 #   simulator's true force is worth using while we have it.
 #
@@ -593,7 +615,18 @@ print(f"{nf_source} (quick: {QUICK})")
 real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progress"] + (["--quick"] if QUICK else []))
 
 # %% [markdown]
-# APPENDIX_VERDICT
+# **Which method wins.** On the synthetic files, plainly, **least squares on the raw inputs,
+# streaming**: 0.063 N held out (full mode, mean of three seeds), ahead of HMAC with $a_m$
+# and $a_r$ both streaming (0.068 ± 0.003 N), HMAC with $a_m$ held (0.086 N) and DAIML
+# streaming (0.17 N); every fixed row is worse than every streaming one. These files are made
+# of drag in the relative wind plus a drifting offset, which a linear model refitted on a
+# 1.28 s window follows nearly exactly, so this is a fair test of the machinery and not of
+# the learning. On Neural-Fly's own figure-8 flights, the runs reported in this book's issue
+# tracker (issue 9, with the earlier version of this code and a fixed linear baseline only)
+# found least squares on the raw inputs ahead of DAIML and HMAC too. This version, with the
+# streaming baseline beside it, has not been run on the real flights for this book (their
+# licence keeps them out of it); point `NEURALFLY_DATA` at your clone, and the table above,
+# with its last line naming the winner, is the answer for the real data.
 
 # %%
 RESULTS = {

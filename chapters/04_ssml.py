@@ -141,6 +141,15 @@ for i, axis in enumerate("xz"):
 # $$ L_t = \frac{1}{K}\sum_{k=1}^K \sum_{i \in b^a_k} \lVert y^{(i)}_{r,k} - \phi_r(x^{(i)}_k)\, a^*_k \rVert^2
 #    + (\theta - \theta_{\text{prev}})^\top W (\theta - \theta_{\text{prev}}). $$
 #
+# $\phi_r$ is the paper's network, $x \to 20 \to 10 \to 2$, and unlike $\phi_m$ (chapter 3)
+# it has **no constant feature**. $\phi_m$ already carries Neural-Fly's constant 1; a second
+# constant column in $\phi_r$ would put the same regressor twice into eq. (14), so a constant
+# force could be explained by $a_m$ or by $a_r$ in any mix. The least squares would split it
+# arbitrarily (only the ridge decides), and online the composite adaptation law would drift
+# along that direction without any error to stop it. A constant *latent* force that drifts
+# slowly is still representable: $\phi_r$'s last layer has a bias, and the constant of $\phi_m$,
+# adapted online with $a_m$, takes up whatever is constant over a flight.
+#
 # Here is one window, written out with a fresh $\phi_r$ (what `train_ssml` does at every
 # window position, batched over flights):
 

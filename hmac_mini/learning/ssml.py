@@ -41,12 +41,10 @@ Choices the paper leaves open, and what this module does:
   w_p = w_max (1 - (1 - g)^p) at iteration p = 0, 1, 2, ... (a pass, or a window in "step"
   mode): 0 on the first iteration (nothing to stay close to yet), then 0.5, 0.75, 0.875, ...
   of w_max for g = 0.5. The paper's "approaches 1" is in its own (unstated) loss units. In
-  ours (next point), measured on the latent-only synthetic problem (6 flights x 30 s, 4 passes,
-  stride 4): w_max = 1 cuts the movement of passes 2-4 to about a tenth of W = 0's, w_max = 0.1
-  to 0.4-0.25 of it, and the held-out windowed error grows from 0.047 (W = 0) to 0.057
-  (0.1) and 0.060 (1). The default w_max = 0.1 leaves phi_r room to follow the changing y_r
-  of the hierarchical rounds. It is a trade-off, not a free gain (chapter 4 measures it);
-  ``movement_weight=0`` switches the cost off.
+  ours (next point) a larger w_max holds the later passes closer to the earlier ones and
+  raises the held-out windowed error; the default w_max = 0.1 is the compromise that leaves
+  phi_r room to follow the changing y_r of the hierarchical rounds. It is a trade-off, not a
+  free gain (chapter 4 measures it); ``movement_weight=0`` switches the cost off.
 * **Loss scale**: the squared error is averaged over the training points and axes (the
   algorithm sums; a mean keeps the learning rate independent of b - c) and divided by the mean
   square of the targets, so the data term is dimensionless (about 1 for phi_r = 0) and a

@@ -85,20 +85,47 @@ def test_chapter3_heldout_claims(chapter3):
         # "streaming beats fixed for every representation"
         for model in ("constant", "pooled", "NF"):
             assert e[f"{model}, streaming"][truth] < e[f"{model}, fixed"][truth], (model, group)
-        assert e["raw x, streaming"][truth] < e["linear x, fixed"][truth]
+        assert e["linear x, streaming"][truth] < e["linear x, fixed"][truth]
         # the noise leak: the raw inputs' label score is clearly below what independent
         # errors would give; the learned features' is not
-        assert e["raw x, streaming"][f"{group}_leak"] < -0.0005
+        assert e["linear x, streaming"][f"{group}_leak"] < -0.0005
         assert e["NF, streaming"][f"{group}_leak"] > -0.0003
         # "at its best window phi_m beats the best streaming constant and raw inputs at any window"
         sweep = r["window_sweep"]
         key = "train" if group == "train" else "test"
         best_nf = min(sweep["NF, streaming"][key])
         assert best_nf < min(sweep["constant, streaming"][key])
-        assert best_nf < min(sweep["raw x, streaming"][key])
+        assert best_nf < min(sweep["linear x, streaming"][key])
     # "adapted once, phi_m is no better than the raw inputs" (within 15 %, either way)
     for group in ("train_truth", "test_truth"):
         assert abs(e["NF, fixed"][group] / e["linear x, fixed"][group] - 1) < 0.15
+
+
+def test_chapter3_validation_and_discriminator_claims(chapter3):
+    r = chapter3["RESULTS"]
+    v = r["nf_validation"]
+    # the kept epoch is the best validation check; the run stopped at or before the cap
+    assert r["nf_best_epoch"] == v["epochs"][int(np.argmin(v["validation"]))]
+    assert r["nf_epochs"] <= bm.QUICK.daiml_epochs and v["epochs"][-1] == r["nf_epochs"]
+    # "training lowers the validation loss" (the curve is not flat)
+    assert min(v["validation"]) < 0.9 * v["validation"][0]
+    # "a fresh h on NF's frozen features, with nothing opposing it, stays at chance, where a
+    #  probe with mixed batches reads the condition above chance"
+    for accuracy in r["frozen_discriminator"].values():
+        assert abs(accuracy - 1 / 3) < 0.01
+    assert r["probe"]["NF (alpha=0.01)"] > 1 / 3 + 0.03
+
+
+def test_chapter3_appendix_compares_like_with_like(chapter3):
+    r = chapter3["RESULTS"]
+    assert r["neuralfly_source"].startswith("synthetic")  # the real data never ships
+    rmse = r["neuralfly_rmse"]
+    for method in ("constant, fixed", "constant, streaming", "linear x, fixed", "linear x, streaming",
+                   "DAIML, fixed", "DAIML, streaming", "HMAC, fixed", "HMAC, streaming"):
+        assert method in rmse
+    assert r["neuralfly_winner"] == min(rmse, key=rmse.get)
+    # the chapter's verdict on the synthetic files: streaming least squares on the raw inputs wins
+    assert r["neuralfly_winner"] == "linear x, streaming"
 
 
 def test_chapter3_recording(chapter3):
@@ -106,8 +133,11 @@ def test_chapter3_recording(chapter3):
     entities = entity_paths(r["recording"])
     for needed in ("/plots/synthetic/alpha_0", "/plots/synthetic/alpha_0_1", "/plots/synthetic/chance",
                    "/plots/daiml/loss_f", "/plots/daiml/discriminator_ce", "/plots/daiml/ln3",
-                   "/plots/probe", "/plots/errors/train", "/plots/errors/wind3"):
+                   "/plots/probe", "/plots/errors/train", "/plots/errors/wind3",
+                   "/plots/learning/train", "/plots/learning/validation"):
         assert needed in entities, needed
+    _, validation = read_scalars(r["recording"], "/plots/learning/validation")
+    np.testing.assert_allclose(validation[:, 0], r["nf_validation"]["validation"])
     epochs, ce = read_scalars(r["recording"], "/plots/daiml/discriminator_ce", timeline="epoch")
     assert len(ce) == r["nf_epochs"]
     assert ce[:, 0].mean() == pytest.approx(np.mean(chapter3["ce"]), rel=1e-9)
