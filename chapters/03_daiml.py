@@ -313,8 +313,9 @@ print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accur
 # DAIML drove it down to chance; it never got off chance. Is $h$ able to learn at all? Train
 # a fresh $h$ exactly as the loop does (the same batches, Adam at 5e-4 on half of the steps)
 # on NF's *frozen* features with $\alpha = 0$, so that nothing opposes it (below): over 600
-# epochs it gets to 0.375 (0.386 with a ten times faster Adam), while a probe with mixed
-# batches reads the condition from the same features at 0.56. The reason is in Neural-Fly's
+# epochs it gets to 0.375 (0.386 with a ten times faster Adam; quick mode's 200 epochs leave
+# it at 1/3), while a probe with mixed batches reads the condition from the same features
+# at 0.56. The reason is in Neural-Fly's
 # loop: every update of $h$ sees a batch of *one* condition only, so its bias chases the last
 # condition it saw, and the weak differences between our conditions in $\phi(x)$ hardly get
 # learned. And with $\alpha = 0.01$ and a cross-entropy of about 1.1, the adversarial term is
@@ -368,8 +369,8 @@ for name, accuracy in frozen_accuracy.items():
 # network's probe (0.50) lies between those of the three DAIML runs, in quick mode above
 # them. The discriminator's weight moves neither the probe in one direction nor the
 # validation loss at all (0.2457, 0.2457 and 0.2459 for $\alpha$ = 0, 0.01 and 0.1 in full
-# mode): with a discriminator stuck at chance, the adversarial gradient carries no
-# information. Unlike on the synthetic problem, on our flights the domain shift is not
+# mode; the pooled network's is 0.2468): with a discriminator stuck at chance, the
+# adversarial gradient carries no information. Unlike on the synthetic problem, on our flights the domain shift is not
 # visible in the representation beyond the probe's own noise, and the adversary of eq. (3)
 # does nothing measurable.
 #
@@ -477,8 +478,9 @@ for method in STREAMING:
 # * Streaming beats fixed for every representation: the force's coefficients change within
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
-# * **Adapted once (fixed), the learned $\phi_m$ loses to least squares on the raw inputs**:
-#   13.3 against 12.4 mN on the training conditions, 12.4 against 10.8 mN on wind3.
+# * **Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
+#   inputs**: in full mode it loses, 13.3 against 12.4 mN on the training conditions and 12.4
+#   against 10.8 mN on wind3 (in quick mode the two are within 5 % either way).
 # * **At the 2 s window it loses streaming too**: 8.6 against 5.7 mN (training conditions)
 #   and 10.7 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
 # * Only at a short window does $\phi_m$ win: refitted over 0.5 s it predicts the force to
@@ -487,10 +489,10 @@ for method in STREAMING:
 #   any window. The margin is about 10 %, and it needs the window tuned for it; the wind met
 #   by the vehicle changes within a second (chapter 2), and three coefficients refitted over
 #   2 s lag behind it, where eleven raw inputs can follow more of it.
-# * The pooled network predicts as well as DAIML's on our flights (5.2 / 6.0 mN at its best
-#   window, against 5.1 / 6.0 mN): the per-condition fits of meta-learning buy nothing
-#   measurable here, unlike on the synthetic problem, where the conditions differ much more
-#   in their coefficients.
+# * The pooled network predicts about as well as DAIML's on our flights (5.2 / 6.0 mN at its
+#   best window, against 5.1 / 6.0 mN; in quick mode up to a fifth worse): the per-condition
+#   fits of meta-learning buy little here, unlike on the synthetic problem, where the
+#   conditions differ much more in their coefficients.
 # * The noise leak, measured. If a method's errors had nothing to do with the label noise,
 #   its score against the labels would be $\sqrt{\text{truth score}^2 + \text{noise}^2}$; the
 #   "gap" column is the label score minus that. It is near zero or positive for the learned

@@ -117,15 +117,16 @@ for i, axis in enumerate("xz"):
 
 # %% [markdown]
 # Read the two axes separately (full-mode numbers; quick mode's shorter flights drift less).
-# On **z**, $\phi_m$ with $a_m$ held leaves about 12 mN RMS and a 28 mN tail; with $\phi_r a_r$
-# it is about 4.6 mN and half the tail: the vertical residual is mostly latent (chapter 2:
+# On **z**, $\phi_m$ with $a_m$ held leaves about 13 mN RMS and a 32 mN tail; with $\phi_r a_r$
+# it is about 5.5 mN and half the tail: the vertical residual is mostly latent (chapter 2:
 # 86 % of the force's variance) and slow, and a windowed $a_r$ follows it. Be careful with the
-# credit, though: a plain constant refitted on the same window gets 5.1 mN. Most of the gain
-# is the window; $\phi_r$'s shape adds the last half millinewton. On **x**, much of what $\phi_m$
+# credit, though: a plain constant refitted on the same window gets 7.2 mN. Most of the gain
+# is the window; $\phi_r$'s shape adds the last 1.7 mN. On **x**, much of what $\phi_m$
 # misses is the wind the vehicle flies through, which changes within a second and is not
-# latent at all: the fans' jets are not uniform and a held $a_m$ cannot follow them. $\phi_r$
-# helps there more than a constant does (9.3 against 10.7 mN), but the fix for x is fast
-# adaptation of $a_m$, which we come back to at the end.
+# latent at all: the fans' jets are not uniform and a held $a_m$ cannot follow them. There
+# $\phi_r$ trims the tail (99th percentile 45 to 34 mN) but not the RMS: 12.6 mN, where a
+# windowed constant gets 12.0. The fix for x is fast adaptation of $a_m$, which we come back
+# to at the end.
 #
 # ## SSML, one step by hand
 #
@@ -248,8 +249,8 @@ for label, record in movement_runs.items():
 # What the measurement shows:
 #
 # * On the **parameters** the cost does what it is built for: from the second pass on, the
-#   network moves about a fifth to a tenth as far per pass as without it in full mode (about
-#   half as far in quick mode's short runs).
+#   network moves about a quarter to a tenth as far per pass as without it in full mode (a
+#   sixth to a seventh in quick mode's short runs).
 # * On the **training curve** it changes nothing visible: the step loss jumps from window to
 #   window because the windows hold different data, not because the parameters jump, and
 #   that jitter is the same with and without the cost.
@@ -262,11 +263,13 @@ for label, record in movement_runs.items():
 #
 # ## Hierarchical iterative learning
 #
-# HMAC trains the two networks in turn (Fig. 3, `hmac_mini/hierarchical.py`): DAIML first
-# (200 epochs in full mode), then rounds of (a) $a_{m,k}$ per condition and $y_r = y - \phi_m
+# HMAC trains the two networks in turn (Fig. 3, `hmac_mini/learning/hierarchical.py`): DAIML
+# first (at most 400 epochs in full mode, stopped on the validation flights as in chapter 3),
+# then rounds of (a) $a_{m,k}$ per condition and $y_r = y - \phi_m
 # a_{m,k}$; (b) one SSML pass on $y_r$; (c) $a_r$ per sample from the centred window of $b$
-# samples and $y_m = y - \phi_r a_r$; (d) DAIML on $y_m$. The book's HMAC model kept its
-# record of every round:
+# samples and $y_m = y - \phi_r a_r$; (d) DAIML on $y_m$, stopped on the validation flights' own
+# $y_m$ (made from them by steps (a) and (c), never trained on). The book's HMAC model kept
+# its record of every round:
 
 # %%
 rounds = hmac.history["rounds"]
@@ -282,8 +285,10 @@ print(f"above the noise (sqrt(RMS^2 - 19.5^2)): y_r {1000 * excess[0]:.1f} mN ->
       f"{1000 * excess[-2]:.1f} -> {1000 * excess[-1]:.1f} mN in the last")
 
 # %% [markdown]
-# The first round does nearly all the work: $\phi_r$ with a windowed $a_r$ explains most of
-# what $\phi_m$ with per-condition coefficients leaves above the noise, and later rounds
+# The first round does nearly all the work: $\phi_r$ with a windowed $a_r$ explains what
+# $\phi_m$ with per-condition coefficients leaves above the noise (all of it, in full mode:
+# centred windows fitted on the very samples they explain take a little of the noise too),
+# and later rounds
 # change little (the movement cost keeps $\phi_r$ close, and DAIML's loss on $y_m$ barely
 # moves). Three rounds are more than this data needs; they do no harm.
 #
@@ -346,35 +351,38 @@ for group, windows in z_axis.items():
           f"of {[w / bm.SAMPLE_RATE_HZ for w in WINDOWS]}")
 
 # %% [markdown]
-# The book's data gives a mixed answer, worth reading slowly (full-mode numbers):
+# The book's data gives an answer against HMAC in total, worth reading slowly (full-mode
+# numbers):
 #
-# * **At each model's best window, DAIML alone is as good as HMAC, or better, in total.**
-#   NF refitted over 1 s predicts the held-out force to 4.9 mN on the training conditions
-#   and 5.8 mN on wind3; HMAC with all five coefficients refitted reaches 5.1 and 5.9 at its
-#   best window (also 1 s). HMAC's representation does not beat DAIML's here.
-# * **At SSML's own window, 2 s, both five-feature models beat NF** (training conditions:
-#   NF 5.9, NF5 5.7, HMAC 5.4 mN; wind3: 8.2, 6.4, 7.4 mN): a longer window averages the
-#   noise of more coefficients, and with three coefficients NF can no longer follow the wind.
-#   DAIML with five features does as much for wind3 as HMAC's two networks: that part of the
-#   gain is five features instead of three, not HMAC's structure. This is what the learning
-#   engineer found on the synthetic problem too.
-# * **On the z axis HMAC's features are better than NF's** at every window we tried, on the
-#   training conditions and on wind3 (at 1 s: 4.2 against 4.7 mN and 4.7 against 5.1 mN),
-#   the paper's Fig. 5 claim,
-#   "particularly along the z-axis", in numbers. The vertical residual is latent and slow and
-#   $\phi_r$ has its shape. (Quick mode's models, trained on two 12-second flights per
-#   condition, do not show this: the line printed above says which windows it holds for in
-#   the mode you ran.)
-# * **Holding $a_m$ and refitting only $a_r$** is good on z at short windows and the worst
-#   variant on x everywhere: the wind the vehicle meets changes within a second and a held
-#   $a_m$ cannot follow it. Its total is worse than NF's.
+# * **At each model's best window, DAIML alone beats HMAC in total.** NF refitted over 0.5 s
+#   predicts the held-out force to 5.1 mN on the training conditions and 6.0 mN on wind3;
+#   HMAC with all five coefficients refitted reaches only 9.2 and 9.7 mN at its best window
+#   (1 s). HMAC's representation loses to DAIML's here, and the loss is all on **x**
+#   (12.1 against 6.4 mN at 1 s on the training conditions).
+# * **At SSML's own window, 2 s, five DAIML features beat three** (training conditions: NF
+#   8.6, NF5 5.9 mN; wind3: 10.7 and 6.8 mN): a longer window averages the noise of more
+#   coefficients, and with three coefficients NF can no longer follow the wind. HMAC's two
+#   networks with five coefficients do not (9.4 and 10.6 mN): what helps at 2 s is five
+#   features, not HMAC's structure.
+# * **On the z axis HMAC's features are better than NF's** at every window from 1 s on
+#   (training conditions) and at every window on wind3 (at 1 s: 4.7 against 6.5 mN and 5.2
+#   against 7.0 mN), the paper's Fig. 5 claim, "particularly along the z-axis", in numbers.
+#   The vertical residual is latent and slow and $\phi_r$ has its shape. (Quick mode's models,
+#   trained on one 12-second flight per condition, show it less: the line printed above says
+#   which windows it holds for in the mode you ran.)
+# * Why does HMAC lose x? One reading, not tested here: step (c) subtracts $\phi_r a_r$
+#   fitted on *centred* windows, which also soaks up the fast wind on x; DAIML's $\phi_m$ in
+#   the rounds is then trained on a $y_m$ that no longer holds it, and at test time nothing
+#   else follows it.
+# * **Holding $a_m$ and refitting only $a_r$** is no better: 9.4 mN at its best window on the
+#   training conditions, worse than NF's 5.1.
 # * On wind3, the unseen condition, the picture is the same as on the training conditions.
 #
 # The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
 # *both*, at different speeds (`hmac_mini/gains.py`: $a_m$ forgets in about 6 s, $a_r$ in
 # about 5 minutes). Whether that beats NF's single block in closed loop is chapter 7's
 # question; this chapter says what to expect: a gain on z, where the latent force lives, and
-# on x only as far as $a_m$ stays free to follow the wind.
+# a loss on x unless $a_m$ stays free to follow the wind.
 #
 # ## The picture
 #
@@ -418,17 +426,17 @@ print(f"Recording saved: {rec.path}")
 #
 # * DAIML's $\phi_m$ with coefficients held for a flight leaves a residual that is wide on
 #   z (latent: battery, plate, draft) and on x (the wind met, which changes fast); $\phi_r$
-#   with a windowed $a_r$ removes most of it on z, though a windowed constant does nearly as well.
+#   with a windowed $a_r$ removes most of it on z (a windowed constant removes a little less),
+#   and does no better than a windowed constant on x.
 # * SSML learns $\phi_r$ from windows of all flights at once: a clipped least squares on $c$
 #   random points of each window, a loss on the others, a movement cost against the previous
 #   pass. The cost shrinks how far each pass moves $\phi_r$; on our data it changes neither
 #   the training curve nor forgetting measurably.
 # * Hierarchical learning converges in one round here: $\phi_r$ explains most of what $\phi_m$
 #   leaves above the noise.
-# * On held-out flights, HMAC's representation is not better than DAIML's in total at their
-#   best windows; at a 2 s window both five-feature models beat NF, and five DAIML features do
-#   as much as HMAC's two networks on wind3; HMAC's structural gain is on the latent-dominated
-#   z axis (full mode).
+# * On held-out flights, HMAC's representation loses to DAIML's in total at their best windows
+#   (full mode: 9.2 against 5.1 mN), all of it on x; at a 2 s window five DAIML features beat
+#   three, HMAC's two networks do not; HMAC's gain is on the latent-dominated z axis.
 #
 # ## Exercises
 #
