@@ -49,9 +49,9 @@ from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
-BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
-# The networks are tiny: on two cores one torch thread is about three times faster than two
-# (measured in hmac_mini/book_models.py), and a fixed thread count keeps runs bit-identical.
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book_models.py)
+# The networks are tiny: one torch thread is faster than several (`python -m hmac_mini.bench`
+# measures it), and a fixed thread count keeps runs bit-identical.
 torch.set_num_threads(1)
 print(f"{'quick' if QUICK else 'full'} mode")
 
@@ -81,7 +81,7 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # is lost on a new one: the paper's "domain shift" (Sec. III-B). Whether that can happen
 # depends on the data: the condition must be readable from $x$.
 #
-# A synthetic problem makes that obvious (`hmac_mini/synthetic.py`): a true
+# A synthetic problem makes that obvious (`hmac_mini/studies/synthetic.py`): a true
 # $\phi^*_m(x)$, a coefficient matrix $a_m(k)$ drawn per condition, label noise, and inputs
 # shifted by a condition-specific offset, so that $x$ alone tells the conditions apart. We
 # train on conditions 0-2 and keep condition 3 for testing.

@@ -48,10 +48,10 @@ from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
-BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book_models.py)
 SSML = BOOK.hierarchical.ssml
 B, C = SSML.window, SSML.adapt_points  # Alg. 1's b and c
-torch.set_num_threads(1)  # tiny networks: one thread is faster on two cores (book_models.py)
+torch.set_num_threads(1)  # tiny networks: one thread is faster (book_models.single_thread)
 print(f"{'quick' if QUICK else 'full'} mode; SSML window b = {B} samples ({B / bm.SAMPLE_RATE_HZ:.0f} s), "
       f"c = {C} adaptation points")
 
@@ -379,7 +379,7 @@ for group, windows in z_axis.items():
 # * On wind3, the unseen condition, the picture is the same as on the training conditions.
 #
 # The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
-# *both*, at different speeds (`hmac_mini/gains.py`: $a_m$ forgets in about 6 s, $a_r$ in
+# *both*, at different speeds (`hmac_mini/control/gains.py`: $a_m$ forgets in about 6 s, $a_r$ in
 # about 5 minutes). Whether that beats NF's single block in closed loop is chapter 7's
 # question; this chapter says what to expect: a gain on z, where the latent force lives, and
 # a loss on x unless $a_m$ stays free to follow the wind.

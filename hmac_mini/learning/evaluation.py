@@ -15,7 +15,7 @@ is never done here. For every held-out flight:
   ``window`` samples, :func:`fit_manageable_with_blockwise_latent`) and held, and only a_r is
   refitted on the residual y - phi_m a_m: the 'a_m held, a_r refit' variant, the offline
   picture of the paper's wording (a_m per condition, a_r per window). Online the controller
-  adapts both (hmac_mini/gains.py), a_m the faster.
+  adapts both (hmac_mini/control/gains.py), a_m the faster.
 
 Methods (rows of the report):
 
