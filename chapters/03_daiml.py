@@ -36,20 +36,21 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies import book_data
 from hmac_mini.studies import book_models as bm
-from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, discriminator_on_frozen_features, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients
+from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
 from hmac_mini.studies import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
-OUT = output_dir()  # recordings and cached data go here
-BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/book_models.py)
-# The networks are tiny: on two cores one torch thread is about three times faster than two
-# (measured in hmac_mini/book_models.py), and a fixed thread count keeps runs bit-identical.
+OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book_models.py)
+# The networks are tiny: one torch thread is faster than several (`python -m hmac_mini.bench`
+# measures it), and a fixed thread count keeps runs bit-identical.
 torch.set_num_threads(1)
 print(f"{'quick' if QUICK else 'full'} mode")
 
@@ -79,7 +80,7 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # is lost on a new one: the paper's "domain shift" (Sec. III-B). Whether that can happen
 # depends on the data: the condition must be readable from $x$.
 #
-# A synthetic problem makes that obvious (`hmac_mini/synthetic.py`): a true
+# A synthetic problem makes that obvious (`hmac_mini/studies/synthetic.py`): a true
 # $\phi^*_m(x)$, a coefficient matrix $a_m(k)$ drawn per condition, label noise, and inputs
 # shifted by a condition-specific offset, so that $x$ alone tells the conditions apart. We
 # train on conditions 0-2 and keep condition 3 for testing.
@@ -137,18 +138,26 @@ def probe_accuracy(phi, train_flights, test_flights, steps=600 if QUICK else 150
 
 
 def pooled(flights):
-    """The same flights with one condition label for all: one a for everything."""
-    return [replace(d, condition_index=0) for d in flights]
+    """All flights as one long flight of one condition: one a for everything."""
+    x, y = np.concatenate([d.x for d in flights]), np.concatenate([d.y for d in flights])
+    return [SubDataset("pooled", 0, np.arange(len(x), dtype=float), x, y)]
+
+
+def pooled_config(config, n_flights):
+    """As many steps of phi, and checks as often in steps, as the per-flight runs get."""
+    return replace(config, alpha=0.0, epochs=n_flights * config.epochs,
+                   validate_every=n_flights * config.validate_every)
 
 # %% [markdown]
 # ### Three ways to train a representation
 #
 # 1. **Pooled**: one coefficient matrix for all conditions, i.e. plain regression
 #    $y \approx \phi(x)\, a$. Nothing stops $\phi$ from reading the condition out of $x$.
-# 2. **Meta-learning, $\alpha = 0$**: for every step, one condition $k$; $a_k$ is the clipped
-#    least-squares fit on a small *adaptation* batch of $k$, and $\phi$ is trained so that
-#    this $a_k$ predicts a separate *training* batch of $k$. The condition-specific part now
-#    has a better place to go than the weights: $a_k$.
+# 2. **Meta-learning, $\alpha = 0$**: for every step, one flight of condition $k$; $a$ is
+#    the clipped least-squares fit on a small *adaptation* batch of that flight, and $\phi$
+#    is trained so that this $a$ predicts a separate *training* batch of the same flight
+#    (drawn from a disjoint pool of its samples). The condition-specific part now has a
+#    better place to go than the weights: $a$.
 # 3. **DAIML, $\alpha > 0$** (eq. 3): the same, plus a discriminator $h$ that tries to tell
 #    $k$ from $\phi(x)$, and a reward for $\phi$ when it fails:
 #
@@ -160,15 +169,20 @@ def pooled(flights):
 # through it line by line); $\alpha = 0$ switches the discriminator's influence off. For the
 # synthetic problem the discriminator learns ten times faster than Neural-Fly's (Adam 5e-3
 # instead of 5e-4), so that there is something for the adversary to oppose; the pooled
-# network gets as many updates of $\phi$ as the others (one condition, three times the epochs).
+# network (all flights as one) gets as many updates of $\phi$ as the others. Every run stops
+# on its own validation flights (other flights of the training conditions, never the test
+# flights): a check every 5 epochs, the best check kept, a stop after 20 checks without gain.
 
 # %%
 SYNTH_DAIML = DAIMLConfig(epochs=300, lr_h=5e-3)
+synth_validation = two_source_flights(SYNTH_SPEC, seed=0, flight_seed=2, conditions=[0, 1, 2])
 synth_runs = {
-    "pooled": train_daiml(pooled(synth_train), replace(SYNTH_DAIML, alpha=0.0, epochs=3 * SYNTH_DAIML.epochs),
-                          seed=0, progress=False),
-    "alpha=0": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.0), seed=0, progress=False),
-    "alpha=0.1": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.1), seed=0, progress=False),
+    "pooled": train_daiml(pooled(synth_train), pooled_config(SYNTH_DAIML, len(synth_train)),
+                          validation=synth_validation, seed=0, progress=False),
+    "alpha=0": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.0), validation=synth_validation,
+                           seed=0, progress=False),
+    "alpha=0.1": train_daiml(synth_train, replace(SYNTH_DAIML, alpha=0.1), validation=synth_validation,
+                             seed=0, progress=False),
 }
 synth_seen = [d for d in synth_test if d.condition_index < 3]
 synth_report = evaluate(synth_test, {name: FeatureModel(run.phi) for name, run in synth_runs.items()}, window=64)
@@ -207,23 +221,75 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 #
 # ## The book's flights
 #
-# Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2). The book's
-# $\phi_m$ is trained once, in `hmac_mini/book_models.py`, with Neural-Fly's settings:
-# $\alpha = 0.01$, adaptation batch 32, training batch 256, Adam 5e-4, $h$ updated on half of
-# the steps, $\gamma = 10$, spectral norm ≤ 2, and 350 epochs (3 conditions × 350 = 1,050
-# updates of $\phi$, Neural-Fly's 1,200 with six conditions). Chapters 5-7 fly this very model
-# (the "NF" controller).
+# Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2; quick mode
+# has 6). The book's $\phi_m$ is trained once, in `hmac_mini/studies/book_models.py`, and
+# chapters 5-7 fly this very model (the "NF" controller).
+#
+# ### Neural-Fly's loop, and where we differ on purpose
+#
+# `train_daiml` follows Neural-Fly's released code (`mlmodel.py` and its training notebook;
+# read, never copied: their licence), and tests in `tests/learning/test_daiml.py` pin each
+# property below so that it cannot drift again:
+#
+# * **The network.** $\phi_m$ computes $\dim a - 1 = 2$ learned features and appends a
+#   constant 1 as the third, as Neural-Fly's `Phi_Net` does. A constant force per condition
+#   is the first thing a wind changes; with the constant in $\phi$ the network's two outputs
+#   are free for the *shape* of the force. Hidden layers: the HMAC paper's 30-40-30, not
+#   Neural-Fly's 50-60-50: this book reproduces the paper, and its sizes are the ones it
+#   states for $\phi_m$ (Sec. IV-C); our planar vehicle has 6 inputs where Neural-Fly's has 11.
+# * **The classes of $h$** are the conditions, eq. (3)'s $k$ (three classes here), not the
+#   flights. Neural-Fly gives each flight its own class, but its training set has one flight
+#   per condition, so there the two are the same; with four flights per condition, flight
+#   classes would ask $\phi_m$ to hide *which path* was flown, which is not the domain shift
+#   eq. (3) is about. (`DAIMLConfig(classes="flight")` is Neural-Fly's choice, for comparison.)
+# * **One step per flight per epoch, from disjoint pools.** Each flight is split once, at
+#   random, into an adaptation pool and a training pool (in the proportion 32 : 256); every
+#   epoch visits the flights in a random order and makes one step of $\phi_m$ per flight,
+#   with its $a$ fitted on 32 samples of the flight's adaptation pool and scored on 256 of
+#   its training pool. The fit is per *flight* (as the controller adapts per flight), the
+#   discriminator's label per condition.
+# * **The solve.** Neural-Fly inverts $\Phi^\top\Phi$ plainly. A 32-sample batch of ReLU
+#   features can be singular, so we add a small ridge, but one that is relative to *each
+#   feature's own* mean square (`hmac_mini/learning/lstsq.py`). A ridge relative to the trace
+#   of $\Phi^\top\Phi$ (what this book used before) is dominated by the constant feature,
+#   whose mean square is 1 while the learned ones are much smaller: it shrank the learned
+#   features' coefficients, the gradient that would have grown them shrank too, and on two
+#   of three seeds a learned feature collapsed. The per-feature ridge is scale-free feature
+#   by feature; a test trains five seeds with it and checks each against the plain solve.
+# * **Targets divided by their RMS** (kept on purpose): our vehicle's forces are tens of
+#   millinewtons, Neural-Fly's newtons. In raw units the clip $\gamma = 10$ would never act
+#   and $\alpha = 0.01$ times a cross-entropy near 1 would outweigh the force loss; relative
+#   to the labels' RMS both mean what they mean on Neural-Fly's data.
+# * **Spectral norms projected once at the start**, besides after every step (kept): for
+#   these sizes PyTorch's initial weights are already under the bound, so it changes nothing
+#   here; it makes the bound hold for every iterate whatever the sizes.
+# * **Epochs chosen on validation flights.** Neural-Fly trains 1,000 epochs and keeps the
+#   epoch-200 checkpoint. We hold the last flight of each condition out of training as a
+#   validation flight (never a test flight) and measure the loop's own loss on it every 5
+#   epochs, with $\phi_m$ frozen: 8 fixed pairs of batches per flight, drawn once from its
+#   two pools, $a$ fitted on the 32 and the error measured on the 256 (relative to the
+#   labels' mean square). We keep the best check's weights and stop after 20 checks without
+#   improvement; the same measure on the training flights is the training curve.
+#   The other settings are Neural-Fly's: $\alpha = 0.01$, Adam 5e-4 for $\phi$ and $h$, $h$
+#   updated on half of the steps, $\gamma = 10$, spectral norm ≤ 2.
 
 # %%
 training = book_data.book_dataset("training", QUICK, OUT)
 heldout = book_data.book_dataset("heldout", QUICK, OUT)
-models = bm.book_models(progress=not QUICK)
+fit_flights, validation_flights = bm.validation_split(training)  # what book_models trains on
+models = bm.book_models(QUICK, OUT, progress=not QUICK)
 nf = models["NF"]
 daiml_history = nf.history["daiml"]
-print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples; "
-      f"{len(heldout)} held-out flights in {sorted({d.condition for d in heldout})}")
-print(f"NF model: {len(daiml_history['loss_f'])} epochs, final training loss "
+print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples: {len(fit_flights)} train, "
+      f"{len(validation_flights)} validate (the last of each condition); "
+      f"{len(heldout)} held-out test flights in {sorted({d.condition for d in heldout})}")
+print(f"NF model: ran {len(daiml_history['loss_f'])} epochs ({len(daiml_history['loss_f']) * len(fit_flights)} "
+      f"steps of phi), kept epoch {daiml_history['best_epoch']} (lowest validation loss); training loss "
       f"{np.mean(daiml_history['loss_f'][-20:]):.3f} (relative to the labels' mean square)")
+print(f"validation loss (the loop's loss, phi frozen, relative): first check {daiml_history['validation_loss'][0]:.4f}, "
+      f"best {min(daiml_history['validation_loss']):.4f}; the same on the training flights "
+      f"{daiml_history['train_check_loss'][0]:.4f} -> "
+      f"{daiml_history['train_check_loss'][int(np.argmin(daiml_history['validation_loss']))]:.4f}")
 label_noise_share = np.mean(np.concatenate([(d.y - d.truth_m - d.truth_r) ** 2 for d in training])) / np.mean(
     np.concatenate([d.y**2 for d in training]))
 print(f"share of the labels' mean square that is label noise: {label_noise_share:.3f} (a floor for that loss)")
@@ -233,27 +299,39 @@ print(f"discriminator cross-entropy: first 10 epochs {ce[:10].mean():.4f}, last 
 print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accuracy']):.3f} over all epochs")
 
 # %% [markdown]
-# The force loss settles within a few epochs at a level well above the noise floor it could
-# reach in principle, because three features per axis cannot follow everything (chapter 4
-# is about what is left). The discriminator tells a story the paper does not: **its accuracy
-# never leaves 1/3 and its cross-entropy stays at ln 3**, a uniform guess, from the first
-# epoch to the last. It is not that DAIML drove it down to chance; it never got off chance.
-# Two things in Neural-Fly's loop cause that here: every update of $h$ sees a batch of *one*
-# condition only (so its bias chases the last condition it saw), and with Adam at 5e-4 on
-# half of about a thousand steps it has little time to find the weaker differences between
-# our conditions in $\phi(x)$. With $\alpha = 0.01$ and a cross-entropy of about 1.1, the
-# adversarial term is also a hundred times smaller than the force loss.
+# Training is slow but steady (full-mode numbers; quick mode trains on three flights, with
+# a shorter cap). The validation loss falls from 0.46 at the first check to 0.25, above the
+# floor of 0.16 that label noise sets (three features per axis cannot follow everything:
+# chapter 4 is about what is left), and it was still creeping down when the cap of 550
+# epochs (4,950 steps of $\phi$, four times Neural-Fly's 1,200) ended the run: the best check
+# is epoch 465. The training flights' curve follows the validation curve closely (0.48 to
+# 0.22): no sign of overfitting; the recording shows both.
+#
+# The discriminator tells a story the paper does not: **its accuracy stays at 1/3 and its
+# cross-entropy at ln 3**, a uniform guess, from the first epoch to the last. It is not that
+# DAIML drove it down to chance; it never got off chance. Is $h$ able to learn at all? Train
+# a fresh $h$ exactly as the loop does (the same batches, Adam at 5e-4 on half of the steps)
+# on NF's *frozen* features with $\alpha = 0$, so that nothing opposes it (below): over 600
+# epochs it gets to 0.375 (0.386 with a ten times faster Adam; quick mode's 200 epochs leave
+# it at 1/3), while a probe with mixed batches reads the condition from the same features
+# at 0.56. The reason is in Neural-Fly's
+# loop: every update of $h$ sees a batch of *one* condition only, so its bias chases the last
+# condition it saw, and the weak differences between our conditions in $\phi(x)$ hardly get
+# learned. And with $\alpha = 0.01$ and a cross-entropy of about 1.1, the adversarial term is
+# twenty times smaller than the force loss. On this data the adversarial term cannot matter;
+# the next cell checks that it does not.
 #
 # So does $\alpha$ matter at all on our data? Train the same DAIML with $\alpha = 0$ and with
-# $\alpha = 0.1$, and a pooled network, and let the probe decide.
+# $\alpha = 0.1$, and a pooled network, and let the validation loss and the probe decide.
 
 # %%
 alpha_runs = {
-    "alpha=0": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.0), seed=BOOK.seed, progress=False),
-    "alpha=0.1": train_daiml(training, replace(BOOK.daiml_alone, alpha=0.1), seed=BOOK.seed, progress=False),
+    name: train_daiml(fit_flights, replace(BOOK.daiml_alone, alpha=alpha), validation=validation_flights,
+                      seed=BOOK.seed, progress=False)
+    for name, alpha in (("alpha=0", 0.0), ("alpha=0.1", 0.1))
 }
-pooled_run = train_daiml(pooled(training), replace(BOOK.daiml_alone, alpha=0.0, epochs=3 * BOOK.daiml_epochs),
-                         seed=BOOK.seed, progress=False)
+pooled_run = train_daiml(pooled(fit_flights), pooled_config(BOOK.daiml_alone, len(fit_flights)),
+                         validation=validation_flights, seed=BOOK.seed, progress=False)
 seen_heldout = [d for d in heldout if d.condition in TRAINING_CONDITIONS]
 probe = {
     "input x": probe_accuracy(None, training, seen_heldout),
@@ -264,19 +342,36 @@ probe = {
 }
 for name, accuracy in probe.items():
     print(f"probe accuracy from {name:16s}: {accuracy:.2f}")
+print(f"pooled: kept epoch {pooled_run.history.best_epoch}, best validation loss "
+      f"{min(pooled_run.history.validation_loss):.4f}; NF: {min(daiml_history['validation_loss']):.4f}")
 for name, run in alpha_runs.items():
     print(f"{name}: discriminator accuracy during training {np.mean(run.history.discriminator_accuracy):.3f}, "
-          f"final force loss {np.mean(run.history.loss_f[-20:]):.3f}")
+          f"kept epoch {run.history.best_epoch}, best validation loss {min(run.history.validation_loss):.4f}")
+# Can h learn at all? A fresh h, trained exactly as in DAIML's loop (same batches, Adam 5e-4 on
+# half the steps), on NF's frozen features and with alpha = 0: nothing opposes it.
+H_EPOCHS = 200 if QUICK else 600
+frozen_accuracy = {
+    "Neural-Fly's h (Adam 5e-4)": discriminator_on_frozen_features(
+        nf.networks["phi_m"], fit_flights, BOOK.daiml_alone, epochs=H_EPOCHS, seed=BOOK.seed),
+    "10x faster h (Adam 5e-3)": discriminator_on_frozen_features(
+        nf.networks["phi_m"], fit_flights, replace(BOOK.daiml_alone, lr_h=5e-3), epochs=H_EPOCHS, seed=BOOK.seed),
+}
+for name, accuracy in frozen_accuracy.items():
+    print(f"{name} on frozen NF features, alpha = 0: accuracy over the last 50 of {H_EPOCHS} epochs "
+          f"{np.mean(accuracy[-50:]):.3f} (chance 1/3; probe on the same features {probe['NF (alpha=0.01)']:.2f})")
 
 # %% [markdown]
 # On the book's data the condition *is* readable from $x$: the vehicle leans into the wind
-# and its rotors work differently, and the probe on $x$ finds the condition far above
-# chance. The **pooled** network keeps most of that: this is the domain-shift problem,
-# concretely, on our own flights. Meta-learning removes most of it. The discriminator's
-# weight does not move the probe measurably (the differences between $\alpha$ = 0, 0.01 and
-# 0.1 are the probe's own noise): with a discriminator stuck at chance, the adversarial
-# gradient carries no information. On this data, as on the synthetic one, the invariance
-# comes from the per-condition least squares, not from the adversary.
+# and its rotors work differently, and the probe on $x$ finds the condition far above chance
+# (0.69 in full mode). Every trained $\phi$ holds much less of it (0.43-0.56), but the
+# differences *between* the trained networks are not systematic: in full mode the pooled
+# network's probe (0.50) lies between those of the three DAIML runs, in quick mode above
+# them. The discriminator's weight moves neither the probe in one direction nor the
+# validation loss at all (0.2457, 0.2457 and 0.2459 for $\alpha$ = 0, 0.01 and 0.1 in full
+# mode; the pooled network's is 0.2468): with a discriminator stuck at chance, the
+# adversarial gradient carries no information. Unlike on the synthetic problem, on our flights the domain shift is not
+# visible in the representation beyond the probe's own noise, and the adversary of eq. (3)
+# does nothing measurable.
 #
 # ## Adapt, then predict
 #
@@ -290,8 +385,9 @@ for name, run in alpha_runs.items():
 # * *streaming*: before each sample, $a$ is refitted on a trailing window of labels that ends
 #   two samples back (the stencil needs two samples ahead). The window is SSML's $b$ = 2 s,
 #   the time over which chapter 4's latent coefficients are assumed constant;
-# * baselines: no model (zero), a constant force (fixed and streaming), and least squares on
-#   the raw inputs with a constant ("linear x", fixed; "raw x", the same regressor streaming).
+# * baselines: no model (zero), a constant force, and least squares on the raw inputs with a
+#   constant ("linear x"), each fixed and streaming, so that every learned row has a baseline
+#   adapted the same way.
 #
 # Here is the fixed fit written out for one wind3 flight, which is all `evaluate` does per
 # flight and method:
@@ -321,20 +417,10 @@ print(f"one wind3 flight ({flight.meta['trajectory']}): RMSE of the prediction a
 # first kind of score exists; here we show both.
 
 # %%
-def raw_inputs(d_in=6):
-    """The features [x, 1] as a network without hidden layers: least squares on the raw inputs."""
-    net = FeatureNet(d_in, (), d_in + 1)
-    with torch.no_grad():
-        net.layers[0].weight.copy_(torch.vstack([torch.eye(d_in), torch.zeros(1, d_in)]))
-        net.layers[0].bias.zero_()
-        net.layers[0].bias[d_in] = 1.0
-    return net
-
-
-eval_models = {"NF": nf.feature_model(), "pooled": FeatureModel(pooled_run.phi), "raw x": FeatureModel(raw_inputs())}
+eval_models = {"NF": nf.feature_model(), "pooled": FeatureModel(pooled_run.phi)}
 by_label = evaluate(heldout, eval_models, window=EVAL_WINDOW)
 by_truth = bm.evaluate_against_truth(heldout, eval_models, window=EVAL_WINDOW)
-METHODS = ["zero", "constant, fixed", "constant, streaming", "linear x, fixed", "raw x, streaming",
+METHODS = ["zero", "constant, fixed", "constant, streaming", "linear x, fixed", "linear x, streaming",
            "pooled, fixed", "pooled, streaming", "NF, fixed", "NF, streaming"]
 groups = {"train": TRAINING_CONDITIONS, "test": (TEST_CONDITION,)}
 # The labels' own noise on the scored samples (the last 60 % of each flight), per group.
@@ -369,7 +455,7 @@ for method in METHODS:
 
 # %%
 WINDOWS = (50, 100, 200) if QUICK else (50, 100, 200, 400)
-STREAMING = ["constant, streaming", "raw x, streaming", "pooled, streaming", "NF, streaming"]
+STREAMING = ["constant, streaming", "linear x, streaming", "pooled, streaming", "NF, streaming"]
 window_sweep = {method: {"train": [], "test": []} for method in STREAMING}
 for window in WINDOWS:
     report = by_truth if window == EVAL_WINDOW else bm.evaluate_against_truth(heldout, eval_models, window=window)
@@ -391,33 +477,38 @@ for method in STREAMING:
 # * Streaming beats fixed for every representation: the force's coefficients change within
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
-# * Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
-#   inputs: about 12 mN on the training conditions and 11 mN on wind3 for both.
-# * Streaming, $\phi_m$ is where the learning pays: at its best window (1 s) it predicts the
-#   force to about 5 mN on the training conditions and 6 mN on wind3, below the best a
-#   streaming constant or streaming raw inputs reach at any window. At 2 s the raw inputs
-#   overtake it on wind3: the wind met by the vehicle changes within a second (chapter 2),
-#   and three coefficients refitted over 2 s lag behind it.
-# * The pooled network, whose features carry the condition, predicts almost as well as
-#   DAIML's on our flights (0.5-1 mN worse at the best window): here the domain shift is
-#   plain in the representation (the probe) but costs little in prediction, unlike on the
-#   synthetic problem, where the conditions differ much more in their coefficients.
+# * **Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
+#   inputs**: in full mode it loses, 13.3 against 12.4 mN on the training conditions and 12.4
+#   against 10.8 mN on wind3 (in quick mode the two are within 5 % either way).
+# * **At the 2 s window it loses streaming too**: 8.6 against 5.7 mN (training conditions)
+#   and 10.7 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
+# * Only at a short window does $\phi_m$ win: refitted over 0.5 s it predicts the force to
+#   5.1 mN on the training conditions and 6.0 mN on wind3, below the best a streaming
+#   constant (6.0 / 7.7 mN) or the streaming raw inputs (5.7 / 6.6 mN, at 1-2 s) reach at
+#   any window. The margin is about 10 %, and it needs the window tuned for it; the wind met
+#   by the vehicle changes within a second (chapter 2), and three coefficients refitted over
+#   2 s lag behind it, where eleven raw inputs can follow more of it.
+# * The pooled network predicts about as well as DAIML's on our flights (5.2 / 6.0 mN at its
+#   best window, against 5.1 / 6.0 mN; in quick mode up to a fifth worse): the per-condition
+#   fits of meta-learning buy little here, unlike on the synthetic problem, where the
+#   conditions differ much more in their coefficients.
 # * The noise leak, measured. If a method's errors had nothing to do with the label noise,
 #   its score against the labels would be $\sqrt{\text{truth score}^2 + \text{noise}^2}$; the
 #   "gap" column is the label score minus that. It is near zero or positive for the learned
-#   features and constants and clearly negative for the raw inputs (about -1 mN, fixed or
+#   features and constants and clearly negative for the raw inputs (about -0.7 mN, fixed or
 #   streaming): least squares on $x$ predicts part of the label *noise*, and against the
-#   labels alone it would look better than it is.
+#   labels alone it would look better than it is. Against the true force it wins anyway.
 #
 # ## The picture
 #
 # The recording shows the discriminator's accuracy per epoch on the synthetic problem (with
 # and without the adversary), the book's DAIML loss and discriminator cross-entropy next to
-# ln 3, the probe accuracies, and the held-out errors against the true force for the
+# ln 3, the NF model's learning curves (the loop's loss on the training and on the
+# validation flights at every check, under `/plots/learning`), the probe accuracies, and the held-out errors against the true force for the
 # training conditions and for wind3. Time series run on the `epoch` timeline.
 
 # %%
-BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "raw x, streaming", "pooled, streaming",
+BAR_METHODS = ["zero", "constant, streaming", "linear x, fixed", "linear x, streaming", "pooled, streaming",
                "NF, fixed", "NF, streaming"]
 with views.open_recording("03_daiml", OUT) as rec:
     for name, entity in (("alpha=0", "alpha_0"), ("alpha=0.1", "alpha_0_1")):
@@ -433,6 +524,12 @@ with views.open_recording("03_daiml", OUT) as rec:
                    labels=BAR_METHODS)
     views.log_bars(rec, "errors/wind3", [1000 * heldout_errors[m]["test_truth"] for m in BAR_METHODS],
                    labels=BAR_METHODS)
+    # Learning curves of the NF model: the adapt-then-predict loss on the training flights
+    # and on the validation flights, at every check.
+    views.log_sequence(rec, "learning/train", daiml_history["train_check_loss"], "epoch",
+                       steps=daiml_history["check_epochs"], names=["training flights"])
+    views.log_sequence(rec, "learning/validation", daiml_history["validation_loss"], "epoch",
+                       steps=daiml_history["check_epochs"], names=["validation flights"])
     rec.blueprint(blueprints.chapter3())
 print("probe bars:", ", ".join(probe))
 print("error bars:", ", ".join(BAR_METHODS))
@@ -454,17 +551,18 @@ views.figure(rec.path, view="book data: DAIML loss and discriminator",
 #
 # * A shared $\phi_m$ with a few coefficients per condition puts the condition where a
 #   controller can re-estimate it: in $a$. The coefficients are a (clipped) least-squares fit.
-# * Left alone (pooled), a network memorises the condition from $x$; on the book's flights
-#   the probe reads the condition from the pooled features almost as well as from $x$.
-# * The per-condition least squares of meta-learning removes most of that. The discriminator
-#   of eq. (3) lowers the condition content further where it can learn (synthetic problem),
-#   without lowering the error on a new condition there; on the book's flights, with
-#   Neural-Fly's settings, it never leaves chance and $\alpha$ makes no measurable difference.
+# * Left alone (pooled), a network memorises the condition from $x$ where the conditions
+#   differ enough (the synthetic problem); meta-learning's per-condition least squares fixes
+#   the errors that causes. The discriminator of eq. (3) lowers the condition content
+#   further where it can learn, without lowering the error on a new condition there.
+# * On the book's flights, with Neural-Fly's loop (one condition per batch), the
+#   discriminator never leaves chance, a fresh one on frozen features barely leaves it, and
+#   $\alpha$ makes no measurable difference; the pooled network does as well as DAIML's.
 # * Scored honestly (adapt on the past, predict the future, against the true force),
-#   adapting online beats adapting once for every representation; adapted once, $\phi_m$ is
-#   no better than the raw inputs; refitted online over about a second, it predicts the force
-#   better than a constant or the raw inputs can at any window, on the training conditions
-#   and on the unseen wind3.
+#   adapting online beats adapting once for every representation. **Least squares on the
+#   raw inputs beats the learned $\phi_m$** adapted once, and streaming at 2 s; only
+#   refitted over half a second does $\phi_m$ predict the force about 10 % better than the
+#   best streaming raw inputs, on the training conditions and on the unseen wind3.
 # * Against the noisy labels all of this is nearly invisible, and partly inverted: a
 #   simulator's true force is worth using while we have it.
 #
@@ -484,28 +582,53 @@ views.figure(rec.path, view="book data: DAIML loss and discriminator",
 # Everything above is simulated. Neural-Fly published real flight logs of a 2.6 kg
 # quadrotor in a wind tunnel (github.com/aerorobotics/neural-fly, folder `data/`): 50 Hz,
 # inputs $x = [v, q, \text{pwm}/1000]$ (11 numbers) and the measured residual force `fa`,
-# one CSV per flight with the wind condition in its name. Their licence allows personal
-# and educational use only, so this book never ships or downloads them: clone that
-# repository yourself and set `NEURALFLY_DATA` to its `data/training` folder. The same
-# DAIML and hierarchical code then runs on 3-D real data, with the same honest
-# adapt-then-predict scoring (`python -m hmac_mini.neuralfly --data DIR` does the same
-# from the command line):
+# one CSV per flight with the wind condition in its name (`data/experiment` holds 30
+# figure-8 flights: 5 conditions × 6 controllers). Their licence allows personal and
+# educational use only, so this book never ships or downloads them: clone that repository
+# yourself and set `NEURALFLY_DATA` to one of its data folders. Without it, this appendix
+# runs on *synthetic* files written in the same format (`neuralfly.write_synthetic_csv`:
+# drag in a wind along x, a slowly drifting offset, noise), so the numbers below are the
+# synthetic files' unless you point it at the real flights.
+#
+# The comparison is like with like (`python -m hmac_mini.neuralfly --data DIR` runs the same
+# from the command line): the same adapt-then-predict protocol for every row; a constant and
+# least squares on the 11 raw inputs ("linear x"), each fixed *and* streaming, next to DAIML
+# and HMAC fixed and streaming; the streaming window in samples (64 = 1.28 s at 50 Hz); the
+# strongest wind held out whole (`--split condition`; `--split flight` holds out each
+# condition's last flight instead); the epochs chosen on validation flights taken out of the
+# training ones; several training seeds, with their spread.
 
 # %%
 import os
 from pathlib import Path
 
-from hmac_mini.studies import neuralfly
+from hmac_mini.studies import neuralfly, neuralfly_command
 
 real_data = os.environ.get(neuralfly.ENV_VAR, "")
 if real_data and Path(real_data).is_dir():
-    print(f"training on Neural-Fly's flights in {real_data} (quick: {QUICK})")
-    neuralfly.main(["--data", real_data, "--no-progress"] + (["--quick"] if QUICK else []))
+    nf_folder, nf_source = Path(real_data), "Neural-Fly's flights"
 else:
-    print(f"{neuralfly.ENV_VAR} is not set to a folder: the real-data section is skipped.\n"
-          "To run it: git clone https://github.com/aerorobotics/neural-fly (mind its licence:\n"
-          "personal and educational use only), then set NEURALFLY_DATA=<clone>/data/training\n"
-          "and run this chapter again, or: python -m hmac_mini.neuralfly --data <folder>")
+    nf_folder, nf_source = OUT / "neuralfly_synthetic", "synthetic files in Neural-Fly's format"
+    for i, condition in enumerate(["nowind", "20wind", "35wind", "50wind"]):
+        for k in range(2):  # two flights per condition: one trains, one validates
+            neuralfly.write_synthetic_csv(nf_folder, condition, n_samples=1500, seed=10 * i + k,
+                                          name_prefix=f"synthetic_figure8_m{k}")
+print(f"{nf_source} (quick: {QUICK})")
+real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progress"] + (["--quick"] if QUICK else []))
+
+# %% [markdown]
+# **Which method wins.** On the synthetic files, plainly, **least squares on the raw inputs,
+# streaming**: 0.063 N held out (full mode, mean of three seeds), ahead of HMAC with $a_m$
+# and $a_r$ both streaming (0.068 ± 0.003 N), HMAC with $a_m$ held (0.086 N) and DAIML
+# streaming (0.17 N); every fixed row is worse than every streaming one. These files are made
+# of drag in the relative wind plus a drifting offset, which a linear model refitted on a
+# 1.28 s window follows nearly exactly, so this is a fair test of the machinery and not of
+# the learning. On Neural-Fly's own figure-8 flights, the runs reported in this book's issue
+# tracker (issue 9, with the earlier version of this code and a fixed linear baseline only)
+# found least squares on the raw inputs ahead of DAIML and HMAC too. This version, with the
+# streaming baseline beside it, has not been run on the real flights for this book (their
+# licence keeps them out of it); point `NEURALFLY_DATA` at your clone, and the table above,
+# with its last line naming the winner, is the answer for the real data.
 
 # %%
 RESULTS = {
@@ -521,7 +644,14 @@ RESULTS = {
     "windows": list(WINDOWS),
     "window_sweep": window_sweep,
     "nf_epochs": len(daiml_history["loss_f"]),
+    "nf_best_epoch": daiml_history["best_epoch"],
+    "nf_validation": {"epochs": daiml_history["check_epochs"], "validation": daiml_history["validation_loss"],
+                      "train": daiml_history["train_check_loss"]},
+    "frozen_discriminator": {k: float(np.mean(v[-50:])) for k, v in frozen_accuracy.items()},
     "probe_names": list(probe),
     "bar_methods": BAR_METHODS,
     "recording": str(rec.path),
+    "neuralfly_source": nf_source,
+    "neuralfly_winner": real_comparison.winner,
+    "neuralfly_rmse": {m: real_comparison.mean_rmse(m) for m in real_comparison.held_out[0].methods},
 }

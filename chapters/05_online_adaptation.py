@@ -308,7 +308,7 @@ print(f"ratios: Q_m/Q_r = {MANAGEABLE.process_noise / LATENT.process_noise:.0f},
 # unseen wind3. We keep $\hat a$ at every tick and $P$ too.
 
 # %%
-features = book_features("HMAC")
+features = book_features("HMAC", QUICK, OUT)
 hmac = RecordCovariance(make_controller("HMAC", features=features, record=True))
 sim = Simulator(Scenario("wind3", "type1"))
 log = sim.fly(hmac, make_trajectory("figure8"), DURATION, seed=SEED)

@@ -63,7 +63,7 @@ DURATION = 6.0 if QUICK else 30.0  # seconds per flight
 SEEDS = (1, 2) if QUICK else (1, 2, 3, 4, 5)
 PLATES = ("type1", "type2")
 vehicle = VehicleParams()
-features = book_features("HMAC")  # chapters 3-4's trained phi_m and phi_r (cached)
+features = book_features("HMAC", QUICK, OUT)  # chapters 3-4's trained phi_m and phi_r (cached)
 print(f"{'quick' if QUICK else 'full'} mode: {DURATION:.0f} s flights, seeds {SEEDS}, plates {PLATES}")
 
 # %% [markdown]

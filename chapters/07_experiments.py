@@ -84,7 +84,7 @@ CONTROLLERS = CONTROLLER_NAMES + tuple(experiment.DIAGNOSTIC_CONTROLLERS)
 result = experiment.run_experiment(
     config, controllers=CONTROLLERS, jobs=JOBS,
     out_dir=OUT / "07_experiments", overwrite=True,  # the chapter's own folder, rewritten on every run
-    recording_prefix="07_experiments", recording_dir=OUT)
+    recording_prefix="07_experiments", recording_dir=OUT, models_dir=OUT)
 views.show_markdown(result.table)
 print(f"wall time {result.wall_s:.0f} s for {len(result.records)} flights")
 
@@ -167,7 +167,8 @@ noise_specs = [experiment.ExperimentScenario(f"velocity-noise-x{k}", "figure8", 
 noise_config = experiment.default_config(QUICK, n_seeds=3 if QUICK else 10, duration=12.0 if QUICK else 30.0)
 noise_controllers = ("INDI", "NF-C", "NF", "HMAC", "oracle")
 noise = experiment.run_experiment(noise_config, controllers=noise_controllers, scenarios=noise_specs, jobs=JOBS,
-                                  out_dir=OUT / "07_experiments_noise", overwrite=True, recordings=False)
+                                  out_dir=OUT / "07_experiments_noise", overwrite=True, recordings=False,
+                                  models_dir=OUT)
 noise_mse = {c: [noise.summary["cells"][c][spec.name]["mse_m2"]["mean"] for spec in noise_specs]
              for c in noise_controllers}
 print(f"figure-8 MSE [mm^2], mean over {len(noise_config.seeds)} seeds of {noise_config.duration:g} s:")

@@ -79,7 +79,7 @@ def load_features(controllers) -> dict[str, dict]:
           f"{display_path(output_dir('models'))} if there, else trained now (a short while, once)...",
           flush=True)
     started = time.perf_counter()
-    models = book_models(quick=True)
+    models = book_models(True, output_dir())
     print(f"  models ready in {time.perf_counter() - started:.1f} s", flush=True)
     return {name: models[name].features() for name in LEARNED}
 

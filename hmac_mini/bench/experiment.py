@@ -16,6 +16,7 @@ import os
 import tempfile
 import time
 
+from hmac_mini.paths import output_dir
 from hmac_mini.studies.experiment import BookFeatures, default_config, run_experiment
 
 
@@ -23,7 +24,7 @@ def run(quick: bool = False) -> dict:
     """The flat figures ``python -m hmac_mini.bench`` prints in its "experiment" section."""
     config = default_config(quick=quick)
     jobs = os.cpu_count() or 1
-    features = BookFeatures(config.quick)
+    features = BookFeatures(config.quick, output_dir())  # the book's cached models
     start = time.perf_counter()
     features.load()  # train (first time only) and cache, outside the experiment's clock
     models_s = time.perf_counter() - start

@@ -25,7 +25,7 @@ import os
 from hmac_mini.control.pid import PID
 from hmac_mini.data import dataset
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.paths import output_dir, prepare_folder
+from hmac_mini.paths import prepare_folder
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 TRAINING_SEED = 2024
@@ -68,7 +68,7 @@ def simulator_fingerprint() -> str:
     return digest.hexdigest()[:10]
 
 
-def book_dataset(name: str, quick: bool, out_dir: str | os.PathLike | None = None,
+def book_dataset(name: str, quick: bool, out_dir: str | os.PathLike,
                  progress: bool = False) -> list[SubDataset]:
     """The named dataset ("training" or "heldout"), loaded from ``<out_dir>/datasets/`` or
     collected with PID flights (paper Sec. IV-B) and cached there.
@@ -86,13 +86,8 @@ def book_dataset(name: str, quick: bool, out_dir: str | os.PathLike | None = Non
     return data
 
 
-def dataset_path(name: str, quick: bool, out_dir: str | os.PathLike | None = None) -> Path:
-    """Where :func:`book_dataset` caches ``name``: ``<out_dir>/datasets/<name>[_quick]_<fingerprint>.npz``.
-
-    ``out_dir=None`` stands for :func:`hmac_mini.paths.output_dir`, only for callers not yet
-    given the folder by their entry point (:mod:`hmac_mini.studies.book_models`).
-    """
+def dataset_path(name: str, quick: bool, out_dir: str | os.PathLike) -> Path:
+    """Where :func:`book_dataset` caches ``name``: ``<out_dir>/datasets/<name>[_quick]_<fingerprint>.npz``."""
     _spec(name, quick)
-    root = output_dir() if out_dir is None else Path(out_dir)
-    folder = prepare_folder(root / "datasets", "dataset folder")
+    folder = prepare_folder(Path(out_dir) / "datasets", "dataset folder")
     return folder / f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}.npz"

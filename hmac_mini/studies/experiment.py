@@ -226,7 +226,8 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
                    scenarios: Sequence[str | ExperimentScenario] = SCENARIO_NAMES, features=None, jobs: int = 1,
                    overwrite: bool = False,
                    recording_prefix: str = "experiment", recording_dir: str | Path | None = None,
-                   recordings: bool = True, progress: bool = False) -> ExperimentResult:
+                   recordings: bool = True, progress: bool = False,
+                   models_dir: str | Path | None = None) -> ExperimentResult:
     """Run the experiment and write its files; see the module docstring.
 
     Args:
@@ -242,6 +243,9 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
             table.md there is never replaced unless ``overwrite`` (:class:`FileExistsError`).
         recording_prefix, recording_dir: recordings are ``<recording_dir>/<prefix>_<scenario>.rrd``.
         recordings: False skips the recordings (and keeps no flight logs).
+        progress: print a line every 20 flights.
+        models_dir: the book's output folder whose ``models/`` caches the trained models that the
+            default :class:`BookFeatures` loads (default: ``recording_dir``, else ``out_dir``).
     """
     controllers, specs = _check_names(controllers, scenarios)
     if not isinstance(config, ExperimentConfig):
@@ -258,7 +262,10 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
 
     started = time.perf_counter()
     learned = [c for c in controllers if c in LEARNED]
-    source = (features if features is not None else BookFeatures(config.quick)) if learned else FixedFeatures({})
+    if features is None and learned:
+        features = BookFeatures(config.quick, models_dir if models_dir is not None else
+                                (recording_dir if recording_dir is not None else out))
+    source = features if learned else FixedFeatures({})
     loaded = source.load()  # trains and caches the book's models on first use, here, once
     missing = [c for c in learned if c not in loaded]
     if missing:

@@ -64,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"(first {config.transient:g} s skipped), {args.jobs} job(s)")
     try:
         result = run_experiment(config, controllers=args.controllers, scenarios=args.scenarios, jobs=args.jobs,
-                                out_dir=out, overwrite=args.overwrite, progress=True)
+                                out_dir=out, overwrite=args.overwrite, progress=True,
+                                models_dir=output_dir())
     except (FileExistsError, OutputFolderError) as error:
         parser.error(str(error))
     print(result.table)

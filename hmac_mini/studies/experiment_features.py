@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -18,18 +19,23 @@ class BookFeatures:
     The parent's :meth:`load` trains the models the first time and caches them, so training
     happens once, in the parent, before any flight. Forked workers inherit what it loaded;
     spawned workers (not on Linux) call :meth:`load` themselves and read that cache: the
-    object holds only the mode, so it pickles.
+    object holds only the mode and the folder, so it pickles.
+
+    Args:
+        quick: quick mode (the quick models).
+        out_dir: the book's output folder, whose ``models/`` holds the cached models.
     """
 
-    def __init__(self, quick: bool):
+    def __init__(self, quick: bool, out_dir: Path):
         self.quick = bool(quick)
+        self.out_dir = Path(out_dir)
 
     def load(self) -> dict[str, dict]:
         # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
         # this process or another, load the cache. Its features() are book_features(name).
         from hmac_mini.studies.book_models import book_models
 
-        models = book_models(self.quick)
+        models = book_models(self.quick, self.out_dir)
         features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
         features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
         return features

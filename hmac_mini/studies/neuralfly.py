@@ -14,37 +14,34 @@ bracketed lists such as ``"[0.1, -0.2, 9.8]"``. We build 3-D sub-datasets exactl
 ``format_data`` does: x = [v (3), q (4), pwm / 1000 (4)] (11 inputs), y = fa (3 axes,
 the measured aerodynamic residual force [N]).
 
-Command line::
+Command line (:mod:`hmac_mini.studies.neuralfly_command`)::
 
-    python -m hmac_mini.neuralfly --data DIR [--train COND ...] [--test COND ...]
-                                  [--epochs N] [--quick] [--seed S] [--no-progress]
+    python -m hmac_mini.neuralfly --data DIR [--split condition|flight] [--train COND ...]
+                                  [--test COND ...] [--epochs N] [--seeds N] [--window SAMPLES]
+                                  [--quick] [--seed S] [--no-progress]
 
-trains DAIML alone and DAIML + SSML (hierarchical) on the training conditions and prints
-adapt-then-predict force errors (:mod:`hmac_mini.learning.evaluation`) per held-out condition, next to
-the baselines. :func:`write_synthetic_csv` writes a small *synthetic* file in the same format,
+trains DAIML alone and DAIML + SSML (hierarchical) on the training flights, for several
+seeds, with the epochs chosen on validation flights held out of training, and prints
+adapt-then-predict force errors (:mod:`hmac_mini.learning.evaluation`) on the held-out flights
+next to fixed and streaming baselines, with the spread over the seeds. :func:`write_synthetic_csv` writes a small *synthetic* file in the same format,
 for the tests and for trying the command without the real data.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import os
-import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
-from hmac_mini.learning.evaluation import FeatureModel, evaluate
-from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
-from hmac_mini.learning.ssml import SSMLConfig
 from hmac_mini.data.subdataset import SubDataset
 
 COLUMNS = ("t", "p", "p_d", "v", "v_d", "q", "R", "w", "T_sp", "q_sp", "hover_throttle", "fa", "pwm")
 INPUT_COLUMNS = ("v", "q", "pwm")  # Neural-Fly's format_data(features=['v', 'q', 'pwm'])
 LABEL_COLUMN = "fa"
+WIDTHS = {"t": 1, "v": 3, "q": 4, "pwm": 4, "fa": 3}
+"""Numbers per row of each column this module reads."""
 ENV_VAR = "NEURALFLY_DATA"
 
 # Wind speed [m/s] of each condition name, from Neural-Fly's paper and data (peers.md);
@@ -62,6 +59,14 @@ educational use only, so we neither ship nor download them). To use them:
 or set {ENV_VAR}=neural-fly/data/training."""
 
 
+FOLDER_LAYOUT = """\
+Expected layout: one folder of Neural-Fly CSV logs, one file per flight, named
+<vehicle>_<trajectory>_<method>_<condition>.csv (the condition is the last part), e.g.
+    neural-fly/data/experiment/custom_figure8_baseline_35wind.csv
+    neural-fly/data/training/custom_random3_baseline_nowind.csv
+The folder is not searched recursively."""
+
+
 class NeuralFlyDataError(ValueError):
     """The data folder or a file in it is missing or not in Neural-Fly's format."""
 
@@ -71,27 +76,54 @@ def condition_of(filename: str) -> str:
     return Path(filename).stem.split("_")[-1]
 
 
-def _sort_key(condition: str):
+def condition_sort_key(condition: str):
     return (KNOWN_WIND_SPEEDS.get(condition, float("inf")), condition)
 
 
 def _parse_vectors(cells: list[str], path: Path, column: str) -> np.ndarray:
-    """A column of bracketed lists (or plain numbers) -> (N, width) float array."""
+    """A column of bracketed lists (or plain numbers) -> (N, width) float array.
+
+    Every row must hold exactly ``WIDTHS[column]`` finite numbers; the first row that does
+    not is named (line numbers count the header as line 1).
+    """
+    width = WIDTHS[column]
+    for i, cell in enumerate(cells):
+        if cell.count(",") + 1 != width:
+            found = len([v for v in cell.strip("[] ").split(",") if v.strip()])
+            raise NeuralFlyDataError(
+                f"{path}, line {i + 2}: column {column!r} holds {found} number(s), a Neural-Fly "
+                f"log has {width} ({cell!r}); repair or remove that row."
+            )
     flat = ",".join(cell.replace("[", "").replace("]", "") for cell in cells)
     try:
-        values = np.array(flat.split(","), dtype=float)
-    except ValueError as err:
-        raise NeuralFlyDataError(f"{path}: column {column!r} holds a non-number ({err}).") from err
-    if len(values) % len(cells):
-        raise NeuralFlyDataError(f"{path}: column {column!r} has rows of different lengths.")
-    return values.reshape(len(cells), -1)
+        values = np.array(flat.split(","), dtype=float).reshape(len(cells), width)
+    except ValueError:
+        for i, cell in enumerate(cells):
+            try:
+                [float(v) for v in cell.replace("[", "").replace("]", "").split(",")]
+            except ValueError:
+                raise NeuralFlyDataError(
+                    f"{path}, line {i + 2}: column {column!r} holds a non-number ({cell!r}); "
+                    "repair or remove that row."
+                ) from None
+        raise
+    bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+    if len(bad):
+        raise NeuralFlyDataError(
+            f"{path}, line {bad[0] + 2}: column {column!r} holds NaN or inf ({cells[bad[0]]!r}; "
+            f"{len(bad)} such row(s) in the file); repair or remove those rows."
+        )
+    return values
 
 
 def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL_COLUMN)) -> dict:
     """Read the named columns of one Neural-Fly CSV file into float arrays (N, width)."""
     path = Path(path)
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise NeuralFlyDataError(f"{path}: cannot be read as a CSV text file ({err}).") from None
     if not rows:
         raise NeuralFlyDataError(f"{path}: empty file.")
     header = rows[0]
@@ -101,8 +133,14 @@ def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL
             f"{path}: missing column(s) {missing}; a Neural-Fly log has the columns {list(COLUMNS)}."
         )
     body = rows[1:]
-    if not body or any(len(r) != len(header) for r in body):
-        raise NeuralFlyDataError(f"{path}: no data rows, or rows of unequal length (truncated?).")
+    if not body:
+        raise NeuralFlyDataError(f"{path}: a header but no data rows.")
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise NeuralFlyDataError(
+                f"{path}, line {i + 2}: {len(r)} fields where the header has {len(header)} "
+                "(a truncated or damaged row); repair or remove it."
+            )
     index = {name: i for i, name in enumerate(header)}
     return {c: _parse_vectors([r[index[c]] for r in body], path, c) for c in columns}
 
@@ -110,6 +148,11 @@ def read_flight_csv(path: str | os.PathLike, columns=("t", *INPUT_COLUMNS, LABEL
 def flight_files(folder: str | os.PathLike) -> list[Path]:
     """The CSV files of a folder (not recursive), sorted by name."""
     folder = Path(folder)
+    if folder.is_file():
+        raise NeuralFlyDataError(
+            f"{folder} is a file, not a folder: give --data the folder that holds the CSV logs "
+            "(e.g. neural-fly/data/experiment); --help shows the expected layout."
+        )
     if not folder.is_dir():
         raise NeuralFlyDataError(f"data folder {folder} does not exist.\n{HOW_TO_GET_THE_DATA}")
     files = sorted(folder.glob("*.csv"))
@@ -123,14 +166,16 @@ def flight_files(folder: str | os.PathLike) -> list[Path]:
 
 def available_conditions(folder: str | os.PathLike) -> list[str]:
     """The condition names found in a folder, from calm to strong wind."""
-    return sorted({condition_of(f.name) for f in flight_files(folder)}, key=_sort_key)
+    return sorted({condition_of(f.name) for f in flight_files(folder)}, key=condition_sort_key)
 
 
-def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None) -> list[SubDataset]:
+def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None, *,
+                 min_samples: int = 1) -> list[SubDataset]:
     """Load the flights of the named conditions (default: all) as 3-D :class:`SubDataset`.
 
     ``condition_index`` is the condition's position in :func:`available_conditions`, so the
-    same name has the same index whichever subset is loaded.
+    same name has the same index whichever subset is loaded. A flight with fewer than
+    ``min_samples`` rows (what the caller's protocol needs) is refused by name.
     """
     found = available_conditions(folder)
     conditions = found if conditions is None else list(conditions)
@@ -145,6 +190,11 @@ def load_flights(folder: str | os.PathLike, conditions: list[str] | None = None)
         if condition not in conditions:
             continue
         data = read_flight_csv(path)
+        if len(data["t"]) < min_samples:
+            raise NeuralFlyDataError(
+                f"{path}: {len(data['t'])} rows, too short for the protocol, which needs at least "
+                f"{min_samples} per flight; remove the file from the folder or record a longer flight."
+            )
         x = np.hstack([data["v"], data["q"], data["pwm"] / 1000.0])  # format_data: pwm / 1000
         flights.append(
             SubDataset(
@@ -222,79 +272,3 @@ def write_synthetic_csv(
         writer.writerow(["", *COLUMNS])
         writer.writerows(rows)
     return path
-
-
-def _configs(epochs: int, quick: bool) -> tuple[DAIMLConfig, HierarchicalConfig]:
-    """DAIML alone gets as many epochs as the hierarchical run's DAIML calls together."""
-    if quick:
-        ssml = SSMLConfig(stride=16)
-        hierarchical = HierarchicalConfig(
-            ssml=ssml, initial_epochs=epochs, rounds=1, epochs_per_round=max(1, epochs // 4)
-        )
-    else:
-        hierarchical = HierarchicalConfig(ssml=SSMLConfig(stride=4), initial_epochs=epochs)
-    total = hierarchical.initial_epochs + hierarchical.rounds * hierarchical.epochs_per_round
-    return replace(hierarchical.daiml, epochs=total), hierarchical
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m hmac_mini.neuralfly",
-        description="Train DAIML and DAIML+SSML on Neural-Fly's flight logs and print "
-        "adapt-then-predict force errors per held-out condition.",
-        epilog=HOW_TO_GET_THE_DATA,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--data", help=f"folder of Neural-Fly CSV logs (default: ${ENV_VAR})")
-    parser.add_argument("--train", nargs="+", metavar="COND", help="training conditions")
-    parser.add_argument("--test", nargs="+", metavar="COND",
-                        help="held-out conditions (default: the strongest wind found)")
-    parser.add_argument("--epochs", type=int, help="DAIML epochs before the alternation (200; quick: 20)")
-    parser.add_argument("--quick", action="store_true", help="a few seconds of training, for a smoke test")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-    args = parser.parse_args(argv)
-
-    folder = args.data or os.environ.get(ENV_VAR)
-    if not folder:
-        print(f"error: give the data folder with --data DIR or {ENV_VAR}.\n{HOW_TO_GET_THE_DATA}",
-              file=sys.stderr)
-        return 2
-    try:
-        found = available_conditions(folder)
-        test = args.test or [found[-1]]
-        train = args.train or [c for c in found if c not in test]
-        for role, names in (("training", train), ("test", test)):
-            unknown = [c for c in names if c not in found]
-            if unknown:
-                raise NeuralFlyDataError(
-                    f"unknown {role} condition(s) {unknown}; the conditions in {folder} are {found}."
-                )
-        if not train or set(train) & set(test):
-            raise NeuralFlyDataError(
-                f"training {train} and test {test} conditions must be non-empty and disjoint."
-            )
-        train_flights = load_flights(folder, train)
-        test_flights = load_flights(folder, test)
-    except NeuralFlyDataError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-
-    epochs = args.epochs if args.epochs is not None else (20 if args.quick else 200)
-    daiml_config, hierarchical_config = _configs(epochs, args.quick)
-    progress = not args.no_progress
-    n_train = sum(len(f) for f in train_flights)
-    print(f"training on {train} ({len(train_flights)} flights, {n_train} samples); "
-          f"testing on {test} ({len(test_flights)} flights)")
-    daiml = train_daiml(train_flights, daiml_config, seed=args.seed, progress=progress)
-    hmac = train_hierarchical(train_flights, hierarchical_config, seed=args.seed, progress=progress)
-    models = {"DAIML": FeatureModel(daiml.phi), "HMAC": FeatureModel(hmac.phi_m, hmac.phi_r)}
-    print("\nHeld-out conditions (never seen in training) [N]:")
-    print(evaluate(test_flights, models).table())
-    print("\nTraining conditions (seen in training: optimistic) [N]:")
-    print(evaluate(train_flights, models).table())
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -63,14 +63,11 @@ def test_chapter3_book_claims(chapter3):
     assert abs(ce["first10"] - ce["ln3"]) < 0.01 and abs(ce["last50"] - ce["ln3"]) < 0.01
     assert abs(r["discriminator_accuracy_mean"] - 1 / 3) < 0.01
     assert all(abs(a - 1 / 3) < 0.01 for a in r["alpha_runs_accuracy"].values())
-    # "the condition is readable from x ... the pooled network keeps much of it;
-    #  meta-learning removes most of it; alpha does not move the probe measurably"
+    # "the condition is readable from x; every trained phi holds much less of it"
     p = r["probe"]
     assert p["input x"] > 0.55
-    assert p["pooled"] > p["NF (alpha=0.01)"] + 0.08
-    daiml_probes = [p["alpha=0"], p["NF (alpha=0.01)"], p["alpha=0.1"]]
-    assert max(daiml_probes) - min(daiml_probes) < 0.05
-    assert max(daiml_probes) < 0.5
+    for name in ("pooled", "alpha=0", "NF (alpha=0.01)", "alpha=0.1"):
+        assert p[name] < p["input x"] - 0.05, name
 
 
 def test_chapter3_heldout_claims(chapter3):
@@ -85,20 +82,53 @@ def test_chapter3_heldout_claims(chapter3):
         # "streaming beats fixed for every representation"
         for model in ("constant", "pooled", "NF"):
             assert e[f"{model}, streaming"][truth] < e[f"{model}, fixed"][truth], (model, group)
-        assert e["raw x, streaming"][truth] < e["linear x, fixed"][truth]
+        assert e["linear x, streaming"][truth] < e["linear x, fixed"][truth]
         # the noise leak: the raw inputs' label score is clearly below what independent
         # errors would give; the learned features' is not
-        assert e["raw x, streaming"][f"{group}_leak"] < -0.0005
+        assert e["linear x, streaming"][f"{group}_leak"] < -0.0005
         assert e["NF, streaming"][f"{group}_leak"] > -0.0003
         # "at its best window phi_m beats the best streaming constant and raw inputs at any window"
         sweep = r["window_sweep"]
         key = "train" if group == "train" else "test"
         best_nf = min(sweep["NF, streaming"][key])
         assert best_nf < min(sweep["constant, streaming"][key])
-        assert best_nf < min(sweep["raw x, streaming"][key])
+        assert best_nf < min(sweep["linear x, streaming"][key])
     # "adapted once, phi_m is no better than the raw inputs" (within 15 %, either way)
     for group in ("train_truth", "test_truth"):
         assert abs(e["NF, fixed"][group] / e["linear x, fixed"][group] - 1) < 0.15
+        # "at the 2 s window it loses streaming too"
+        assert e["NF, streaming"][group] > e["linear x, streaming"][group]
+    # "the pooled network predicts about as well as DAIML's (up to a fifth worse)"
+    for key in ("train", "test"):
+        best_nf = min(r["window_sweep"]["NF, streaming"][key])
+        assert min(r["window_sweep"]["pooled, streaming"][key]) < 1.25 * best_nf
+
+
+def test_chapter3_validation_and_discriminator_claims(chapter3):
+    r = chapter3["RESULTS"]
+    v = r["nf_validation"]
+    # the kept epoch is the best validation check; the run stopped at or before the cap
+    assert r["nf_best_epoch"] == v["epochs"][int(np.argmin(v["validation"]))]
+    assert r["nf_epochs"] <= bm.QUICK.daiml_epochs and v["epochs"][-1] == r["nf_epochs"]
+    # "training lowers the validation loss" (the curve is not flat)
+    assert min(v["validation"]) < 0.9 * v["validation"][0]
+    # "a fresh h on NF's frozen features, with nothing opposing it, barely leaves chance, where
+    #  a probe with mixed batches reads the condition from the same features"
+    for accuracy in r["frozen_discriminator"].values():
+        assert 1 / 3 - 0.01 < accuracy < 1 / 3 + 0.06
+        assert accuracy < r["probe"]["NF (alpha=0.01)"] - 0.03
+
+
+def test_chapter3_appendix_compares_like_with_like(chapter3):
+    r = chapter3["RESULTS"]
+    assert r["neuralfly_source"].startswith("synthetic")  # the real data never ships
+    rmse = r["neuralfly_rmse"]
+    for method in ("constant, fixed", "constant, streaming", "linear x, fixed", "linear x, streaming",
+                   "DAIML, fixed", "DAIML, streaming", "HMAC, fixed", "HMAC, streaming"):
+        assert method in rmse
+    assert r["neuralfly_winner"] == min(rmse, key=rmse.get)
+    # the chapter's verdict on the synthetic files: streaming least squares on the raw inputs wins
+    assert r["neuralfly_winner"] == "linear x, streaming"
 
 
 def test_chapter3_recording(chapter3):
@@ -106,8 +136,11 @@ def test_chapter3_recording(chapter3):
     entities = entity_paths(r["recording"])
     for needed in ("/plots/synthetic/alpha_0", "/plots/synthetic/alpha_0_1", "/plots/synthetic/chance",
                    "/plots/daiml/loss_f", "/plots/daiml/discriminator_ce", "/plots/daiml/ln3",
-                   "/plots/probe", "/plots/errors/train", "/plots/errors/wind3"):
+                   "/plots/probe", "/plots/errors/train", "/plots/errors/wind3",
+                   "/plots/learning/train", "/plots/learning/validation"):
         assert needed in entities, needed
+    _, validation = read_scalars(r["recording"], "/plots/learning/validation")
+    np.testing.assert_allclose(validation[:, 0], r["nf_validation"]["validation"])
     epochs, ce = read_scalars(r["recording"], "/plots/daiml/discriminator_ce", timeline="epoch")
     assert len(ce) == r["nf_epochs"]
     assert ce[:, 0].mean() == pytest.approx(np.mean(chapter3["ce"]), rel=1e-9)
@@ -149,12 +182,11 @@ def test_chapter4_heldout_claims(chapter4):
         return min(e["total"] for e in final[method][group])
 
     for group in ("train", "wind3"):
-        # "at each model's best window, DAIML alone is as good as HMAC, or better, in total"
+        # "at each model's best window, DAIML alone beats HMAC in total" (quick mode: within 5 %)
         assert best("NF, streaming", group) <= 1.05 * best("HMAC, streaming a_m+a_r", group)
-        # "at SSML's own window, 2 s, both five-feature models beat NF"
+        # "at SSML's own window, 2 s, five DAIML features beat three"
         nf_b = final["NF, streaming"][group][at_b]["total"]
         assert final["NF5, streaming"][group][at_b]["total"] < nf_b
-        assert final["HMAC, streaming a_m+a_r"][group][at_b]["total"] < nf_b
         # "holding a_m ... its total is worse than NF's" (at NF's best window)
         j = int(np.argmin([e["total"] for e in final["NF, streaming"][group]]))
         assert final["HMAC, streaming"][group][j]["total"] > final["NF, streaming"][group][j]["total"]
@@ -197,16 +229,15 @@ def _tiny_config(seed=0):
 
 @pytest.fixture(scope="module")
 def tiny_flights():
-    return two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=0)
+    return two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=2), seed=0)
 
 
 def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, monkeypatch):
-    runs = []
-    for folder in ("a", "b"):
-        monkeypatch.setenv("HMAC_OUT", str(tmp_path / folder))
-        runs.append(bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights))
-    monkeypatch.setenv("HMAC_OUT", str(tmp_path / "c"))
-    other = bm.book_models(quick=True, config=_tiny_config(seed=1), training=tiny_flights)
+    monkeypatch.delenv("HMAC_OUT", raising=False)  # the folder is an argument, never the environment
+    runs = [bm.book_models(True, tmp_path / folder, config=_tiny_config(), training=tiny_flights)
+            for folder in ("a", "b")]
+    other = bm.book_models(True, tmp_path / "c", config=_tiny_config(seed=1), training=tiny_flights)
+    assert runs[0]["NF"].path.parent == tmp_path / "a" / "models"
     a, b = runs
     assert set(a) == set(bm.MODEL_NAMES)
     assert a["HMAC"].path.name == b["HMAC"].path.name  # same config, same data: same name
@@ -218,42 +249,51 @@ def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, mo
                 assert torch.equal(p, q)
                 assert not torch.equal(p, r)
             # the exported features have RMS 1 on the training inputs (the stated normalisation)
-            x = np.concatenate([d.x for d in tiny_flights])
+            fit, validation = bm.validation_split(tiny_flights)
+            x = np.concatenate([d.x for d in fit])
             assert np.sqrt(np.mean(a[name].features()[key].batch(x) ** 2)) == pytest.approx(1.0, rel=1e-9)
-    # NF (DAIML alone) got as many DAIML epochs as the hierarchical schedule in total
+    # one validation flight per condition, never trained on; the rest train
+    assert [d.condition_index for d in validation] == [0, 1, 2] and len(fit) == 3
+    assert not {id(d) for d in fit} & {id(d) for d in validation}
+    # NF (DAIML alone) may run as many DAIML epochs as the hierarchical schedule in total,
+    # and its kept epoch is the best validation check
     tiny = _tiny_config()
-    assert len(a["NF"].history["daiml"]["loss_f"]) == tiny.daiml_epochs == 4 + 1 * 2
+    history = a["NF"].history["daiml"]
+    assert len(history["loss_f"]) <= tiny.daiml_epochs == 4 + 1 * 2
+    assert history["best_epoch"] == history["check_epochs"][int(np.argmin(history["validation_loss"]))]
     assert a["NF5"].networks["phi_m"].dim_a == 5 and a["HMAC"].networks["phi_r"].dim_a == 2
+    # phi_m carries Neural-Fly's constant feature, phi_r none
+    assert np.all(a["NF"].features()["phi_m"].batch(x)[:, -1] == 1.0)
+    assert not a["HMAC"].networks["phi_r"].constant_feature
 
 
-def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path, monkeypatch):
-    monkeypatch.setenv("HMAC_OUT", str(tmp_path))
-    first = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
-    again = bm.book_models(quick=True, config=_tiny_config(), training=tiny_flights)
+def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path):
+    first = bm.book_models(True, tmp_path, config=_tiny_config(), training=tiny_flights)
+    again = bm.book_models(True, tmp_path, config=_tiny_config(), training=tiny_flights)
     assert again["NF"].path == first["NF"].path
     # A file under the expected name that holds another model is refused, never overwritten.
     changed = replace(_tiny_config(), wide_dim=4)
-    target = bm.model_path("NF", changed, bm.data_digest(tiny_flights), quick=True)
+    target = bm.model_path("NF", changed, bm.data_digest(tiny_flights), True, tmp_path)
     shutil.copy(first["HMAC"].path, target)  # a different model under NF's expected name
     before = target.read_bytes()
     with pytest.raises(bm.BookModelCacheError, match="another configuration|unusable"):
-        bm.book_models(quick=True, config=changed, training=tiny_flights)
+        bm.book_models(True, tmp_path, config=changed, training=tiny_flights)
     assert target.read_bytes() == before
     # A damaged file gives a clear error too.
     target.write_bytes(before[: len(before) // 2])
     with pytest.raises(bm.BookModelCacheError, match="delete it"):
-        bm.book_models(quick=True, config=changed, training=tiny_flights)
+        bm.book_models(True, tmp_path, config=changed, training=tiny_flights)
     # Other training data never hits the cached files.
     other_data = two_source_flights(TwoSourceSpec(duration_s=4.0, flights_per_condition=1), seed=1)
-    assert bm.model_path("NF", _tiny_config(), bm.data_digest(other_data), quick=True) != first["NF"].path
+    assert bm.model_path("NF", _tiny_config(), bm.data_digest(other_data), True, tmp_path) != first["NF"].path
 
 
 def test_book_features_names(chapter3, book_out, monkeypatch):
     monkeypatch.setenv("HMAC_OUT", str(book_out))  # chapter 3 trained the quick models here
     with pytest.raises(ValueError, match="valid: NF, HMAC, NF5"):
-        bm.book_features("DAIML", quick=True)
-    hmac = bm.book_features("HMAC", quick=True)
-    assert set(hmac) == {"phi_m", "phi_r"} and set(bm.book_features("NF", quick=True)) == {"phi_m"}
+        bm.book_features("DAIML", True, book_out)
+    hmac = bm.book_features("HMAC", True, book_out)
+    assert set(hmac) == {"phi_m", "phi_r"} and set(bm.book_features("NF", True, book_out)) == {"phi_m"}
     x = np.array([0.1, -0.2, 1.0, 0.0, 1.0, 1.0])
     assert hmac["phi_m"](x).shape == (3,) and hmac["phi_r"](x).shape == (2,)
 
@@ -265,7 +305,7 @@ def test_the_hmac_controller_flies_with_book_features(chapter3, book_out, monkey
     from hmac_mini.flight.trajectories import make_trajectory
 
     monkeypatch.setenv("HMAC_OUT", str(book_out))
-    controller = make_controller("HMAC", features=bm.book_features("HMAC", quick=True))
+    controller = make_controller("HMAC", features=bm.book_features("HMAC", True, book_out))
     log = Simulator(Scenario("wind3", "type1")).fly(controller, make_trajectory("figure8"), 6.0, seed=1)
     assert not log.status.crashed
     assert np.sqrt(np.mean(log.position_error()[log.t >= 3.0] ** 2)) < 0.05  # within 5 cm
