@@ -205,6 +205,15 @@ views.figure(rec.path, view="disturbance force, wind3 [N]",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `decompose_force` (6 points): turn a desired force into the total thrust $T$ and the desired
+#   pitch $\theta_d$ (Sec. IV-A), both clips included. Check your work with `python -m exercises
+#   check decompose_force`.
+#
+# **To think about** (not graded):
+#
 # 1. Raise the PID bandwidth from 3 to 6 rad/s (`PID(bandwidth=6)`). How much does the
 #    wind error shrink, and what happens to the thrust commands' noise? Why not 20?
 # 2. Turn on the motor lag (`VehicleParams(motor_tau=0.03)`, passed as

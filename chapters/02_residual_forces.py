@@ -334,6 +334,16 @@ views.figure(rec.path, view="per-condition fit residual [N]",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `five_point` (8 points): the five-point stencil, checked for its order of accuracy. Check
+#   your work with `python -m exercises check five_point`.
+# * `residual_label` (7 points): the label $y = m a - m g - T b(\theta)$ and the network input
+#   $x$ (eqs. 1, 10, 11). Check your work with `python -m exercises check residual_label`.
+#
+# **To think about** (not graded):
+#
 # 1. Halve the velocity noise (`SensorParams(velocity_noise=0.0025)`) and predict the
 #    new label noise before you measure it.
 # 2. Turn the latent processes off (`LatentParams(enabled=False)` in the scenario). What

@@ -568,6 +568,18 @@ views.figure(rec.path, view="book data: DAIML loss and discriminator",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `ridge_lstsq` (10 points): the clipped ridge least squares of Alg. 1 lines 11-13. Check your
+#   work with `python -m exercises check ridge_lstsq`.
+# * `spectral_projection` (6 points): the spectral-norm projection of one layer. Check your work
+#   with `python -m exercises check spectral_projection`.
+# * `daiml_loss` (9 points): eq. 3 for one batch: the prediction term and the discriminator
+#   term. Check your work with `python -m exercises check daiml_loss`.
+#
+# **To think about** (not graded):
+#
 # 1. Give the book's discriminator Adam 5e-3 and update it on every step
 #    (`DAIMLConfig(lr_h=5e-3, h_update_probability=1.0)`). Does its accuracy leave 1/3 now?
 #    Does the probe change?

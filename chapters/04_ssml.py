@@ -436,6 +436,14 @@ views.figure(rec.path, view="SSML data loss per step: W = 0 vs schedule",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `ssml_window` (8 points): one window of Alg. 1 with the movement cost. Check your work with
+#   `python -m exercises check ssml_window`.
+#
+# **To think about** (not graded):
+#
 # 1. Train SSML with `movement_anchor="step"` (the literal per-window reading of Alg. 1) and
 #    compare the movement per pass and the step-to-step jitter of the loss with the table above.
 # 2. Make $b$ ten times shorter (20 samples, c = 10). Which residual does $\phi_r$ learn now,

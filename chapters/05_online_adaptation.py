@@ -554,6 +554,18 @@ views.figure(rec.path, view="P: adaptation gain over time",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `control_law` (7 points): eq. 6's control force with $\dot q_r = \dot q_d - \Lambda \tilde
+#   q$ (the sign this book derives). Check your work with `python -m exercises check
+#   control_law`.
+# * `composite_step` (10 points): one predict/correct/track step of eqs. 7-8 with block-diagonal
+#   $\lambda$ and $Q$, $P$ kept symmetric positive definite. Check your work with `python -m
+#   exercises check composite_step`.
+#
+# **To think about** (not graded):
+#
 # 1. Fly the latent block with `tracking=False` (build `CompositeAdaptiveController`
 #    yourself, see `hmac_mini/control/adaptive_controller.py`). How much does the tracking term change
 #    $\hat a$? Compare with the size chapter 6's stability argument gives it.

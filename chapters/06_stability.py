@@ -956,6 +956,15 @@ views.figure(rec.path, view="bad gains: log10 s^T M s [J] and log10 |q~| [m]",
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `lyapunov` (9 points): $V = s^\top M s + \tilde a^\top P^{-1} \tilde a$ along a logged
+#   flight, the eq. 6.12 envelope and its first violation. Check your work with `python -m
+#   exercises check lyapunov`.
+#
+# **To think about** (not graded):
+#
 # 1. Define the true $a$ with a 0.2 s and a 5 s window (`analyse_flight(..., window=...)`).
 #    Which of the three parts of $\beta$ grows in each case? Does $V$ still stay under its
 #    envelope, and why must it?

@@ -353,6 +353,17 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 #
 # ## Exercises
 #
+# **Graded** (in `exercises/`, with points, public checks you can run and hidden checks your
+# instructor runs; the book's Exercises page tells how):
+#
+# * `table_mse` (4 points): Table I's mean-square tracking error. Check your work with `python
+#   -m exercises check table_mse`.
+# * `open_adaptive_flight` (10 points): open: your own adaptive controller through the Table I
+#   protocol, graded on its tracking error against PID and a threshold of twice NF-C's. Check
+#   your work with `python -m exercises check open_adaptive_flight`.
+#
+# **To think about** (not graded):
+#
 # 1. Run `python -m hmac_mini.experiment --seeds 5 --scenarios wave --controllers NF HMAC`
 #    and check that its numbers equal this chapter's for those seeds. Why must they?
 # 2. Fly HMAC with the equal gains of chapter 5 through the whole protocol (build the
