@@ -43,7 +43,7 @@ from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
 from hmac_mini.control.gains import AdaptiveGains, adaptive_gains
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.paths import output_dir
+from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.ideal_features import Concatenated, ideal_features
 from hmac_mini.studies.seed_statistics import paired_ratio
 from hmac_mini.world.environment import Scenario
@@ -181,6 +181,25 @@ def describe(results: dict) -> str:
     return "\n".join(lines)
 
 
+def prepare_study(args, default_folder: str, file_name: str) -> tuple[HeadroomConfig, Path] | None:
+    """The shared checks of the headroom and regime commands: the flight settings, the job count
+    and the results file (never replaced without ``--overwrite``). Prints the problem and
+    returns None when one fails (the command then exits with 2)."""
+    try:
+        config = HeadroomConfig.make(args.quick, args.seeds, args.duration)
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+        folder = prepare_folder(args.out) if args.out is not None else output_dir(default_folder)
+    except (ValueError, OutputFolderError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return None
+    target = folder / file_name
+    if target.exists() and not args.overwrite:
+        print(f"error: {target} exists; pass --overwrite or another --out", file=sys.stderr)
+        return None
+    return config, target
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.headroom", description=__doc__.split("\n")[0])
     parser.add_argument("--world", default="benign", help=f"one of: {', '.join(world_names())}")
@@ -194,24 +213,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.world not in world_names():
         print(f"error: unknown world {args.world!r}; valid: {', '.join(world_names())}", file=sys.stderr)
         return 2
-    try:
-        config = HeadroomConfig.make(args.quick, args.seeds, args.duration)
-    except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
+    prepared = prepare_study(args, "headroom", f"headroom_{args.world}.json")
+    if prepared is None:
         return 2
-    if args.jobs < 1:
-        print(f"error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
-        return 2
-    folder = args.out if args.out is not None else output_dir("headroom")
-    target = folder / f"headroom_{args.world}.json"
-    if target.exists() and not args.overwrite:
-        print(f"error: {target} exists; pass --overwrite or another --out", file=sys.stderr)
-        return 2
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
-        return 2
+    config, target = prepared
     results = headroom(args.world, config, args.jobs)
     target.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
     print(describe(results))

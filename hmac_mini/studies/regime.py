@@ -30,8 +30,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
-from hmac_mini.paths import output_dir
-from hmac_mini.studies.headroom import PATHS, STRUCTURES, HeadroomConfig, fly_structure, summarise
+from hmac_mini.studies.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_structure, prepare_study,
+                                        summarise)
 from hmac_mini.studies.ideal_features import LatentFeatures, ManageableFeatures
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
@@ -128,24 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--overwrite", action="store_true")
     args = parser.parse_args(argv)
-    try:
-        config = HeadroomConfig.make(args.quick, args.seeds, args.duration)
-    except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
+    prepared = prepare_study(args, "regime", "regime.json")
+    if prepared is None:
         return 2
-    if args.jobs < 1:
-        print(f"error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
-        return 2
-    folder = args.out if args.out is not None else output_dir("regime")
-    target = folder / "regime.json"
-    if target.exists() and not args.overwrite:
-        print(f"error: {target} exists; pass --overwrite or another --out", file=sys.stderr)
-        return 2
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
-        return 2
+    config, target = prepared
     results = regime_map(config, args.quick, args.jobs)
     target.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
     print(describe(results))
