@@ -1,50 +1,10 @@
-"""Every gain of the adaptive controllers, INDI and the oracle, each with its reason.
+"""Every gain of the adaptive controllers, INDI and the oracle, each with its physical reason.
 
-All numbers here were fixed from the physics of the vehicle and of the simulated
-disturbances, and from the paper's statements, *before* any tracking result was
-computed. They are not tuned to make one controller beat another; a chapter that
-changes them says so.
-
-1. Feedback (eq. 6: K and Lambda), shared by NF-C, NF, HMAC, INDI and the oracle.
-   With perfect cancellation the error dynamics of eq. 6 are m s' + K s = 0 and
-   s = q~' + Lambda q~, so the poles are -Lambda and -K/m. We put both at
-   ``BANDWIDTH`` = 4.5 rad/s (critically damped, K = m Lambda), because then
-   * the velocity-error gain of the force, K + m Lambda = 2 m Lambda = 9 m, equals the
-     PID baseline's K_d m = 3 w m = 9 m (w = 3 rad/s, :mod:`hmac_mini.control.pid`): the 5 mm/s
-     velocity noise enters every controller's force through the same gain, so the
-     comparison isolates what each does about the disturbance;
-   * 4.5 rad/s is 5.6 times below the 25 rad/s attitude loop, the usual cascade
-     separation (>= 5); the attitude loop then costs about 17 deg of phase at 4.5 rad/s.
-   As a PD law on e = p_d - p this is k_p = Lambda^2 = 20.25 1/s^2, k_d = 2 Lambda = 9 1/s
-   (PID: 27, 9 and k_i = 27).
-
-2. The acceleration estimate (what the measured residual y and INDI see): the backward
-   difference of the measured velocity, then a first-order low-pass filter with cut-off
-   ``FILTER_CUTOFF_HZ`` = 5 Hz (time constant 32 ms). Reasons: its lag is an order of
-   magnitude below the fastest disturbance we want to follow (the fans' 0.3 s
-   turbulence) and below the position loop's 1/4.5 = 0.22 s; and it brings the label
-   noise from 29 mN (raw backward difference) to 6 mN, three times below the offline
-   five-point stencil's 19.5 mN. The rotor-force term is filtered by the same filter, so
-   both parts of y are delayed equally (filtering the acceleration alone would leave the
-   thrust term 32 ms ahead of it, and the mismatch would look like a disturbance).
-
-3. The label noise R (eqs. 7-8), computed from the sensors, not chosen: see
-   :func:`label_noise_std`. R is the per-sample (discrete) variance sigma_y^2 of the
-   filtered label; the continuous-time R of eqs. 7-8 is sigma_y^2 * dt (white noise of
-   variance sigma^2 sampled every dt has intensity sigma^2 dt).
-
-4. The adaptation blocks (eqs. 7-8: lambda and Q), one per feature block, from three
-   physical numbers each: the size ``level`` of the coefficient (prior standard deviation,
-   the initial P), and how much it ``change``-s over a ``time_scale``. Then
-   Q = change^2 / time_scale (the random-walk intensity) and lambda = Q / (2 level^2), so
-   that the stationary variance of the model a' = -lambda a + w, Q / (2 lambda), equals
-   level^2: the filter never believes the coefficient larger than its physical size.
-   The paper: "w_m exerts a more substantial influence and more frequent changes", so
-   the manageable block changes faster and more strongly; the numbers below give
-   Q_m / Q_r = 360 and lambda_m / lambda_r = 58.
-   Coefficients are in newtons per unit feature: the features are assumed of order one
-   (true for the constant feature, and for spectrally normalised networks on inputs of
-   order one).
+Fixed from the vehicle, the sensors and the simulated disturbances before any tracking
+result was computed (chapter 5 derives them; a chapter that changes them says so):
+the feedback K, Lambda of eq. 6; the low-pass on the acceleration estimate; the label
+noise R of eqs. 7-8, computed from the sensors; and lambda, Q, P_0 of eqs. 7-8 per
+feature block, from each block's size, change and time scale.
 """
 
 from __future__ import annotations
@@ -57,10 +17,12 @@ import numpy as np
 from hmac_mini.world.params import GRAVITY, RateParams, SensorParams, VehicleParams
 
 BANDWIDTH = 4.5
-"""[rad/s] Lambda, and K / m: the double pole of the error dynamics of eq. 6 (reason 1)."""
+"""[rad/s] Lambda = K / m, eq. 6's double pole: the force's velocity gain 2 m Lambda then
+equals the PID baseline's (:mod:`hmac_mini.control.pid`), five times below the attitude loop."""
 
 FILTER_CUTOFF_HZ = 5.0
-"""[Hz] cut-off of the first-order low-pass on the acceleration and rotor force (reason 2)."""
+"""[Hz] cut-off of the first-order low-pass on the acceleration and the rotor force (both, so
+the label's two parts are delayed alike): its lag is well below the fans' turbulence and 1/Lambda."""
 
 
 @dataclass(frozen=True)
@@ -95,7 +57,7 @@ class FeedbackGains:
 
 @dataclass(frozen=True)
 class BlockGains:
-    """lambda, Q and the initial P of one feature block of eqs. 7-8 (reason 4).
+    """lambda, Q and the initial P of one feature block of eqs. 7-8 (paper Sec. III-D, chapter 5).
 
     Attributes:
         level: size of the coefficient [N per unit feature]: the prior standard deviation.
@@ -130,39 +92,20 @@ class BlockGains:
 
 
 MANAGEABLE = BlockGains(level=0.05, change=0.03, time_scale=1.0)
-"""The wind block (phi_m; the only block of NF-C and NF).
-
-level 0.05 N: the drag at the test condition's typical wind over the flight area, about
-3 m/s (the mean field there ranges from 2.4 to 4.6 m/s): rotor drag 0.3 1/s * 0.041 kg *
-3 m/s = 37 mN plus body drag 1.8e-3 kg/m * (3 m/s)^2 = 16 mN.
-change 0.03 N over 1 s: the features see velocity, attitude and thrust but not position,
-so the coefficient must follow the non-uniform wind as the vehicle moves through it. The
-drag changes by about 23 mN per m/s of wind (12 mN from the rotor drag, 2 * 1.8e-3 * 3 =
-11 mN from the body drag), the wind by about 1.2 m/s across the area, which the paths cross
-in 1.5-3 s; the fans' turbulence (10 % of 3 m/s, 0.3 s) adds faster changes of about 7 mN.
-Implied: Q_m = 9.0e-4 N^2/s, lambda_m = 0.18 1/s (forgetting time 1/lambda_m = 5.6 s).
-"""
+"""The wind block (phi_m; the only block of NF-C and NF). level: the rotor and body drag in the
+test condition's typical wind over the flight area; change over time_scale: how fast that drag
+moves as the vehicle crosses the non-uniform wind and the fans' turbulence (chapter 5)."""
 
 LATENT = BlockGains(level=0.02, change=0.005, time_scale=10.0)
-"""The latent block (phi_r; HMAC only).
-
-level 0.02 N: the air plate's download (4 % of 0.40 N = 16 mN), the battery's per-flight
-offset (+-3 % of 0.40 N, up to 12 mN) and the draft's drag (0.3 m/s of draft, about 7 mN)
-added in squares. change 5 mN over 10 s: the plate flutter (25 % of 16 mN, time constant
-10 s), the draft (20 s) and the battery sag (0.2-0.8 mN/s).
-Implied: Q_r = 2.5e-6 N^2/s, lambda_r = 3.1e-3 1/s (forgetting time 320 s, longer
-than a flight: the latent block remembers the whole flight).
-"""
+"""The latent block (phi_r; HMAC only). level: the air plate's download, the battery's per-flight
+offset and the draft's drag, in squares; change over time_scale: the plate's flutter, the draft
+and the battery's sag (:mod:`hmac_mini.world.latent`, chapter 5)."""
 
 
 def filtered_noise_gain(taps: tuple[float, ...], cutoff_hz: float, dt: float) -> float:
-    """Standard deviation of unit white noise after FIR ``taps`` and the first-order low-pass.
-
-    The low-pass is y_k = alpha y_{k-1} + (1 - alpha) x_k with alpha = exp(-2 pi f_c dt).
-    Its impulse response is g_k = (1 - alpha) alpha^k, so the variance is
-
-        sum_{i,j} t_i t_j sum_k g_{k-i} g_{k-j} = (1-alpha)/(1+alpha) sum_{i,j} t_i t_j alpha^|i-j|.
-    """
+    """Standard deviation of unit white noise after FIR ``taps`` and the first-order low-pass
+    y_k = alpha y_{k-1} + (1 - alpha) x_k, alpha = exp(-2 pi f_c dt):
+    sqrt((1 - alpha) / (1 + alpha) sum_{i,j} t_i t_j alpha^|i-j|)."""
     alpha = math.exp(-2.0 * math.pi * cutoff_hz * dt)
     total = sum(ti * tj * alpha ** abs(i - j) for i, ti in enumerate(taps) for j, tj in enumerate(taps))
     return math.sqrt((1.0 - alpha) / (1.0 + alpha) * total)
@@ -170,21 +113,12 @@ def filtered_noise_gain(taps: tuple[float, ...], cutoff_hz: float, dt: float) ->
 
 def label_noise_std(vehicle: VehicleParams = VehicleParams(), sensors: SensorParams = SensorParams(),
                     rates: RateParams = RateParams(), cutoff_hz: float = FILTER_CUTOFF_HZ) -> np.ndarray:
-    """sigma_y per axis (x, z) [N] of the online label y = m a_f - m g - (T b(theta))_f.
+    """sigma_y per axis (x, z) [N] of the online label y = m a_f - m g - (T b(theta))_f (R of
+    paper eqs. 7-8 is its square per sample, chapter 5).
 
-    Two sources, independent:
-    * the acceleration: backward difference (v_k - v_{k-1}) / dt of white velocity noise,
-      taps (1, -1) / dt, times m;
-    * the rotor force T b(theta) with theta the mean of two measured attitudes, taps
-      (1/2, 1/2): d(T b)/d theta = -T (cos theta, sin theta), so at hover (T = m g) the
-      attitude noise moves the x component by m g sigma_theta and the z component only at
-      second order.
-    At the defaults: 5.95 mN from the acceleration, 0.74 mN from the attitude (x only), so
-    sigma_y = (6.0, 5.95) mN. Compare 19.5 mN for the offline five-point stencil.
-
-    The filtered acceleration noise is correlated in time, but as the derivative of white
-    velocity noise it has no power at low frequency, so treating it as white of this
-    variance over-states the noise the slow coefficients see: a conservative R.
+    Two independent sources through the low-pass: the backward difference of the velocity
+    noise, taps (1, -1) / dt, times m; and the attitude noise in the rotor force T b(theta),
+    theta the mean of two measured attitudes, taps (1/2, 1/2), at hover (T = m g) on x only.
     """
     dt = rates.control_dt
     acc = vehicle.mass * sensors.velocity_noise / dt * filtered_noise_gain((1.0, -1.0), cutoff_hz, dt)
@@ -197,9 +131,8 @@ class AdaptiveGains:
     """Everything NF-C, NF and HMAC need besides their features.
 
     ``manageable`` is the block of phi_m (the constant feature for NF-C); ``latent`` the
-    block of phi_r (HMAC). NF-C and NF use only the first, so HMAC differs from NF by its
-    second block alone. ``label_std`` None means "compute it from the sensors"
-    (:func:`label_noise_std`).
+    block of phi_r (HMAC only, so HMAC differs from NF by its second block alone).
+    ``label_std`` None means "compute it from the sensors" (:func:`label_noise_std`).
     """
 
     feedback: FeedbackGains = FeedbackGains()
@@ -218,9 +151,8 @@ class AdaptiveGains:
 
 @dataclass(frozen=True)
 class IndiGains:
-    """INDI: the same PD outer loop as eq. 6 (k_p = Lambda^2, k_d = 2 Lambda) and the same
-    5 Hz filter as the adaptive controllers' acceleration estimate, so that INDI and NF-C
-    see exactly the same information and differ only in what they do with it."""
+    """INDI: eq. 6's feedback as a PD loop (k_p = Lambda^2, k_d = 2 Lambda) and the adaptive
+    controllers' low-pass, so INDI and NF-C see the same information."""
 
     feedback: FeedbackGains = FeedbackGains()
     filter_cutoff_hz: float = FILTER_CUTOFF_HZ
@@ -233,30 +165,19 @@ ORACLE_FEEDBACK = FeedbackGains()
 
 
 TYPE2_REFITTED_LATENT = BlockGains(level=0.035, change=0.007, time_scale=10.0)
-"""The latent block where plate type 2 is re-fitted at up to +-20 deg (world "crooked-plate").
-
-level 0.035 N: its download (6 % of 0.40 N = 24 mN), the side push of its wash and tilted
-mount ((0.02 + 0.06 sin 20 deg) 0.40 N = 16 mN), the battery's offset (12 mN), the draft
-(7 mN) and the plate's normal drag coefficient (rho C_n A / 2 = 7 mN per (m/s)^2) in squares.
-change 7 mN over 10 s: the flutter (25 % of 24 mN, 10 s) and the sag (0.2-0.8 mN/s) in squares.
-"""
+"""The latent block where plate type 2 is re-fitted tilted (world "crooked-plate"). level: its
+download, the side push of its wash and tilted mount, the battery's offset, the draft and the
+plate's normal drag, in squares; change over time_scale: its flutter and the battery's sag."""
 
 AGED_CELL_LATENT = BlockGains(level=0.05, change=0.005, time_scale=10.0)
 """The latent block where the battery bends the thrust curve (worlds "aged-cell", "refitted-aged").
-
-level 0.05 N: besides the benign world's 20 mN, the thrust curve's coefficients on
-tau (tau - 1) b and tau (tau - 1)^2 b are W kappa g'(1) = -3 epsilon W / (1 - epsilon) and
-W kappa g''(1) / 2 (:meth:`hmac_mini.world.latent.LatentDisturbance.thrust_curve`); with
-epsilon uniform in 0-0.06 (RMS 0.035) they are 42 mN and 9 mN RMS; all in squares 47 mN.
-change 5 mN over 10 s as in the benign world: epsilon's growth (1e-4 1/s) moves the first
-coefficient by only 1.2 mN in 10 s.
-"""
+level: the benign world's latent force and the bent curve's coefficients on tau (tau - 1) b and
+tau (tau - 1)^2 b (:meth:`hmac_mini.world.latent.LatentDisturbance.thrust_curve`), in squares;
+change over time_scale: as in the benign world (the curve bends slowly)."""
 
 WORLD_LATENT_GAINS: dict[str, BlockGains] = {
     "benign": LATENT,
-    # The plate of "refitted-plate" is type 1: its tilted wash adds at most
-    # 0.04 * 0.40 N * sin 10 deg = 2.8 mN and its drag 4.6 mN per (m/s)^2 to the benign
-    # world's 20 mN, in squares 22 mN: the benign world's block.
+    # "refitted-plate" flies plate type 1, whose tilted wash and drag add little in squares
     "refitted-plate": LATENT,
     "crooked-plate": TYPE2_REFITTED_LATENT,
     "aged-cell": AGED_CELL_LATENT,
