@@ -406,9 +406,10 @@ print(f"one wind3 flight ({flight.meta['trajectory']}): RMSE of the prediction a
       f"{1000 * np.sqrt(np.mean((prediction - truth) ** 2)):.1f} mN")
 
 # %% [markdown]
-# Two numbers for one prediction. The label carries the stencil's 19.5 mN of noise per axis
-# (chapter 2), which no model can predict; against the label every method scores about
-# $\sqrt{\text{error}^2 + 19.5^2}$ mN, and the differences between methods shrink to a few tenths.
+# Two numbers for one prediction. The label carries the stencil's noise (chapter 2; the
+# label noise $\sigma_y$ printed with the table below), which no model can predict; against
+# the label every method scores about $\sqrt{\text{error}^2 + \sigma_y^2}$, and the
+# differences between methods shrink to a few tenths of a mN.
 # Worse, the inputs are not independent of that noise (they hold the *measured* attitude
 # that the label's rotor-force term uses, and the PID's previous command, which reacted to
 # the measured velocity), so a model can predict a little of the noise and look better than
@@ -472,8 +473,8 @@ for method in STREAMING:
 # quarter as long and its numbers noisier):
 #
 # * Against the labels, every method from a constant to the network sits within a few mN of
-#   the 19.5 mN noise floor; against the true force the differences are large. From here on
-#   we quote errors against the true force.
+#   the noise floor (the label noise printed above); against the true force the differences
+#   are large. From here on we quote errors against the true force.
 # * Streaming beats fixed for every representation: the force's coefficients change within
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.

@@ -59,6 +59,9 @@ heldout = book_data.book_dataset("heldout", QUICK, OUT)
 models = bm.book_models(QUICK, OUT, progress=not QUICK)  # the very models chapters 5-7 fly
 nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
 print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
+# chapter 2's label noise: the labels minus the true force on the training flights [N per axis]
+label_noise = float(np.sqrt(np.mean(np.concatenate([d.y - d.truth_m - d.truth_r for d in training]) ** 2)))
+print(f"label noise of the training flights (labels minus the true force): {1000 * label_noise:.1f} mN per axis")
 
 # %% [markdown]
 # ## What DAIML leaves behind
@@ -161,7 +164,8 @@ a_m_train = manageable_coefficients(nf.networks["phi_m"], training, [d.y for d i
 y_r = [d.y - nf.networks["phi_m"].features(d.x) @ a_m_train[d.condition_index] for d in training]
 scale = float(np.sqrt(np.mean(np.concatenate(y_r) ** 2)))  # the data term is relative (ssml.py)
 print(f"y_r = y - phi_m a_m on the training flights: RMS {1000 * scale:.1f} mN "
-      f"(of which label noise 19.5 mN per axis)")
+      f"(of which label noise {1000 * label_noise:.1f} mN per axis); the noise alone puts the relative "
+      f"data term's floor at (label noise / RMS)^2 = {(label_noise / scale) ** 2:.2f}")
 
 phi_r = FeatureNet(6, SSML.phi_hidden, SSML.dim_a, seed=1)
 t = 1000  # one window position: samples t .. t + b - 1 of every flight
@@ -178,8 +182,9 @@ print(f"one window: {len(training)} flights, a* of shape {tuple(a_star.shape)} (
 
 # %% [markdown]
 # The data term is relative to the targets' mean square: a $\phi_r$ that explains nothing
-# scores about 1, and the label noise alone puts a floor near $(19.5 / \text{RMS}(y_r))^2$,
-# about 0.7 here: most of $y_r$ is noise, which is why SSML needs every window of every flight.
+# scores about 1, and the label noise $\sigma_y$ alone puts a floor near
+# $(\sigma_y / \text{RMS}(y_r))^2$ (printed above): most of $y_r$ is noise, which is why SSML
+# needs every window of every flight.
 # The fresh network's least squares is wild enough for the clip of lines 12-13 to bind.
 # Line 16 takes one SGD step on $L_t$ and projects every weight matrix back to spectral norm
 # ≤ 2; then the window slides by one sample.
@@ -272,15 +277,14 @@ for label, record in movement_runs.items():
 
 # %%
 rounds = hmac.history["rounds"]
-noise_floor = 0.0195  # chapter 2: label noise per axis [N]
 for r, record in enumerate(rounds):
     ssml = record["ssml"]
     print(f"round {r + 1}: RMS of y_r {1000 * record['residual_rms_before']:5.1f} mN -> after phi_r a_r "
-          f"{1000 * record['residual_rms_after']:5.1f} mN (label noise {1000 * noise_floor:.1f}); "
+          f"{1000 * record['residual_rms_after']:5.1f} mN (label noise {1000 * label_noise:.1f}); "
           f"SSML loss {ssml['pass_loss'][0]:.3f}, movement {ssml['pass_movement'][0]:.3f} at w = {ssml['pass_weight'][0]:.3f}; "
           f"DAIML loss {np.mean(record['daiml']['loss_f'][-10:]):.3f}")
-excess = [np.sqrt(max(r[k] ** 2 - noise_floor**2, 0.0)) for r in rounds for k in ("residual_rms_before", "residual_rms_after")]
-print(f"above the noise (sqrt(RMS^2 - 19.5^2)): y_r {1000 * excess[0]:.1f} mN -> {1000 * excess[1]:.1f} mN in round 1, "
+excess = [np.sqrt(max(r[k] ** 2 - label_noise**2, 0.0)) for r in rounds for k in ("residual_rms_before", "residual_rms_after")]
+print(f"above the noise (sqrt(RMS^2 - label noise^2)): y_r {1000 * excess[0]:.1f} mN -> {1000 * excess[1]:.1f} mN in round 1, "
       f"{1000 * excess[-2]:.1f} -> {1000 * excess[-1]:.1f} mN in the last")
 
 # %% [markdown]
@@ -450,6 +454,8 @@ RESULTS = {
                          "segments": r["segments"], "n_steps": len(r["step_loss"])}
                  for label, r in movement_runs.items()},
     "rounds": [{k: r[k] for k in ("residual_rms_before", "residual_rms_after")} for r in rounds],
+    "label_noise": label_noise,
+    "y_r_rms": scale,
     "final": final,
     "z_axis_hmac_better_windows": z_axis,
     "windows": list(WINDOWS),

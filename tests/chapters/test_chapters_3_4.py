@@ -75,10 +75,13 @@ def test_chapter3_heldout_claims(chapter3):
     e = r["heldout_errors"]
     for group in ("train", "test"):
         truth, label = f"{group}_truth", f"{group}_label"
-        # "against the labels every method sits within a few mN of the 19.5 mN noise floor"
+        # "against the labels every method sits within a few mN of the noise floor (the label
+        # noise printed above)"
+        noise = r["label_noise"][group]
+        assert 0.015 < noise < 0.025  # chapter 2's stencil noise, not a degenerate floor
         for method, errors in e.items():
             if method != "zero":
-                assert 0.018 < errors[label] < 0.026, (method, errors)
+                assert noise - 0.0015 < errors[label] < noise + 0.0065, (method, errors, noise)
         # "streaming beats fixed for every representation"
         for model in ("constant", "pooled", "NF"):
             assert e[f"{model}, streaming"][truth] < e[f"{model}, fixed"][truth], (model, group)
@@ -197,6 +200,10 @@ def test_chapter4_heldout_claims(chapter4):
 
 def test_chapter4_rounds_and_models(chapter4, chapter3):
     r = chapter4["RESULTS"]
+    # the label noise is the chapter's own (labels minus truth on the training flights), and
+    # "most of y_r is noise": the relative data term's floor (noise / RMS)^2 is above one half
+    assert 0.015 < r["label_noise"] < 0.025
+    assert 0.5 < (r["label_noise"] / r["y_r_rms"]) ** 2 < 1.0
     for round_ in r["rounds"]:
         assert round_["residual_rms_after"] < round_["residual_rms_before"]
     # chapter 4 used the very files chapter 3 trained (book_models' cache)
