@@ -29,6 +29,17 @@ _ONE = np.ones(1)
 _ONE.setflags(write=False)
 
 
+def composite_error(q_err, q_err_dot, Lambda: float):
+    """s = q~' + Lambda q~ of paper eq. 6 (sign slip corrected, chapter 5), for one axis's floats
+    or elementwise for arrays (the oracle's 2-vectors, whole logs in :mod:`hmac_mini.studies.stability`)."""
+    return q_err_dot + Lambda * q_err
+
+
+def reference_acceleration(a_d, q_err_dot, Lambda: float):
+    """q_r'' = q_d'' - Lambda q~' of paper eq. 6 (chapter 5), for floats or elementwise for arrays."""
+    return a_d - Lambda * q_err_dot
+
+
 def constant_feature(x: np.ndarray) -> np.ndarray:
     """phi(x) = 1: NF-C's feature ("adaptation without learning"); a^ is then the force itself."""
     return _ONE
@@ -173,7 +184,7 @@ class CompositeAdaptiveController:
         # Eq. 6's errors: q~ = q - q_d and s = q~' + Lambda q~ (the sign slip corrected).
         lam = self.Lambda
         ex, ez, dex, dez = px - dpx, pz - dpz, vx - dvx, vz - dvz
-        sx, sz = dex + lam * ex, dez + lam * ez
+        sx, sz = composite_error(ex, dex, lam), composite_error(ez, dez, lam)
 
         # Eqs. 7-8 with the label of the interval that just ended and its filtered regressor.
         if self.residual.update(vx, vz, theta, tl + tr):
@@ -193,9 +204,9 @@ class CompositeAdaptiveController:
         np.dot(phi_now, self.adaptation.a, out=self._cancel)
         cx, cz = self._cancel.tolist()
         m, k = self.mass, self.K
-        # u = m (q_d'' - Lambda q~') + (0, m g) - K s - Phi a^
-        ux = m * (dax - lam * dex) - k * sx - cx
-        uz = m * (daz - lam * dez + GRAVITY) - k * sz - cz
+        # u = m q_r'' + (0, m g) - K s - Phi a^
+        ux = m * reference_acceleration(dax, dex, lam) - k * sx - cx
+        uz = m * (reference_acceleration(daz, dez, lam) + GRAVITY) - k * sz - cz
         if self.record:
             label = self.residual.label if self.residual.ready else (math.nan, math.nan)
             self._history.append((meas.t, self.adaptation.a.copy(), (cx, cz), label))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hmac_mini.control.adaptive_controller import composite_error, reference_acceleration
 from hmac_mini.flight.simulator import TruthProbe
 from hmac_mini.control.gains import ORACLE_FEEDBACK, FeedbackGains
 from hmac_mini.world.params import GRAVITY, VehicleParams
@@ -48,7 +49,7 @@ class Oracle:
         lam, m, k = self.Lambda, self.mass, self.K
         q_err = meas.p - ref.p
         v_err = meas.v - ref.v
-        s = v_err + lam * q_err
-        u = m * (ref.a - lam * v_err) - k * s - f_true
+        s = composite_error(q_err, v_err, lam)
+        u = m * reference_acceleration(ref.a, v_err, lam) - k * s - f_true
         u[1] += m * GRAVITY
         return u

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, ResidualMeasurement
+from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, ResidualMeasurement, composite_error
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.flight.simulator import FlightLog
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
@@ -46,14 +46,15 @@ from hmac_mini.world.params import GRAVITY
 
 # --- (6.1): the composite error ----------------------------------------------------------------
 def tracking_errors(log: FlightLog, Lambda: float, measured: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(q~, s), each (N, 2): q~ = p - p_d and s = q~' + Lambda q~ (eq. 6.1).
+    """(q~, s), each (N, 2): q~ = p - p_d and s = q~' + Lambda q~ (eq. 6.1), by the controller's
+    own :func:`~hmac_mini.control.adaptive_controller.composite_error`.
 
     ``measured=False`` uses the true state (the physics the argument is about); True the
     motion-capture values the controller itself used.
     """
     p, v = (log.p_meas, log.v_meas) if measured else (log.p, log.v)
     q_err = p - log.p_d
-    return q_err, (v - log.v_d) + Lambda * q_err
+    return q_err, composite_error(q_err, v - log.v_d, Lambda)
 
 
 # --- replaying eqs. 7-8 on a logged flight ---------------------------------------------------
