@@ -14,8 +14,8 @@ r = k_v / k_h the rotor-drag anisotropy (:mod:`hmac_mini.world.aerodynamics`).
 commanded thrust). Rotor drag is linear in the air-relative velocity v - w,
 -tau m R diag(k_h, k_v) R^T (v - w): its v part has a known shape with a fixed coefficient
 (-m k_h), its w part is tau times three shapes with coefficients m k_h w. Body drag
--c_q |v - w| (v - w) is smooth in v wherever |w| > |v| (the test wind is 2.4-4.6 m/s, the
-paths fly below 1 m/s), so to first order in v about the wind it is a constant plus a
+-c_q |v - w| (v - w) is smooth in v wherever |w| > |v| (the fans' wind over the flight
+area is several times the paths' speed), so to first order in v about the wind it is a constant plus a
 linear term: features 1, v_x, v_z with coefficients c_q |w| w and -c_q J(w),
 J(w) = |w| I + w w^T / |w|. Eight features; :func:`manageable_coefficients` gives their
 exact coefficients for a known wind (the tests check that they rebuild the simulator's
