@@ -33,6 +33,17 @@ def _positive_list(name: str, values, count: int, allow_zero: bool = False) -> l
     return values
 
 
+def discretisation(forgetting: np.ndarray, process_noise: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact discretisation of a' = -lambda a + w (w of intensity Q) over dt, per parameter
+    (chapter 5): the decay F = exp(-lambda dt) and the process-noise variance
+    Q_d = Q (1 - exp(-2 lambda dt)) / (2 lambda), Q dt where lambda = 0."""
+    forgetting, process_noise = np.asarray(forgetting, dtype=float), np.asarray(process_noise, dtype=float)
+    decay = np.exp(-forgetting * dt)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qd = process_noise * -np.expm1(-2.0 * forgetting * dt) / (2.0 * forgetting)
+    return decay, np.where(forgetting > 0, qd, process_noise * dt)
+
+
 class CompositeAdaptation:
     """State a^ (n,) and P (n, n) of eqs. 7-8, with n = n_axes * sum(block_dims).
 
@@ -78,11 +89,7 @@ class CompositeAdaptation:
         self.prior_variance = per_parameter(p0)
         self.label_variance = r
         self._r = r.tolist()  # plain floats for the closed-form inverse
-        # Exact discretisation of a' = -lambda a + w over dt (chapter 5).
-        self._decay = np.exp(-self.forgetting * dt)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            qd = self.process_noise * -np.expm1(-2.0 * self.forgetting * dt) / (2.0 * self.forgetting)
-        self._qd = np.where(self.forgetting > 0, qd, self.process_noise * dt)
+        self._decay, self._qd = discretisation(self.forgetting, self.process_noise, dt)
 
         # Preallocated work arrays: the step allocates nothing.
         self.a = np.zeros(n)

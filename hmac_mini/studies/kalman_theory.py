@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
+from hmac_mini.control.composite import discretisation
 from hmac_mini.control.gains import BANDWIDTH, MANAGEABLE, label_noise_std
 from hmac_mini.paths import output_dir
 from hmac_mini.world.params import RateParams, VehicleParams
@@ -56,9 +57,8 @@ class TheoryPoint:
 
 
 def _discrete(lam: np.ndarray, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact discretisation of a' = -lam a + w (intensity q): F = e^{-lam dt}, Q_d (composite.py)."""
-    f = np.exp(-lam * dt)
-    qd = np.where(lam > 0, q * (1 - np.exp(-2 * lam * dt)) / (2 * np.where(lam > 0, lam, 1)), q * dt)
+    """(F, Q_d) as diagonal matrices: :func:`hmac_mini.control.composite.discretisation`."""
+    f, qd = discretisation(lam, q, dt)
     return np.diag(f), np.diag(qd)
 
 

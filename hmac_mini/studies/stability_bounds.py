@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
-from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.control.composite import CompositeAdaptation, discretisation
 
 
 # --- the controller's gains in the symbols of the chapter ------------------------------------
@@ -122,9 +122,7 @@ def p_min_bound(gains: LoopGains, phi_max: float, discrete: bool = True) -> floa
         return 0.0
     p0_min = float(np.min(gains.prior_variance))
     if discrete:
-        lam, q, dt = gains.forgetting, gains.process_noise, gains.dt
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q_d = np.where(lam > 0, q * -np.expm1(-2.0 * lam * dt) / (2.0 * np.where(lam > 0, lam, 1.0)), q * dt)
+        _, q_d = discretisation(gains.forgetting, gains.process_noise, gains.dt)
         r_d = float(np.min(gains.label_variance))
         return min(p0_min, 1.0 / (1.0 / float(np.min(q_d)) + phi_max**2 / r_d))
     lam = float(np.max(gains.forgetting))

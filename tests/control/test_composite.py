@@ -257,3 +257,19 @@ def test_bad_arguments_name_the_problem():
         CompositeAdaptation((3,), 0.1, 0.1, 1.0, 1.0, 0.0)
     with pytest.raises(ValueError, match="feature rows of sizes"):
         book_filter().regressor([np.ones(3), np.ones(3)])
+
+
+def test_discretisation_equals_a_plain_reference():
+    # F = exp(-lambda dt), Q_d = integral_0^dt exp(-2 lambda t) Q dt, and Q dt at lambda = 0
+    from hmac_mini.control.composite import discretisation
+
+    lam, q, dt = np.array([0.18, 3.1e-3, 0.0]), np.array([9e-4, 2.5e-6, 1e-3]), 0.01
+    decay, qd = discretisation(lam, q, dt)
+    ts = np.linspace(0.0, dt, 20001)
+    for i in range(3):
+        assert decay[i] == pytest.approx(math.exp(-lam[i] * dt), rel=1e-15)
+        assert qd[i] == pytest.approx(np.trapezoid(q[i] * np.exp(-2 * lam[i] * ts), ts), rel=1e-9)
+    assert qd[2] == q[2] * dt
+    # the adaptation law uses exactly this (one place for the equation)
+    ad = CompositeAdaptation((1,), [lam[0]], [q[0]], [1.0], np.array([1.0, 1.0]), dt)
+    np.testing.assert_array_equal(ad._qd, discretisation(ad.forgetting, ad.process_noise, dt)[1])
