@@ -84,7 +84,7 @@ class Environment:
                 force at the start of the interval: the thrust-proportional parts (battery
                 sag, plate download, rotor drag) use this command, while the interval
                 itself flies the controller's next command, so they are one tick behind by
-                (along - 1) times the change of thrust: a product of two small factors.
+                (along - 1) times the change of thrust, a fraction of a millinewton.
 
         Returns:
             (hold_fx, hold_fz, along, side): a world force [N] to apply for the whole
