@@ -383,9 +383,9 @@ for group, windows in z_axis.items():
 #
 # The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
 # *both*, at different speeds (`hmac_mini/control/gains.py`: $a_m$ forgets within seconds, $a_r$
-# over minutes; chapter 5 prints each block's $\lambda$). Whether that beats NF's single block in closed loop is chapter 7's
-# question; this chapter says what to expect: a gain on z, where the latent force lives, and
-# a loss on x unless $a_m$ stays free to follow the wind.
+# over minutes; chapter 5 prints each block's $\lambda$). Whether that beats NF's single
+# block in closed loop is chapter 7's question; this chapter says what to expect: a gain on
+# z, where the latent force lives, and a loss on x unless $a_m$ stays free to follow the wind.
 #
 # ## The picture
 #

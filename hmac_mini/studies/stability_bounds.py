@@ -45,7 +45,8 @@ class LoopGains:
 
     @property
     def label_intensity(self) -> np.ndarray:
-        """The continuous-time R of eqs. 7-8: R_d dt per axis (R_d: :func:`hmac_mini.control.gains.label_noise_std` squared; chapter 5)."""
+        """The continuous-time R of eqs. 7-8: R_d dt per axis, R_d the per-sample label variance
+        (:func:`hmac_mini.control.gains.label_noise_std` squared; chapter 5)."""
         return self.label_variance * self.dt
 
 
