@@ -142,7 +142,7 @@ def test_chapter3_recording(chapter3):
                    "/plots/probe", "/plots/errors/train", "/plots/errors/wind3",
                    "/plots/learning/train", "/plots/learning/validation"):
         assert needed in entities, needed
-    _, validation = read_scalars(r["recording"], "/plots/learning/validation")
+    _, validation = read_scalars(r["recording"], "/plots/learning/validation", timeline="epoch")
     np.testing.assert_allclose(validation[:, 0], r["nf_validation"]["validation"])
     epochs, ce = read_scalars(r["recording"], "/plots/daiml/discriminator_ce", timeline="epoch")
     assert len(ce) == r["nf_epochs"]
