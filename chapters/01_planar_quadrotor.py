@@ -173,7 +173,8 @@ with views.open_recording("01_planar_quadrotor", OUT) as rec:
     for i, (label, log) in enumerate([("still", still), ("wind3", windy)]):
         views.log_flight_path(rec, label, log, index=i)
         views.log_vehicle_animation(rec, label, log, index=i)
-        views.log_series(rec, f"error/{label}", log.t, 100 * log.position_error(), names=[f"{label} [cm]"])
+        views.log_series(rec, f"error/{label}", log.t, 100 * log.position_error(), names=[f"{label} [cm]"],
+                         colors=[views.flight_colors(label, i)])
     views.log_series(rec, "force/wind3", windy.t, windy.f_true, names=["f_x [N]", "f_z [N]"])
     views.log_series(rec, "theta/wind3", windy.t, np.degrees(windy.theta), names=["pitch [deg]"])
     rec.blueprint(blueprints.chapter1())

@@ -188,7 +188,7 @@ synth_seen = [d for d in synth_test if d.condition_index < 3]
 synth_report = evaluate(synth_test, {name: FeatureModel(run.phi) for name, run in synth_runs.items()}, window=64)
 synth_probe = {"input x": probe_accuracy(None, synth_train, synth_seen)}
 synth_table = {}
-print(f"{'':10s} {'disc. acc.':>10s} {'probe acc.':>10s} {'RMSE seen':>10s} {'RMSE cond3':>10s}  (fixed a, held-out flights)")
+synth_rows = []
 for name, run in synth_runs.items():
     synth_probe[name] = probe_accuracy(run.phi, synth_train, synth_seen)
     synth_table[name] = {
@@ -199,7 +199,9 @@ for name, run in synth_runs.items():
     }
     row = synth_table[name]
     disc = "-" if name == "pooled" else f"{row['discriminator_accuracy']:.2f}"
-    print(f"{name:10s} {disc:>10s} {row['probe_accuracy']:10.2f} {row['rmse_seen']:10.3f} {row['rmse_unseen']:10.3f}")
+    synth_rows.append([name, disc, f"{row['probe_accuracy']:.2f}", f"{row['rmse_seen']:.3f}", f"{row['rmse_unseen']:.3f}"])
+views.show_table(synth_rows, ["model", "disc. acc.", "probe acc.", "RMSE seen", "RMSE cond3"],
+                 caption="Synthetic problem, held-out flights, fixed a")
 print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; label noise {SYNTH_SPEC.noise_std})")
 
 # %% [markdown]
@@ -431,8 +433,7 @@ heldout_errors = {}
 print(f"label noise on the scored samples: {1000 * label_noise['train']:.1f} mN (train conditions), "
       f"{1000 * label_noise['test']:.1f} mN (wind3)")
 print(f"streaming window {EVAL_WINDOW} samples ({EVAL_WINDOW / bm.SAMPLE_RATE_HZ:.0f} s); errors in mN")
-print(f"{'method':22s} {'train conditions':>28s} {'wind3 (unseen)':>28s}")
-print(f"{'':22s} {'vs label':>13s} {'vs true f':>14s} {'vs label':>13s} {'vs true f':>14s}")
+error_rows = []
 for method in METHODS:
     heldout_errors[method] = {
         "train_label": bm.pooled_rmse(by_label, method, TRAINING_CONDITIONS),
@@ -444,8 +445,11 @@ for method in METHODS:
         errors = heldout_errors[method]
         errors[f"{g}_leak"] = errors[f"{g}_label"] - float(np.hypot(errors[f"{g}_truth"], label_noise[g]))
     e = {k: 1000 * v for k, v in heldout_errors[method].items()}
-    print(f"{method:22s} {e['train_label']:13.1f} {e['train_truth']:14.1f} {e['test_label']:13.1f} {e['test_truth']:14.1f}"
-          f"   gap {e['train_leak']:+5.1f} {e['test_leak']:+5.1f}")
+    error_rows.append([method, f"{e['train_label']:.1f}", f"{e['train_truth']:.1f}", f"{e['train_leak']:+.1f}",
+                       f"{e['test_label']:.1f}", f"{e['test_truth']:.1f}", f"{e['test_leak']:+.1f}"])
+views.show_table(error_rows, ["method", "train: vs label", "train: vs true f", "train: gap",
+                              "wind3: vs label", "wind3: vs true f", "wind3: gap"],
+                 caption="Held-out RMSE [mN]; gap = vs label minus sqrt((vs true f)^2 + (label noise)^2)")
 
 # %% [markdown]
 # The streaming window is a choice, and it matters: too short and the fit follows the label
@@ -462,10 +466,11 @@ for window in WINDOWS:
     for method in STREAMING:
         window_sweep[method]["train"].append(bm.pooled_rmse(report, method, TRAINING_CONDITIONS))
         window_sweep[method]["test"].append(report.rmse(method, TEST_CONDITION))
-print(f"{'window [s]':22s}" + "".join(f"{w / bm.SAMPLE_RATE_HZ:>13.1f}" for w in WINDOWS) + "   (train / wind3, mN)")
-for method in STREAMING:
-    cells = "".join(f"{1000 * a:6.1f} /{1000 * b:5.1f}" for a, b in zip(window_sweep[method]["train"], window_sweep[method]["test"]))
-    print(f"{method:22s}{cells}")
+views.show_table(
+    [[method] + [f"{1000 * a:.1f} / {1000 * b:.1f}" for a, b in zip(window_sweep[method]["train"], window_sweep[method]["test"])]
+     for method in STREAMING],
+    ["method"] + [f"window {w / bm.SAMPLE_RATE_HZ:.1f} s" for w in WINDOWS],
+    caption="RMSE against the true force [mN], train conditions / wind3, per streaming window")
 
 # %% [markdown]
 # What the tables say (the numbers quoted are full mode's; quick mode's flights are a
@@ -531,8 +536,8 @@ with views.open_recording("03_daiml", OUT) as rec:
     views.log_sequence(rec, "learning/validation", daiml_history["validation_loss"], "epoch",
                        steps=daiml_history["check_epochs"], names=["validation flights"])
     rec.blueprint(blueprints.chapter3())
-print("probe bars:", ", ".join(probe))
-print("error bars:", ", ".join(BAR_METHODS))
+print("probe bars:", "; ".join(probe))
+print("error bars:", "; ".join(BAR_METHODS))
 print(f"Recording saved: {rec.path}")
 
 # %% tags=["remove-input"]

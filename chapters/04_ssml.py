@@ -323,11 +323,11 @@ for window in WINDOWS:
                 {"window": window, "x": float(per_axis[0]), "z": float(per_axis[1]),
                  "total": bm.pooled_rmse(report, method, conditions)})
 for group in ("train", "wind3"):
-    print(f"\n{group}: RMSE against the true force [mN], total (x, z), per streaming window")
-    print(f"{'window [s]':26s}" + "".join(f"{w / bm.SAMPLE_RATE_HZ:>17.1f}" for w in WINDOWS))
-    for method in VARIANTS:
-        cells = "".join(f"{1000 * e['total']:6.1f} ({1000 * e['x']:4.1f},{1000 * e['z']:4.1f})" for e in final[method][group])
-        print(f"{method:26s}{cells}")
+    views.show_table(
+        [[method] + [f"{1000 * e['total']:.1f} ({1000 * e['x']:.1f}, {1000 * e['z']:.1f})" for e in final[method][group]]
+         for method in VARIANTS],
+        ["method"] + [f"window {w / bm.SAMPLE_RATE_HZ:.1f} s" for w in WINDOWS],
+        caption=f"{group}: RMSE against the true force [mN], total (x, z), per streaming window")
 
 
 def best(method, group, key="total"):
@@ -395,20 +395,25 @@ with views.open_recording("04_ssml", OUT) as rec:
     for i, axis in enumerate("xz"):
         limit = float(np.percentile(np.abs(before[:, i]), 99.9))
         edges = np.linspace(-limit, limit, 61)
-        for part, values, color in (("before", before, (230, 85, 13)), ("after", after, (27, 158, 119))):
-            counts, _ = np.histogram(values[:, i], bins=edges)  # log10(1 + count) per bin, at the bins' centres
-            views.log_bars(rec, f"residual/{axis}/{part}", np.log10(1 + counts), abscissa=(edges[:-1] + edges[1:]) / 2,
-                           widths=np.diff(edges), color=color)
-    for label, key in (("W = 0", "W0"), ("schedule", "schedule")):
+        # Before and after side by side in each bin: each bar half the bin wide (abscissa: a bar's left
+        # edge), "before" in the bin's left half.
+        for side, (part, values, color) in enumerate((("before", before, (230, 85, 13)), ("after", after, (27, 158, 119)))):
+            counts, _ = np.histogram(values[:, i], bins=edges)  # log10(1 + count) per bin
+            views.log_bars(rec, f"residual/{axis}/{part}", np.log10(1 + counts),
+                           abscissa=edges[:-1] + side * np.diff(edges) / 2, widths=np.diff(edges) / 2, color=color)
+    for side, (label, key, color) in enumerate((("W = 0", "W0", (230, 85, 13)), ("schedule", "schedule", (27, 158, 119)))):
         steps = np.asarray(movement_runs[label]["step_loss"])
-        views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"])
-        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1])
+        views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"], colors=[color])
+        # One bar per flight segment (early, middle, late), the two runs side by side at each.
+        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1], abscissa=np.arange(3) - 0.4 + 0.4 * side,
+                       widths=np.full(3, 0.4), color=color,
+                       labels=[f"{label}, {segment} third" for segment in ("early", "middle", "late")])
     at_b = WINDOWS.index(B)
     bars = ["NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
     for group in ("train", "wind3"):
         views.log_bars(rec, f"errors/{group}", [1000 * final[m][group][at_b]["total"] for m in bars], labels=bars)
     rec.blueprint(blueprints.chapter4())
-print("error bars:", ", ".join(bars))
+print("error bars:", "; ".join(bars))
 print(f"Recording saved: {rec.path}")
 
 # %% tags=["remove-input"]

@@ -302,24 +302,28 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # the paths in the room (and, since millimetres do not show on a metre-sized path, each
 # error drawn 50 times larger around the reference), the position error over time, per
 # axis, and each adaptive controller's force estimate against the true force. A summary
-# recording shows every seed's MSE per controller (on a log scale, the seed on the time
-# axis: rerun's plots have only time axes), the HMAC/NF ratio per seed, and the noise study.
+# recording shows every seed's MSE per controller (on a log scale, on the timeline `seed`),
+# the HMAC/NF ratio per seed, and the noise study as bars (a group at each noise factor).
 
 # %%
 for s in scenarios:
     print(f"Recording saved: {result.paths['recording:' + s]}")
 with views.open_recording("07_experiments_summary", OUT) as rec:
-    seeds = np.array(config.seeds, dtype=float)
+    seeds = np.array(config.seeds)
     for s in scenarios:
         for i, c in enumerate(CONTROLLERS):
             values = [by_key[(c, s, seed)] for seed in config.seeds]
-            views.log_series(rec, f"mse/{s}/{c}", seeds, np.log10(1e6 * np.array(values)),
-                             names=[f"{c} log10 MSE [mm^2]"], colors=[views.flight_colors(c, i)])
-        views.log_series(rec, f"ratio/{s}", seeds, hmac_nf[s]["per_seed"], names=[f"HMAC/NF {s}"])
+            views.log_sequence(rec, f"mse/{s}/{c}", np.log10(1e6 * np.array(values)), "seed", steps=seeds,
+                               names=[f"{c} log10 MSE [mm^2]"], colors=[views.flight_colors(c, i)])
+        views.log_sequence(rec, f"ratio/{s}", hmac_nf[s]["per_seed"], "seed", steps=seeds, names=[f"HMAC/NF {s}"],
+                           colors=[views.flight_colors(s, experiment.SCENARIO_NAMES.index(s))])
+    width = 0.3  # one group of bars at each noise factor on the x axis, a controller per bar
     for i, c in enumerate(noise_controllers):
-        views.log_series(rec, f"noise/{c}", np.array(NOISE_FACTORS, dtype=float), 1e6 * np.array(noise_mse[c]),
-                         names=[f"{c} MSE [mm^2]"], colors=[views.flight_colors(c, i)])
-    rec.blueprint(blueprints.chapter7())
+        views.log_bars(rec, f"noise/{c}", np.log10(1e6 * np.array(noise_mse[c])),
+                       abscissa=np.array(NOISE_FACTORS) + (i - len(noise_controllers) / 2) * width,  # left edges
+                       widths=np.full(len(NOISE_FACTORS), width), color=views.flight_colors(c, i),
+                       labels=[f"{c}, noise x{f}" for f in NOISE_FACTORS], value_format="{:.2f}")
+    rec.blueprint(blueprints.chapter7(), timeline="seed")
 print(f"Recording saved: {rec.path}")
 
 # %% tags=["remove-input"]

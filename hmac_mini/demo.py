@@ -30,7 +30,7 @@ from hmac_mini.paths import output_dir
 from hmac_mini.studies import blueprints
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.params import SensorParams
-from hmac_mini.world.wind import FanRowWind, wind_condition
+from hmac_mini.world.wind import FanRowWind, SteppingWindCondition, WindCondition, wind_condition
 
 ADAPTIVE = ("NF-C", "NF", "HMAC")
 LEARNED = ("NF", "HMAC")
@@ -44,11 +44,20 @@ class Demo:
     summary: str
     controllers: tuple[str, ...]
     trajectory: str
-    condition: str
+    condition: str | WindCondition  # a name of the book's conditions, or a condition itself
     plate: str
     show_latent: bool = False
     duration: float = 30.0
 
+
+def _speeds(name: str) -> tuple[float, float, float]:
+    return wind_condition(name).fan_speeds
+
+
+# The latent demo's manageable wind: the fans step between the book's conditions every 10 s.
+STEPPING_WIND = SteppingWindCondition(
+    "wind1, wind3 from 10 s, wind2 from 20 s", _speeds("wind1"),
+    steps=((10.0, _speeds("wind3")), (20.0, _speeds("wind2"))))
 
 DEMOS = {d.name: d for d in (
     Demo("wind-gust", "NF and HMAC side by side in the same gusty wind (wind3): errors and a^ over time",
@@ -57,9 +66,9 @@ DEMOS = {d.name: d for d in (
          ("PID", "INDI", "NF-C", "NF", "HMAC", "oracle"), "figure8", "wind3", "type1"),
     Demo("transfer", "NF and HMAC trained with plate type 1, flown with air plate type 2",
          ("NF-C", "NF", "HMAC"), "figure8", "wind3", "type2"),
-    Demo("latent", "HMAC in wind3: the latent force (battery, draft, plate) drifting beside the "
-         "manageable wind force; a^_m and a^_r follow them",
-         ("HMAC",), "figure8", "wind3", "type1", show_latent=True),
+    Demo("latent", "HMAC while the fans step (wind1, wind3 at 10 s, wind2 at 20 s): the latent force "
+         "(battery, draft, plate) drifting beside the stepping manageable wind force; a^_m and a^_r follow them",
+         ("HMAC",), "figure8", STEPPING_WIND, "type1", show_latent=True),
 )}
 
 
@@ -103,10 +112,16 @@ def fly_all(demo: Demo, duration: float, seed: int) -> dict[str, DemoFlight]:
     return flights
 
 
+def condition_of(demo: Demo) -> WindCondition:
+    """The demo's wind condition (looked up by name for the book's conditions)."""
+    return demo.condition if isinstance(demo.condition, WindCondition) else wind_condition(demo.condition)
+
+
 def write_demo_recording(rec, demo: Demo, flights: dict[str, DemoFlight], duration: float) -> None:
     """Log the room, each flight, its error, a^ and force estimate, and the demo's layout."""
-    views.log_fans(rec, wind_condition(demo.condition))
-    views.log_wind_field(rec, FanRowWind(wind_condition(demo.condition), np.random.default_rng(0)))
+    condition = condition_of(demo)
+    views.log_fans(rec, condition)  # the fans' speeds at the start
+    views.log_wind_field(rec, FanRowWind(condition, np.random.default_rng(0)))
     views.log_reference(rec, demo.trajectory,
                         make_trajectory(demo.trajectory).sample(np.linspace(0, duration, 2000)))
     for i, (name, flight) in enumerate(flights.items()):
@@ -132,7 +147,12 @@ def write_demo_recording(rec, demo: Demo, flights: dict[str, DemoFlight], durati
                          colors=[(255, 140, 40), (255, 210, 120)])  # oranges: the latent part
         views.log_series(rec, "latent_state/kappa", first.t, first.kappa, names=["battery factor kappa"])
         views.log_series(rec, "latent_state/draft", first.t, first.draft, names=["draft x [m/s]", "draft z [m/s]"])
-    rec.blueprint(blueprints.demo(list(flights), show_latent=demo.show_latent))
+        if isinstance(condition, SteppingWindCondition):
+            speeds = np.array([condition.speeds_at(t) for t in first.t])
+            views.log_series(rec, "fans", first.t, speeds, names=["bottom fan [m/s]", "middle fan [m/s]", "top fan [m/s]"],
+                             colors=[(70, 140, 255), (120, 170, 255), (170, 200, 255)])
+    rec.blueprint(blueprints.demo(list(flights), show_latent=demo.show_latent,
+                                  stepping_fans=isinstance(condition, SteppingWindCondition)))
 
 
 def has_display() -> bool:
@@ -201,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
     stem = f"demo_{demo.name.replace('-', '_')}"
     if args.save is not None:  # written under a name of its own, then moved to FILE.rrd
         stem += f"_saving_{os.getpid()}"
-    with views.open_recording(stem) as rec:
+    with views.open_recording(stem, output_dir()) as rec:
         write_demo_recording(rec, demo, flights, duration)
     path = rec.path
     if args.save is not None:

@@ -78,9 +78,10 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
         rrb.Vertical(
             rrb.Spatial2DView(origin="/", contents=["/world/**", f"- /world/{magnified_group}/**"],
                               name="paths of every controller (one seed)", visual_bounds=ROOM),
+            # No fixed bounds: the view fits its contents, so that the magnified loops stay in the panel.
             rrb.Spatial2DView(origin="/", contents=["/world/fans", "/world/reference/**",
                                                     f"/world/{magnified_group}/**"],
-                              name=f"errors drawn {magnified_group.split('_')[-1]} larger", visual_bounds=ROOM),
+                              name=f"errors drawn {magnified_group.split('_')[-1]} larger"),
         ),
         rrb.Vertical(
             # The full legend (every controller) where there is room for it; the per-axis views
@@ -102,18 +103,26 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
 
 
 def chapter7() -> rrb.Container:
-    """Table I over seeds: each flight's MSE per controller (the time axis carries the seed
-    index), the paired HMAC/NF ratio per seed, and the sensor-noise study (time axis: noise factor)."""
+    """Table I over seeds: each flight's MSE per controller and the paired HMAC/NF ratio per
+    seed (on the sequence timeline "seed"; hmac_mini.views.Recording.blueprint starts the viewer
+    on it), and the sensor-noise study as bars, one group at each noise factor."""
+    def per_seed(origin: str, name: str, legend: bool = False) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name,
+                                  plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
+
     return rrb.Horizontal(
         rrb.Grid(
-            rrb.TimeSeriesView(origin="/plots/mse/figure8", name="Figure 8: MSE [mm^2] per seed (time axis = seed)"),
-            rrb.TimeSeriesView(origin="/plots/mse/wave", name="Wave: MSE [mm^2] per seed"),
-            rrb.TimeSeriesView(origin="/plots/mse/figure8-transfer", name="Figure8-transfer: MSE [mm^2] per seed"),
-            rrb.TimeSeriesView(origin="/plots/mse/wave-transfer", name="Wave-transfer: MSE [mm^2] per seed"),
+            per_seed("/plots/mse/figure8", "Figure 8: log10 MSE [mm^2] per seed (x: seed)", legend=True),
+            per_seed("/plots/mse/wave", "Wave: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
+            per_seed("/plots/mse/figure8-transfer", "Figure8-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
+            per_seed("/plots/mse/wave-transfer", "Wave-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/ratio", name="HMAC / NF MSE per seed (time axis = seed)"),
-            rrb.TimeSeriesView(origin="/plots/noise", name="MSE [mm^2] vs velocity-noise factor (time axis = factor)"),
+            per_seed("/plots/ratio", "HMAC / NF MSE per seed (x: seed)", legend=True),
+            # Each group of bars stands at its noise factor on the x axis; the legend names the bars.
+            rrb.BarChartView(origin="/plots/noise", name="figure-8 log10 MSE [mm^2] (y) vs velocity-noise factor (x)",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom)),
+            row_shares=[2, 3],
         ),
         column_shares=[3, 2],
     )
@@ -159,40 +168,62 @@ def chapter6() -> rrb.Container:
     )
 
 
+def labelled_bars(origin: str, name: str, label_tables: list[str] | None = None,
+                  legend: bool = False) -> rrb.Container:
+    """A bar chart with the table naming its bars beneath it (rerun's bar chart has no category
+    labels; hmac_mini.views.log_bars writes them to <entity>/labels)."""
+    tables = label_tables if label_tables is not None else [f"{origin}/labels"]
+    chart = rrb.BarChartView(origin=origin, name=name,
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
+    texts = [rrb.TextDocumentView(origin=t, name=f"bars of: {name}" if len(tables) == 1 else f"bars of: {t.split('/')[-2]}")
+             for t in tables]
+    return rrb.Vertical(chart, rrb.Horizontal(*texts) if len(texts) > 1 else texts[0], row_shares=[3, 2])
+
+
 def chapter3() -> rrb.Container:
     # Time series here run on the "epoch" timeline (training curves); bar charts are static.
     return rrb.Vertical(
         rrb.Horizontal(
             rrb.TimeSeriesView(origin="/plots/synthetic", name="synthetic: discriminator accuracy per epoch"),
             rrb.TimeSeriesView(origin="/plots/daiml", name="book data: DAIML loss and discriminator"),
+            rrb.TimeSeriesView(origin="/plots/learning",
+                               name="NF model: adapt-then-predict loss, training vs validation flights, per epoch"),
         ),
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/probe", name="condition read from the features: probe accuracy"),
-            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
-            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+            labelled_bars("/plots/probe", "condition read from the features: probe accuracy"),
+            labelled_bars("/plots/errors/train", "held-out RMSE vs true force, train conditions [mN]"),
+            labelled_bars("/plots/errors/wind3", "held-out RMSE vs true force, wind3 [mN]"),
         ),
+        row_shares=[2, 3],
     )
 
 
 def chapter4() -> rrb.Container:
     # Time series here run on the "ssml_step" timeline (SSML training); bar charts are static.
+    # Paired bars (before/after, W = 0/schedule) stand side by side: orange first, green second.
     return rrb.Vertical(
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/residual/x", name="residual x: log10(1 + count) per bin [N]"),
-            rrb.BarChartView(origin="/plots/residual/z", name="residual z: log10(1 + count) per bin [N]"),
+            rrb.BarChartView(origin="/plots/residual/x",
+                             name="residual x [N]: log10(1 + count) per bin, before (orange) / after (green) SSML",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
+            rrb.BarChartView(origin="/plots/residual/z",
+                             name="residual z [N]: log10(1 + count) per bin, before (orange) / after (green) SSML",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
         ),
         rrb.Horizontal(
             rrb.TimeSeriesView(origin="/plots/ssml", name="SSML data loss per step: W = 0 vs schedule"),
-            rrb.BarChartView(origin="/plots/forgetting", name="windowed loss after training, by flight segment"),
+            labelled_bars("/plots/forgetting", "windowed loss after training, by flight segment",
+                          ["/plots/forgetting/W0/labels", "/plots/forgetting/schedule/labels"], legend=True),
         ),
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
-            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+            labelled_bars("/plots/errors/train", "held-out RMSE vs true force, train conditions [mN]"),
+            labelled_bars("/plots/errors/wind3", "held-out RMSE vs true force, wind3 [mN]"),
         ),
+        row_shares=[2, 3, 3],
     )
 
 
-def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
+def demo(controllers: list[str], show_latent: bool = False, stepping_fans: bool = False) -> rrb.Container:
     """A lecture demo (hmac_mini.demo): the room with every flight, then each flight's error,
     the force estimates against the true force, and a^ per adaptive controller."""
     legend = rrb.PlotLegend(corner=rrb.components.Corner2D.LeftTop)
@@ -205,6 +236,9 @@ def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
                                      plot_legend=legend),
                   rrb.TimeSeriesView(origin="/plots/latent_state", name="latent state: battery kappa, draft",
                                      plot_legend=legend)]
+        if stepping_fans:
+            plots.insert(2, rrb.TimeSeriesView(origin="/plots/fans", name="the fans' speeds: the manageable wind steps [m/s]",
+                                               plot_legend=legend))
     adaptive = [c for c in controllers if c in ("NF-C", "NF", "HMAC")]
     a_views = [rrb.TimeSeriesView(origin=f"/plots/a_hat/{c}", name=f"{c}: a^ over time",
                                   plot_legend=rrb.PlotLegend(visible=False)) for c in adaptive]

@@ -61,14 +61,17 @@ def log_bars(rec, entity: str, values, labels=None, abscissa=None, widths=None, 
     """A static bar chart at /plots/<entity>, one bar per value; with ``labels`` (one per bar)
     also a markdown table bar | label | value at /plots/<entity>/labels.
 
-    ``abscissa`` and ``widths`` place the bars (e.g. a histogram's bin centres and widths).
+    ``abscissa`` and ``widths`` place the bars: rerun draws bar i from abscissa[i] to
+    abscissa[i] + widths[i] (e.g. a histogram's left bin edges and bin widths). By default bar
+    i is centred on x = i, the number the labels table gives it.
     """
     values = np.asarray(values, dtype=float)
     if values.ndim != 1:
         raise ValueError(f"a bar chart takes one value per bar, got shape {values.shape}")
-    options = {}
-    if abscissa is not None:
-        options["abscissa"] = np.asarray(abscissa, dtype=float)
+    if abscissa is None:
+        abscissa = np.arange(len(values)) - 0.4
+        widths = np.full(len(values), 0.8) if widths is None else widths
+    options = {"abscissa": np.asarray(abscissa, dtype=float)}
     if widths is not None:
         options["widths"] = np.asarray(widths, dtype=float)
     if color is not None:

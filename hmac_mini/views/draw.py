@@ -19,10 +19,11 @@ from hmac_mini.views.charts import SIM_TIME
 from hmac_mini.world.params import VehicleParams
 from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
 
-# One colour per controller or flight label, reused across chapters for recognition.
+# One colour per controller or flight label, reused across chapters for recognition; hues
+# far apart, so that the controllers compared in one view (NF and HMAC above all) stay apart.
 _PALETTE = {
-    "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (166, 118, 29),
-    "NF-C": (117, 112, 179), "NF": (49, 130, 189), "HMAC": (27, 158, 119),
+    "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (230, 171, 2),
+    "NF-C": (152, 78, 163), "NF": (55, 126, 184), "HMAC": (77, 175, 74),
     "oracle": (90, 90, 90),
 }
 _FALLBACK = [(231, 41, 138), (102, 166, 30), (230, 171, 2), (31, 120, 180), (251, 154, 153)]

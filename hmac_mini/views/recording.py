@@ -42,10 +42,15 @@ class Recording:
             self.stream.save(str(self.path))
         self.stream.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
 
-    def blueprint(self, layout: rrb.Container | rrb.View) -> None:
-        """Send the chapter's layout; the side panels start collapsed to leave room for the views."""
-        self.stream.send_blueprint(rrb.Blueprint(layout, rrb.BlueprintPanel(state="collapsed"),
-                                                 rrb.SelectionPanel(state="collapsed")))
+    def blueprint(self, layout: rrb.Container | rrb.View, timeline: str | None = None) -> None:
+        """Send the chapter's layout; the side panels start collapsed to leave room for the views.
+
+        ``timeline`` names the timeline the viewer starts on (its plots' x axis), e.g. "seed"
+        where a recording's series count seeds; by default the viewer picks one."""
+        parts = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
+        if timeline is not None:
+            parts.append(rrb.TimePanel(timeline=timeline))
+        self.stream.send_blueprint(rrb.Blueprint(layout, *parts))
 
     def close(self) -> Path:
         """Flush and write the file's footer; returns the path of the .rrd file."""

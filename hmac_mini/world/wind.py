@@ -56,6 +56,33 @@ TRAINING_CONDITIONS = ("nowind", "wind1", "wind2")
 TEST_CONDITION = "wind3"
 
 
+@dataclass(frozen=True)
+class SteppingWindCondition(WindCondition):
+    """A condition whose fans change speed during the flight: ``fan_speeds`` from the start,
+    then each ``(time [s], fan speeds)`` of ``steps`` from that time on (times increasing).
+
+    Used by the lecture demo ``latent`` (hmac_mini.demo), where the manageable wind steps
+    while the latent disturbance drifts; the book's worlds use fixed conditions only.
+    """
+
+    steps: tuple[tuple[float, tuple[float, float, float]], ...] = ()
+
+    def __post_init__(self):
+        times = [t for t, _ in self.steps]
+        if any(t <= 0.0 for t in times) or times != sorted(times):
+            raise ValueError(f"the steps of {self.name!r} need increasing positive times, got {times}")
+        if any(len(speeds) != 3 or min(speeds) < 0.0 for _, speeds in self.steps):
+            raise ValueError(f"each step of {self.name!r} needs three fan speeds >= 0 [m/s]")
+
+    def speeds_at(self, t: float) -> tuple[float, float, float]:
+        """The three fan speeds [m/s] in force at time ``t`` [s]."""
+        speeds = self.fan_speeds
+        for start, later in self.steps:
+            if t >= start:
+                speeds = later
+        return speeds
+
+
 def wind_condition(name: str) -> WindCondition:
     """Look a condition up by name, with an error that lists the valid names."""
     try:
@@ -84,7 +111,12 @@ class FanRowWind:
         self.condition = condition
         self._noise = GaussianRows(rng, 2)
         self._gust = [0.0, 0.0]  # unit-variance OU state per axis
-        self._still = all(u == 0.0 for u in condition.fan_speeds)
+        self._speeds = condition.fan_speeds  # the fans' speeds now
+        # A stepping condition (SteppingWindCondition) changes them during the flight.
+        self._steps = list(getattr(condition, "steps", ()))
+        self._time = 0.0
+        self._still = all(u == 0.0 for u in condition.fan_speeds) and all(
+            u == 0.0 for _, speeds in self._steps for u in speeds)
 
     def mean(self, x: float, z: float) -> float:
         """Mean horizontal wind speed at (x, z) [m/s] (the jets blow along +x only)."""
@@ -94,7 +126,7 @@ class FanRowWind:
         decay = min(1.0, self.core_length / distance)
         width = FAN_RADIUS + self.spread * distance
         momentum = 0.0
-        for speed, height in zip(self.condition.fan_speeds, FAN_HEIGHTS):
+        for speed, height in zip(self._speeds, FAN_HEIGHTS):
             jet = speed * math.exp(-0.5 * ((z - height) / width) ** 2)
             momentum += jet * jet
         return decay * math.sqrt(momentum)
@@ -106,9 +138,14 @@ class FanRowWind:
         return mean + sigma * self._gust[0], sigma * self._gust[1]
 
     def advance(self, dt: float) -> None:
-        """Move the turbulence forward by dt (exact OU discretisation)."""
+        """Move the turbulence forward by dt (exact OU discretisation); a stepping condition's
+        fans take their next speeds when their time comes."""
         if self._still:
             return
+        if self._steps:
+            self._time += dt
+            while self._steps and self._time >= self._steps[0][0] - 1e-9:
+                self._speeds = self._steps.pop(0)[1]
         decay = math.exp(-dt / self.turbulence_time)
         kick = math.sqrt(1.0 - decay * decay)
         noise = self._noise.next_row()

@@ -90,3 +90,14 @@ def test_latent_shows_the_latent_force_and_state_drifting(saved):
     _, kappa = read_scalars(path, "/plots/latent_state/kappa")
     assert f_r.shape[1] == 2 and f_m.shape[1] == 2
     assert np.std(f_r[:, 1]) > 0 and np.std(kappa) > 0
+
+
+def test_latent_steps_the_manageable_wind(saved):
+    # The fans step within the demo's own duration, and the recording shows their speeds.
+    latent = demo.DEMOS["latent"]
+    condition = demo.condition_of(latent)
+    assert 0 < len(condition.steps) and condition.steps[-1][0] < latent.duration
+    assert len({condition.speeds_at(t) for t in np.arange(0.0, latent.duration, 0.5)}) == len(condition.steps) + 1
+    t, fans = read_scalars(saved["latent"], "/plots/fans")
+    assert fans.shape == (len(t), 3)
+    assert np.array_equal(fans, np.array([condition.speeds_at(ti) for ti in t]))

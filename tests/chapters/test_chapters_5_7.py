@@ -161,11 +161,11 @@ def test_chapter7_recordings(chapter7):
         assert f"/plots/ratio/{s}" in entities
         for c in controllers:
             assert f"/plots/mse/{s}/{c}" in entities
-    seeds, ratio = read_scalars(summary_recording, "/plots/ratio/wave")
+    seeds, ratio = read_scalars(summary_recording, "/plots/ratio/wave", timeline="seed")
     saved = json.loads(Path(chapter7["results_json"]).read_text())
     assert seeds.tolist() == saved["config"]["seeds"]
     assert ratio[:, 0] == pytest.approx(saved["summary"]["ratios"]["HMAC/NF"]["wave"]["per_seed"], rel=1e-12)
-    t, mse = read_scalars(summary_recording, "/plots/mse/figure8/PID")
+    t, mse = read_scalars(summary_recording, "/plots/mse/figure8/PID", timeline="seed")
     pid = [r["mse_m2"] for r in saved["records"] if r["controller"] == "PID" and r["scenario"] == "figure8"]
     assert 10 ** mse[:, 0] == pytest.approx(1e6 * np.array(pid), rel=1e-9)
     assert not math.isnan(chapter7["wall_s"])
