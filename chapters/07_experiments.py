@@ -310,10 +310,11 @@ for s in scenarios:
     print(f"Recording saved: {result.paths['recording:' + s]}")
 with views.open_recording("07_experiments_summary", OUT) as rec:
     seeds = np.array(config.seeds)
+    log_mse = {}
     for s in scenarios:
         for i, c in enumerate(CONTROLLERS):
-            values = [by_key[(c, s, seed)] for seed in config.seeds]
-            views.log_sequence(rec, f"mse/{s}/{c}", np.log10(1e6 * np.array(values)), "seed", steps=seeds,
+            log_mse[(s, c)] = np.log10(1e6 * np.array([by_key[(c, s, seed)] for seed in config.seeds]))
+            views.log_sequence(rec, f"mse/{s}/{c}", log_mse[(s, c)], "seed", steps=seeds,
                                names=[f"{c} log10 MSE [mm^2]"], colors=[views.flight_colors(c, i)])
         views.log_sequence(rec, f"ratio/{s}", hmac_nf[s]["per_seed"], "seed", steps=seeds, names=[f"HMAC/NF {s}"],
                            colors=[views.flight_colors(s, experiment.SCENARIO_NAMES.index(s))])
@@ -323,7 +324,9 @@ with views.open_recording("07_experiments_summary", OUT) as rec:
                        abscissa=np.array(NOISE_FACTORS) + (i - len(noise_controllers) / 2) * width,  # left edges
                        widths=np.full(len(NOISE_FACTORS), width), color=views.flight_colors(c, i),
                        labels=[f"{c}, noise x{f}" for f in NOISE_FACTORS], value_format="{:.2f}")
-    rec.blueprint(blueprints.chapter7(), timeline="seed")
+    rec.blueprint(blueprints.chapter7(mse_range=blueprints.legend_room(log_mse.values(), len(CONTROLLERS)),
+                                      ratio_range=blueprints.legend_room([hmac_nf[s]["per_seed"] for s in scenarios],
+                                                                         len(scenarios))), timeline="seed")
 print(f"Recording saved: {rec.path}")
 
 # %% tags=["remove-input"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+import rerun as rr
 import rerun.blueprint as rrb
 
 ROOM = rrb.VisualBounds2D(x_range=[-2.1, 1.9], y_range=[-2.5, 0.0])  # view y is -z after the flip
@@ -38,13 +40,33 @@ def chapter2() -> rrb.Container:
     )
 
 
+# Chapter 5's force entities under /plots/force (each with an x and a z column) and their colours,
+# the same in the x and the z view: true force grey, estimate green, its two blocks blue and orange.
+FORCE_SERIES = {"true": (220, 220, 220), "estimate": (77, 175, 74), "manageable_part": (55, 126, 184),
+                "latent_part": (230, 85, 13)}
+
+
+def axis_view(origin: str, name: str, column: int, colors: dict, legend: bool = True) -> rrb.TimeSeriesView:
+    """A time-series view of one column (0: x, 1: z) of the two-column series <origin>/<entity>,
+    each entity in its colour from ``colors``: the other column is hidden through the view's
+    SeriesLines override (visible_series). The legend (top left) lists both columns."""
+    visible = [column == 0, column == 1]
+    overrides = {f"{origin}/{e}": rr.SeriesLines(visible_series=visible, colors=[c, c]) for e, c in colors.items()}
+    return rrb.TimeSeriesView(origin=origin, name=name, overrides=overrides,
+                              plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=legend))
+
+
 def chapter5() -> rrb.Container:
     """Online adaptation: a^_m and a^_r in time and their spectra, the gain P, the forces."""
     return rrb.Horizontal(
         rrb.Vertical(
             world_view("HMAC on the figure-8"),
-            rrb.TimeSeriesView(origin="/plots/force", name="force: true vs Phi a^ and its two blocks [N]"),
-            row_shares=[3, 2],
+            # One axis per view (the x and z curves would fill one view, with no room for its
+            # legend); the force grows over the flight, so its legend sits in the empty top left.
+            axis_view("/plots/force", "force: true vs Phi a^ and its two blocks [N]", 0, FORCE_SERIES),
+            axis_view("/plots/force", "force z: true vs Phi a^ and its two blocks [N] (colours as above)", 1,
+                      FORCE_SERIES, legend=False),
+            row_shares=[4, 2, 2],
         ),
         rrb.Vertical(
             # One gain setting per tab: each coefficient view holds one block's few curves.
@@ -102,26 +124,43 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
     )
 
 
-def chapter7() -> rrb.Container:
+def legend_room(values, legend_rows: int) -> tuple[float, float]:
+    """A y range for a plot of ``values`` that leaves the plot's top free for a legend of
+    ``legend_rows`` rows (a plot shows each legend row in about 6 % of its height)."""
+    values = np.concatenate([np.ravel(v) for v in values])
+    lo, hi = float(np.min(values)), float(np.max(values))
+    span = hi - lo if hi > lo else max(abs(hi), 1.0) * 1e-3
+    legend = min(0.6, 0.06 * (legend_rows + 1))
+    bottom = lo - 0.05 * span
+    return bottom, bottom + 1.1 * span / (1.0 - legend)
+
+
+def chapter7(mse_range: tuple[float, float] | None = None,
+             ratio_range: tuple[float, float] | None = None) -> rrb.Container:
     """Table I over seeds: each flight's MSE per controller and the paired HMAC/NF ratio per
     seed (on the sequence timeline "seed"; hmac_mini.views.Recording.blueprint starts the viewer
-    on it), and the sensor-noise study as bars, one group at each noise factor."""
-    def per_seed(origin: str, name: str, legend: bool = False) -> rrb.TimeSeriesView:
-        return rrb.TimeSeriesView(origin=origin, name=name,
+    on it), and the sensor-noise study as bars, one group at each noise factor.
+
+    ``mse_range`` (the same for the four scenarios) and ``ratio_range`` fix the y axes, e.g.
+    from :func:`legend_room`, so that the legends sit above the curves."""
+    def per_seed(origin: str, name: str, y_range, legend: bool = False) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name, axis_y=rrb.ScalarAxis(range=y_range),
                                   plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
 
     return rrb.Horizontal(
         rrb.Grid(
-            per_seed("/plots/mse/figure8", "Figure 8: log10 MSE [mm^2] per seed (x: seed)", legend=True),
-            per_seed("/plots/mse/wave", "Wave: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
-            per_seed("/plots/mse/figure8-transfer", "Figure8-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
-            per_seed("/plots/mse/wave-transfer", "Wave-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)"),
+            per_seed("/plots/mse/figure8", "Figure 8: log10 MSE [mm^2] per seed (x: seed)", mse_range, legend=True),
+            per_seed("/plots/mse/wave", "Wave: log10 MSE [mm^2] per seed (colours as in Figure 8)", mse_range),
+            per_seed("/plots/mse/figure8-transfer", "Figure8-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)",
+                     mse_range),
+            per_seed("/plots/mse/wave-transfer", "Wave-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)",
+                     mse_range),
         ),
         rrb.Vertical(
-            per_seed("/plots/ratio", "HMAC / NF MSE per seed (x: seed)", legend=True),
+            per_seed("/plots/ratio", "HMAC / NF MSE per seed (x: seed)", ratio_range, legend=True),
             # Each group of bars stands at its noise factor on the x axis; the legend names the bars.
             rrb.BarChartView(origin="/plots/noise", name="figure-8 log10 MSE [mm^2] (y) vs velocity-noise factor (x)",
-                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom)),
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
             row_shares=[2, 3],
         ),
         column_shares=[3, 2],

@@ -24,9 +24,10 @@ from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
 _PALETTE = {
     "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (230, 171, 2),
     "NF-C": (152, 78, 163), "NF": (55, 126, 184), "HMAC": (77, 175, 74),
-    "oracle": (90, 90, 90),
+    "NF5": (231, 41, 138), "HMAC-phi_m": (166, 86, 40), "oracle": (90, 90, 90),
 }
-_FALLBACK = [(231, 41, 138), (102, 166, 30), (230, 171, 2), (31, 120, 180), (251, 154, 153)]
+# For other labels (flights, scenarios), by index: none near a colour above.
+_FALLBACK = [(141, 211, 199), (251, 154, 153), (255, 255, 153), (188, 128, 189), (204, 235, 197)]
 
 
 def flight_colors(label: str, index: int = 0) -> tuple[int, int, int]:
