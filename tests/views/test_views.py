@@ -59,3 +59,47 @@ def test_path_from_an_array(tmp_path):
         with pytest.raises(ValueError, match=r"\(N, 2\)"):
             views.log_path(rec, "bad", np.zeros(5))
     assert "/world/magnified_50x/magnified/path" in views.entity_paths(rec.path)
+
+
+def _views_of(layout):
+    """Every view in a blueprint layout (containers walked depth first)."""
+    if hasattr(layout, "class_identifier"):
+        return [layout]
+    return [v for part in layout.contents for v in _views_of(part)]
+
+
+def test_bars_are_centred_on_the_number_their_table_gives_them(tmp_path):
+    from rerun.chunk import RrdReader
+
+    with views.open_recording("centred", tmp_path) as rec:
+        views.log_bars(rec, "errors", [12.5, 3.25, 7.0], labels=["PID", "NF", "HMAC"])
+    batch = next(c for c in RrdReader(str(rec.path)).stream() if c.entity_path == "/plots/errors").to_record_batch()
+    left = np.array(batch.column("BarChart:abscissa").to_pylist()[0][0]["buffer"])  # a tensor: shape, buffer
+    width = np.array(batch.column("BarChart:widths").to_pylist()[0])
+    np.testing.assert_allclose(left + width / 2, [0.0, 1.0, 2.0], atol=1e-6)  # widths are float32
+
+
+def test_chapter_layouts_show_what_the_chapters_now_write():
+    from hmac_mini.studies import blueprints
+
+    # Chapter 3: the learning curves, and a table beside every labelled bar chart.
+    ch3 = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter3())}
+    assert ("TimeSeries", "/plots/learning") in ch3
+    for bars in ("/plots/probe", "/plots/errors/train", "/plots/errors/wind3"):
+        assert ("BarChart", bars) in ch3 and ("TextDocument", f"{bars}/labels") in ch3
+    # Chapter 4: both tables of the paired forgetting bars, and of the labelled error bars.
+    ch4 = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter4())}
+    for table in ("/plots/forgetting/W0/labels", "/plots/forgetting/schedule/labels",
+                  "/plots/errors/train/labels", "/plots/errors/wind3/labels"):
+        assert ("TextDocument", table) in ch4
+    # Chapter 5: the force in two views over the same entities (x, then z).
+    ch5 = [v for v in _views_of(blueprints.chapter5()) if v.origin == "/plots/force"]
+    assert len(ch5) == 2
+
+
+def test_legend_room_keeps_the_data_below_the_legend():
+    from hmac_mini.studies.blueprints import legend_room
+
+    lo, hi = legend_room([np.array([1.0, 2.0]), np.array([3.0])], legend_rows=8)
+    data_top = (3.0 - lo) / (hi - lo)  # where the highest value sits, as a share of the height
+    assert lo < 1.0 and data_top <= 1 - 0.06 * 9 + 1e-9
