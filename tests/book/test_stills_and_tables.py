@@ -17,9 +17,8 @@ def recording(tmp_path_factory):
     """A small recording with a blueprint of two named views."""
     out = tmp_path_factory.mktemp("stills")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("HMAC_OUT", str(out))
         mp.delenv("HMAC_VIEWER", raising=False)
-        with Recording("stills_check") as rec:
+        with Recording("stills_check", out) as rec:
             from hmac_mini import views
 
             t = np.linspace(0, 5, 500)
