@@ -8,6 +8,7 @@ as monospace output, which a wide table overflows.
 from __future__ import annotations
 
 import html
+import re
 from collections.abc import Sequence
 
 
@@ -90,8 +91,8 @@ def markdown_blocks(text: str) -> list[tuple[str, object]]:
 
 def show_markdown(text: str) -> None:
     """Display Markdown with tables (e.g. Table I): its tables as HTML tables and the rest as
-    Markdown in a notebook (the book's output renderer leaves Markdown tables as text);
-    printed as it is in a script."""
+    Markdown in a notebook (the book's output renderer leaves Markdown tables as text), its
+    headings as bold lines; printed as it is in a script."""
     if not _in_notebook():
         print(text)
         return
@@ -102,4 +103,10 @@ def show_markdown(text: str) -> None:
             header, rows = block
             display(HTML(table_html([r + [""] * (len(header) - len(r)) for r in rows], header)))
         elif block.strip():
-            display(Markdown(block))
+            display(Markdown(demote_headings(block)))
+
+
+def demote_headings(text: str) -> str:
+    """Markdown headings ("# Title") as bold lines: a table's title in a cell's output must not
+    become one of the page's section headings (nor enter its table of contents)."""
+    return re.sub(r"^ {0,3}#{1,6}\s+(.+?)\s*#*\s*$", r"**\1**", text, flags=re.M)

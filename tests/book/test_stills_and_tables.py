@@ -69,6 +69,11 @@ def test_markdown_tables_become_table_blocks():
                       ("markdown", "After\n| x |")]
 
 
+def test_headings_in_shown_markdown_become_bold_lines():
+    text = "# RMSE [mm], mean\nrow # not a heading\n## Sub ##\n   ### indented"
+    assert tables.demote_headings(text) == "**RMSE [mm], mean**\nrow # not a heading\n**Sub**\n**indented**"
+
+
 def test_show_table_as_text_outside_a_notebook(capsys):
     tables.show_table([["NF", 1.23456], ["HMAC", 10.0]], ["controller", "MSE"], floatfmt=".2f")
     out = capsys.readouterr().out.splitlines()
