@@ -27,7 +27,7 @@ _PALETTE = {
     "NF5": (231, 41, 138), "HMAC-phi_m": (166, 86, 40), "oracle": (90, 90, 90),
 }
 # For other labels (flights, scenarios), by index: none near a colour above.
-_FALLBACK = [(141, 211, 199), (251, 154, 153), (255, 255, 153), (188, 128, 189), (204, 235, 197)]
+_FALLBACK = [(0, 205, 205), (255, 90, 160), (255, 255, 110), (188, 128, 189), (204, 235, 197)]
 
 
 def flight_colors(label: str, index: int = 0) -> tuple[int, int, int]:
