@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+import rerun as rr
 import rerun.blueprint as rrb
 
 ROOM = rrb.VisualBounds2D(x_range=[-2.1, 1.9], y_range=[-2.5, 0.0])  # view y is -z after the flip
@@ -38,13 +40,33 @@ def chapter2() -> rrb.Container:
     )
 
 
+# Chapter 5's force entities under /plots/force (each with an x and a z column) and their colours,
+# the same in the x and the z view: true force grey, estimate green, its two blocks blue and orange.
+FORCE_SERIES = {"true": (220, 220, 220), "estimate": (77, 175, 74), "manageable_part": (55, 126, 184),
+                "latent_part": (230, 85, 13)}
+
+
+def axis_view(origin: str, name: str, column: int, colors: dict, legend: bool = True) -> rrb.TimeSeriesView:
+    """A time-series view of one column (0: x, 1: z) of the two-column series <origin>/<entity>,
+    each entity in its colour from ``colors``: the other column is hidden through the view's
+    SeriesLines override (visible_series). The legend (top left) lists both columns."""
+    visible = [column == 0, column == 1]
+    overrides = {f"{origin}/{e}": rr.SeriesLines(visible_series=visible, colors=[c, c]) for e, c in colors.items()}
+    return rrb.TimeSeriesView(origin=origin, name=name, overrides=overrides,
+                              plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=legend))
+
+
 def chapter5() -> rrb.Container:
     """Online adaptation: a^_m and a^_r in time and their spectra, the gain P, the forces."""
     return rrb.Horizontal(
         rrb.Vertical(
             world_view("HMAC on the figure-8"),
-            rrb.TimeSeriesView(origin="/plots/force", name="force: true vs Phi a^ and its two blocks [N]"),
-            row_shares=[3, 2],
+            # One axis per view (the x and z curves would fill one view, with no room for its
+            # legend); the force grows over the flight, so its legend sits in the empty top left.
+            axis_view("/plots/force", "force: true vs Phi a^ and its two blocks [N]", 0, FORCE_SERIES),
+            axis_view("/plots/force", "force z: true vs Phi a^ and its two blocks [N] (colours as above)", 1,
+                      FORCE_SERIES, legend=False),
+            row_shares=[4, 2, 2],
         ),
         rrb.Vertical(
             # One gain setting per tab: each coefficient view holds one block's few curves.
@@ -78,9 +100,10 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
         rrb.Vertical(
             rrb.Spatial2DView(origin="/", contents=["/world/**", f"- /world/{magnified_group}/**"],
                               name="paths of every controller (one seed)", visual_bounds=ROOM),
+            # No fixed bounds: the view fits its contents, so that the magnified loops stay in the panel.
             rrb.Spatial2DView(origin="/", contents=["/world/fans", "/world/reference/**",
                                                     f"/world/{magnified_group}/**"],
-                              name=f"errors drawn {magnified_group.split('_')[-1]} larger", visual_bounds=ROOM),
+                              name=f"errors drawn {magnified_group.split('_')[-1]} larger"),
         ),
         rrb.Vertical(
             # The full legend (every controller) where there is room for it; the per-axis views
@@ -101,19 +124,44 @@ def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
     )
 
 
-def chapter7() -> rrb.Container:
-    """Table I over seeds: each flight's MSE per controller (the time axis carries the seed
-    index), the paired HMAC/NF ratio per seed, and the sensor-noise study (time axis: noise factor)."""
+def legend_room(values, legend_rows: int) -> tuple[float, float]:
+    """A y range for a plot of ``values`` that leaves the plot's top free for a legend of
+    ``legend_rows`` rows (a plot shows each legend row in about 6 % of its height)."""
+    values = np.concatenate([np.ravel(v) for v in values])
+    lo, hi = float(np.min(values)), float(np.max(values))
+    span = hi - lo if hi > lo else max(abs(hi), 1.0) * 1e-3
+    legend = min(0.6, 0.06 * (legend_rows + 1))
+    bottom = lo - 0.05 * span
+    return bottom, bottom + 1.1 * span / (1.0 - legend)
+
+
+def chapter7(mse_range: tuple[float, float] | None = None,
+             ratio_range: tuple[float, float] | None = None) -> rrb.Container:
+    """Table I over seeds: each flight's MSE per controller and the paired HMAC/NF ratio per
+    seed (on the sequence timeline "seed"; hmac_mini.views.Recording.blueprint starts the viewer
+    on it), and the sensor-noise study as bars, one group at each noise factor.
+
+    ``mse_range`` (the same for the four scenarios) and ``ratio_range`` fix the y axes, e.g.
+    from :func:`legend_room`, so that the legends sit above the curves."""
+    def per_seed(origin: str, name: str, y_range, legend: bool = False) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name, axis_y=rrb.ScalarAxis(range=y_range),
+                                  plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
+
     return rrb.Horizontal(
         rrb.Grid(
-            rrb.TimeSeriesView(origin="/plots/mse/figure8", name="Figure 8: MSE [mm^2] per seed (time axis = seed)"),
-            rrb.TimeSeriesView(origin="/plots/mse/wave", name="Wave: MSE [mm^2] per seed"),
-            rrb.TimeSeriesView(origin="/plots/mse/figure8-transfer", name="Figure8-transfer: MSE [mm^2] per seed"),
-            rrb.TimeSeriesView(origin="/plots/mse/wave-transfer", name="Wave-transfer: MSE [mm^2] per seed"),
+            per_seed("/plots/mse/figure8", "Figure 8: log10 MSE [mm^2] per seed (x: seed)", mse_range, legend=True),
+            per_seed("/plots/mse/wave", "Wave: log10 MSE [mm^2] per seed (colours as in Figure 8)", mse_range),
+            per_seed("/plots/mse/figure8-transfer", "Figure8-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)",
+                     mse_range),
+            per_seed("/plots/mse/wave-transfer", "Wave-transfer: log10 MSE [mm^2] per seed (colours as in Figure 8)",
+                     mse_range),
         ),
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/ratio", name="HMAC / NF MSE per seed (time axis = seed)"),
-            rrb.TimeSeriesView(origin="/plots/noise", name="MSE [mm^2] vs velocity-noise factor (time axis = factor)"),
+            per_seed("/plots/ratio", "HMAC / NF MSE per seed (x: seed)", ratio_range, legend=True),
+            # Each group of bars stands at its noise factor on the x axis; the legend names the bars.
+            rrb.BarChartView(origin="/plots/noise", name="figure-8 log10 MSE [mm^2] (y) vs velocity-noise factor (x)",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
+            row_shares=[2, 3],
         ),
         column_shares=[3, 2],
     )
@@ -159,40 +207,62 @@ def chapter6() -> rrb.Container:
     )
 
 
+def labelled_bars(origin: str, name: str, label_tables: list[str] | None = None,
+                  legend: bool = False) -> rrb.Container:
+    """A bar chart with the table naming its bars beneath it (rerun's bar chart has no category
+    labels; hmac_mini.views.log_bars writes them to <entity>/labels)."""
+    tables = label_tables if label_tables is not None else [f"{origin}/labels"]
+    chart = rrb.BarChartView(origin=origin, name=name,
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
+    texts = [rrb.TextDocumentView(origin=t, name=f"bars of: {name}" if len(tables) == 1 else f"bars of: {t.split('/')[-2]}")
+             for t in tables]
+    return rrb.Vertical(chart, rrb.Horizontal(*texts) if len(texts) > 1 else texts[0], row_shares=[3, 2])
+
+
 def chapter3() -> rrb.Container:
     # Time series here run on the "epoch" timeline (training curves); bar charts are static.
     return rrb.Vertical(
         rrb.Horizontal(
             rrb.TimeSeriesView(origin="/plots/synthetic", name="synthetic: discriminator accuracy per epoch"),
             rrb.TimeSeriesView(origin="/plots/daiml", name="book data: DAIML loss and discriminator"),
+            rrb.TimeSeriesView(origin="/plots/learning",
+                               name="NF model: adapt-then-predict loss, training vs validation flights, per epoch"),
         ),
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/probe", name="condition read from the features: probe accuracy"),
-            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
-            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+            labelled_bars("/plots/probe", "condition read from the features: probe accuracy"),
+            labelled_bars("/plots/errors/train", "held-out RMSE vs true force, train conditions [mN]"),
+            labelled_bars("/plots/errors/wind3", "held-out RMSE vs true force, wind3 [mN]"),
         ),
+        row_shares=[2, 3],
     )
 
 
 def chapter4() -> rrb.Container:
     # Time series here run on the "ssml_step" timeline (SSML training); bar charts are static.
+    # Paired bars (before/after, W = 0/schedule) stand side by side: orange first, green second.
     return rrb.Vertical(
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/residual/x", name="residual x: log10(1 + count) per bin [N]"),
-            rrb.BarChartView(origin="/plots/residual/z", name="residual z: log10(1 + count) per bin [N]"),
+            rrb.BarChartView(origin="/plots/residual/x",
+                             name="residual x [N]: log10(1 + count) per bin, before (orange) / after (green) SSML",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
+            rrb.BarChartView(origin="/plots/residual/z",
+                             name="residual z [N]: log10(1 + count) per bin, before (orange) / after (green) SSML",
+                             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
         ),
         rrb.Horizontal(
             rrb.TimeSeriesView(origin="/plots/ssml", name="SSML data loss per step: W = 0 vs schedule"),
-            rrb.BarChartView(origin="/plots/forgetting", name="windowed loss after training, by flight segment"),
+            labelled_bars("/plots/forgetting", "windowed loss after training, by flight segment",
+                          ["/plots/forgetting/W0/labels", "/plots/forgetting/schedule/labels"], legend=True),
         ),
         rrb.Horizontal(
-            rrb.BarChartView(origin="/plots/errors/train", name="held-out RMSE vs true force, train conditions [mN]"),
-            rrb.BarChartView(origin="/plots/errors/wind3", name="held-out RMSE vs true force, wind3 [mN]"),
+            labelled_bars("/plots/errors/train", "held-out RMSE vs true force, train conditions [mN]"),
+            labelled_bars("/plots/errors/wind3", "held-out RMSE vs true force, wind3 [mN]"),
         ),
+        row_shares=[2, 3, 3],
     )
 
 
-def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
+def demo(controllers: list[str], show_latent: bool = False, stepping_fans: bool = False) -> rrb.Container:
     """A lecture demo (hmac_mini.demo): the room with every flight, then each flight's error,
     the force estimates against the true force, and a^ per adaptive controller."""
     legend = rrb.PlotLegend(corner=rrb.components.Corner2D.LeftTop)
@@ -205,6 +275,9 @@ def demo(controllers: list[str], show_latent: bool = False) -> rrb.Container:
                                      plot_legend=legend),
                   rrb.TimeSeriesView(origin="/plots/latent_state", name="latent state: battery kappa, draft",
                                      plot_legend=legend)]
+        if stepping_fans:
+            plots.insert(2, rrb.TimeSeriesView(origin="/plots/fans", name="the fans' speeds: the manageable wind steps [m/s]",
+                                               plot_legend=legend))
     adaptive = [c for c in controllers if c in ("NF-C", "NF", "HMAC")]
     a_views = [rrb.TimeSeriesView(origin=f"/plots/a_hat/{c}", name=f"{c}: a^ over time",
                                   plot_legend=rrb.PlotLegend(visible=False)) for c in adaptive]

@@ -19,13 +19,15 @@ from hmac_mini.views.charts import SIM_TIME
 from hmac_mini.world.params import VehicleParams
 from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
 
-# One colour per controller or flight label, reused across chapters for recognition.
+# One colour per controller or flight label, reused across chapters for recognition; hues
+# far apart, so that the controllers compared in one view (NF and HMAC above all) stay apart.
 _PALETTE = {
-    "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (166, 118, 29),
-    "NF-C": (117, 112, 179), "NF": (49, 130, 189), "HMAC": (27, 158, 119),
-    "oracle": (90, 90, 90),
+    "reference": (160, 160, 160), "PID": (230, 85, 13), "INDI": (230, 171, 2),
+    "NF-C": (152, 78, 163), "NF": (55, 126, 184), "HMAC": (77, 175, 74),
+    "NF5": (231, 41, 138), "HMAC-phi_m": (166, 86, 40), "oracle": (90, 90, 90),
 }
-_FALLBACK = [(231, 41, 138), (102, 166, 30), (230, 171, 2), (31, 120, 180), (251, 154, 153)]
+# For other labels (flights, scenarios), by index: none near a colour above.
+_FALLBACK = [(0, 205, 205), (255, 90, 160), (255, 255, 110), (188, 128, 189), (204, 235, 197)]
 
 
 def flight_colors(label: str, index: int = 0) -> tuple[int, int, int]:

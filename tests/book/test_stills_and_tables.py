@@ -17,9 +17,8 @@ def recording(tmp_path_factory):
     """A small recording with a blueprint of two named views."""
     out = tmp_path_factory.mktemp("stills")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("HMAC_OUT", str(out))
         mp.delenv("HMAC_VIEWER", raising=False)
-        with Recording("stills_check") as rec:
+        with Recording("stills_check", out) as rec:
             from hmac_mini import views
 
             t = np.linspace(0, 5, 500)
@@ -68,6 +67,11 @@ def test_markdown_tables_become_table_blocks():
     blocks = tables.markdown_blocks("Intro\n| a | b |\n|---|:-:|\n| 1 | 2 |\n| 3 | 4 |\nAfter\n| x |")
     assert blocks == [("markdown", "Intro"), ("table", (["a", "b"], [["1", "2"], ["3", "4"]])),
                       ("markdown", "After\n| x |")]
+
+
+def test_headings_in_shown_markdown_become_bold_lines():
+    text = "# RMSE [mm], mean\nrow # not a heading\n## Sub ##\n   ### indented"
+    assert tables.demote_headings(text) == "**RMSE [mm], mean**\nrow # not a heading\n**Sub**\n**indented**"
 
 
 def test_show_table_as_text_outside_a_notebook(capsys):
