@@ -242,16 +242,18 @@ omega_discrete = -np.log(1.0 - g) / dt
 settle = nfc_log.t[np.argmax(np.abs(p_nfc / p_nfc[-1] - 1.0) < 0.01)]
 print(f"P starts at P0 = {MANAGEABLE.prior_variance:.2e} N^2 and settles (within 1 %) after {settle:.2f} s "
       f"at {p_nfc[-1]:.3e} N^2")
-print(f"continuous steady state: p_inf = {p_inf:.3e} N^2, bandwidth sqrt(lambda^2 + Q/R) = {omega_a:.1f} rad/s")
+print(f"continuous steady state: p_inf = {p_inf:.3e} N^2, bandwidth sqrt(lambda^2 + Q/R) = {omega_a:.1f} rad/s "
+      f"({omega_a / (2 * np.pi):.1f} Hz); the flown P / p_inf = {p_nfc[-1] / p_inf:.2f}")
 print(f"the discrete filter flown: gain {g:.3f} per tick, i.e. a pole at {omega_discrete:.1f} rad/s "
       f"({omega_discrete / (2 * np.pi):.1f} Hz)")
 
 # %% [markdown]
 # $P$ falls from its prior to its steady state within a fraction of a second, and the
-# steady state sets an estimate bandwidth of about 50 rad/s, 8 Hz. (The continuous $p_\infty$
-# and the flown $P$ differ by about 30 %, because $\omega_a\Delta t \approx 0.5$ is
-# not small and the flown $P$ is the one *after* each correction; the bandwidths, the
-# quantity that matters, agree.) For NF-C this is fast: faster than the 5 Hz filter that
+# steady state sets an estimate bandwidth of about 50 rad/s, 8 Hz (the formula and the
+# flown filter, both printed above). (The continuous $p_\infty$ and the flown $P$ differ by
+# about a fifth, as the run prints, because $\omega_a\Delta t \approx 0.5$ is not small
+# and the flown $P$ is the one *after* each correction; the bandwidths, the quantity that
+# matters, agree.) For NF-C this is fast: faster than the 5 Hz filter that
 # makes the label $y$, so NF-C's estimate is close to "the filtered label, a little
 # later". INDI (`hmac_mini/control/indi.py`) cancels the filtered label itself, without the
 # extra lag: it commands $u = u_f + m(a_\text{cmd} - a_f)$ from the filtered acceleration $a_f$
@@ -349,9 +351,12 @@ print(f"eigenvalues of P at the end [N^2]: {np.array2string(P_eigenvalues, preci
 # simulator's manageable (latent) force the manageable (latent) block carries. The two
 # blocks are fitted to *one* measured force, so only their sum is pinned down by the data.
 # $P$ says so itself. Its off-diagonal block, zero at the start, couples $a_m$ and $a_r$
-# strongly; and of its ten directions, two (one per axis) are known far better than the
-# rest: the direction of the force the flight keeps measuring. Along the others $P$ stays
-# within an order of magnitude of its prior, so there the gain stays high and the
+# (the largest correlation between an $a_m$ and an $a_r$ coefficient, printed above, is
+# of the order of 0.3). Its ten eigenvalues come in pairs, one per axis: the two axes see
+# the same features and nearly the same label noise. The smallest pair, the direction of
+# the force the flight keeps measuring, lies hundreds of times below the prior and
+# several times below any other pair. Along the directions the flight hardly excites $P$
+# stays within an order of magnitude of its prior, so there the gain stays high and the
 # coefficients move freely with little effect on $\phi\hat a$. For learned features,
 # "$P$ tunes the gain" happens direction by direction.
 #
@@ -442,10 +447,11 @@ print(f"correlation of the latent part with the simulator's latent force (x, z):
       f"{np.round(split_corr['latent'], 2)}, equal gains {np.round(latent_corr_equal, 2)}")
 
 # %% [markdown]
-# With equal gains $\hat a_r$ moves as fast as $\hat a_m$. So the slow $\hat a_r$ of Fig. 8
-# is what the gains were told to produce, and the figure cannot serve as evidence for the
-# SSML assumption; the simulator's ground truth above is the evidence, and no real flight
-# has that. (The figure does show that the filter obeys its gains.)
+# With equal gains $\hat a_r$ moves about as fast as $\hat a_m$, or faster (the median
+# frequencies are printed above). So the slow $\hat a_r$ of Fig. 8 is what the gains were
+# told to produce, and the figure cannot serve as evidence for the SSML assumption; the
+# simulator's ground truth above is the evidence, and no real flight has that. (The figure
+# does show that the filter obeys its gains.)
 #
 # Does the latent block's prior of slowness pay off in tracking, then? Compare the two
 # gain choices on paired seeds: each seed gives both the same wind, latent realisation
@@ -467,16 +473,17 @@ print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s
 
 # %% [markdown]
 # Read the ratio: below one, the equal gains track better. They do, on every seed, by
-# 5 to 10 per cent on this path (in quick and in full mode). Why is less clear than
-# that. With equal gains both blocks follow the force quickly, but more fast coefficients
-# are not better by themselves (chapter 7's NF5, five DAIML features in one fast block, is
-# not better than NF's three); and whether the latent block then carries the *latent*
-# force is not consistent either: the correlations printed above move differently in
-# quick and in full mode (in the full-mode run the vertical one rises from about 0.3 to
-# about 0.9). What is measured is the effect on tracking. The book does **not** adopt
-# the equal gains. Its gains were fixed from the physics before any flight; switching after seeing
-# the result would be tuning to the test. Chapter 7 flies the book's gains in Table I and
-# comes back to this.
+# 2 to 5 per cent on this path (in quick and in full mode; the run prints the ratio of
+# every seed). Why is less clear than that. With equal gains both blocks follow the force
+# quickly, and more fast coefficients can help by themselves (chapter 7's NF5, five DAIML
+# features in one fast block, tracks better than NF's three, and than HMAC); but whether
+# the latent block then carries the *latent* force is not consistent: the correlations
+# printed above move differently in quick and in full mode (in the book's full-mode run
+# the equal gains lower both, the horizontal one from about 0.5 to about 0.2; in quick
+# mode the vertical one rises). What is measured is the effect on tracking. The book does
+# **not** adopt the equal gains. Its gains were fixed from the physics before any flight;
+# switching after seeing the result would be tuning to the test. Chapter 7 flies the
+# book's gains in Table I and comes back to this.
 #
 # ## The picture
 #
@@ -529,8 +536,8 @@ views.figure(rec.path, view="a^_r: latent coefficients",
                      "they drift slower than a^_m, as in the paper's Fig. 8.",
              alt="Four coefficient curves of a^_r over time, drifting slowly.")
 views.figure(rec.path, view="a^_r, equal gains",
-             caption="The same flight's a^_r with its gains set equal to a^_m's: now it moves as "
-                     "fast as a^_m. The gains, not the data, make a^_r the slow block.",
+             caption="The same flight's a^_r with its gains set equal to a^_m's: now it moves about "
+                     "as fast as a^_m, or faster. The gains, not the data, make a^_r the slow block.",
              alt="Four coefficient curves of a^_r over time, moving as fast as a^_m's.")
 views.figure(rec.path, view="P: adaptation gain over time",
              caption="The gain P: large at first, then settled where Q and R balance.",
@@ -549,8 +556,8 @@ views.figure(rec.path, view="P: adaptation gain over time",
 # * In flight, $\phi\hat a$ tracks the force to a few millinewtons; how it splits between
 #   the blocks is only loosely tied to the simulator's own split.
 # * $\hat a_r$ is slower than $\hat a_m$, as in the paper's Fig. 8, but only because the
-#   gains say so: with equal gains it is as fast. The simulator's hidden states confirm the
-#   assumption behind the gains; the figure does not.
+#   gains say so: with equal gains it is as fast or faster. The simulator's hidden states
+#   confirm the assumption behind the gains; the figure does not.
 #
 # ## Exercises
 #
@@ -581,5 +588,6 @@ RESULTS = {
     "f50": f50, "f50_equal_gains": f50_equal, "coefficient_std": size, "truth_f50": truth_f50,
     "slow_because_of_gains": bool(slow_because_of_gains), "latent_corr_equal_gains": latent_corr_equal,
     "equal_over_book_mse": equal_over_book, "equal_over_book_per_seed": paired.tolist(),
+    "q_ratio": MANAGEABLE.process_noise / LATENT.process_noise,
     "recording": str(rec.path),
 }

@@ -512,10 +512,11 @@ for name, sm in summaries.items():
 #   included.
 # * **The realized rate is never slower than the rate from the gains.** For NF-C the loop
 #   forgets its initial state at about $K/m$ (the feedback is the slowest part: the
-#   constant feature is excited all the time, so the estimate is fast); for HMAC it is two
-#   to three times faster than $\lambda_r$, set by the directions the flights hardly excite.
+#   constant feature is excited all the time, so the estimate is fast); for HMAC it is a
+#   few times faster than $\lambda_r$ (the table prints it), set by the directions the
+#   flights hardly excite.
 # * **The envelope is tight for NF-C and very loose for HMAC.** NF-C's largest $V$ is
-#   within a few per cent of its envelope's largest value. HMAC's envelope is four to five
+#   within about ten per cent of its envelope's largest value. HMAC's envelope is four to five
 #   orders of magnitude above $V$: the noise of every label enters the $\tilde a$-rows, and a
 #   norm bound can only let it decay as fast as the slowest direction of $\tilde a$ (mostly
 #   a direction of the latent block, which forgets at $\lambda_r$ and which the flights excite
@@ -533,14 +534,16 @@ for name, sm in summaries.items():
 # * **What $V$ actually is:** $\tilde a^\top P^{-1}\tilde a$ is the Kalman filter's
 #   normalised estimation error squared; if the filter's model (random-walk $a$, white label
 #   noise of variance $R_d$) were exact, its mean would be 1 per parameter. It comes out of
-#   order one, mostly between 1 and 2.5: the filter is somewhat overconfident, because the
-#   labels' noise is low-passed (not white) and the true $a$ is not a random walk.
+#   order one, between about 1 and 4 (the run prints the range for each controller; in the
+#   book's full-mode run HMAC's is the higher one): the filter is somewhat overconfident,
+#   because the labels' noise is low-passed (not white) and the true $a$ is not a random
+#   walk.
 # * **The bound on $s$ that is worth having** comes from eq. 6.3 alone: $s$ is a
 #   first-order filter of the force error, so $\lVert s\rVert \le \sup\lVert\bar d - \Phi\tilde a\rVert / K$
 #   and $\lVert\tilde q\rVert \le \sup\lVert s\rVert/\Lambda$. Note that
 #   $d - \Phi\tilde a = f - \Phi\hat a$ does not depend on how we chose the true $a$.
 #   `FlightAnalysis.cascade_bound` runs it along the flight: at the start-up peak it is
-#   within a few per cent of $\lVert s\rVert$, after the ramp within a factor of about 1.5 of
+#   within a few per cent of $\lVert s\rVert$, after the ramp within a factor of 1.3 to 2 of
 #   the largest $\lVert s\rVert$. The $V$-based bound on $s$ is useless here, for a reason of
 #   units: $s^\top Ms$ is in joules (about $10^{-5}$ after the ramp),
 #   $\tilde a^\top P^{-1}\tilde a$ a pure number (about the number of parameters), so $V$ is
@@ -585,9 +588,13 @@ for name in ("HMAC", "NF-C"):
           f"{start[name]['envelope_holds']}; max |q~| {start[name]['q_max_mm']:.0f} mm")
 
 # %% [markdown]
-# $V$ starts tens to hundreds of times above the normal flight's level, and within half a
-# second it has dropped several-fold (NF-C's by a factor of hundreds): the labels correct
+# $V$ starts tens (HMAC) to hundreds (NF-C) of times above the normal flight's level, and
+# within half a second it has dropped by more than an order of magnitude in the book's
+# full-mode run (HMAC's about 25-fold, NF-C's by a factor of hundreds): the labels correct
 # the part of the error that the flight excites, fast, and the confident $P$ lets them.
+# How much of HMAC's wrong estimate lies in the excited directions depends on the
+# features: with quick mode's models, trained in seconds, its $V$ falls only a few-fold in
+# that half second.
 # After that the two controllers differ. NF-C (two parameters, both excited all the time)
 # is back at the normal flight's level. HMAC keeps an excess that fades only slowly (over tens of seconds in the 30 s
 # flights of full mode): the part of the wrong estimate that lies in the directions the
@@ -723,7 +730,7 @@ for name, margin in margins.items():
 # So NF-C would be provably stable with a plain Kalman filter (by a factor of about fifty),
 # while HMAC's slow latent block makes $c$ so small that the a priori argument needs the
 # tracking term. The flights cannot tell the difference: the term moves the force estimate
-# by less than a tenth of a micronewton. (A designer who wants it to matter can weight $V$
+# by a fraction of a micronewton. (A designer who wants it to matter can weight $V$
 # differently, $V_\gamma = s^\top Ms + \gamma\,\tilde a^\top P^{-1}\tilde a$; the proof then
 # asks for the tracking term $P\Phi^\top s/\gamma$. Exercise 3.)
 #

@@ -115,8 +115,8 @@ for s in scenarios:
 # %% [markdown]
 # Three things agree with the paper. **Learning pays**: NF and HMAC, which adapt the
 # coefficients of learned features, beat NF-C, which adapts a constant force, in every
-# scenario. **PID is far behind** everything that models the disturbance. And the
-# simulator adds what the paper cannot have, the **oracle**: best everywhere, and by a
+# scenario (though INDI, below, does about as well without learning). **PID is far
+# behind** everything that models the disturbance. And the simulator adds what the paper cannot have, the **oracle**: best everywhere, and by a
 # clear margin, so there is room left between the learned controllers and what this
 # controller structure could do with a perfect force estimate.
 #
@@ -135,23 +135,27 @@ for s in scenarios:
 #
 # **INDI.** In the paper INDI is the worst controller on the figure-8 (0.312, worse than
 # PID's 0.251) and crashes on the wave, which the paper puts down to the IMU's noisy
-# acceleration and the low-pass filter it forces. Here INDI beats NF-C in every scenario
-# and comes within about 20 % of NF on the figure-8s:
+# acceleration and the low-pass filter it forces. Here INDI beats NF-C in every scenario,
+# and NF too. Paired by seed, INDI's MSE over the adaptive controllers':
 
 # %%
 indi_beats_nfc = all(mse["INDI"][s] < mse["NF-C"][s] for s in scenarios)
+indi_pairs = {c: {s: experiment.paired_ratio(result.records, "INDI", c, s) for s in scenarios}
+              for c in ("NF-C", "NF", "HMAC")}
 for s in scenarios:
-    r = summary["ratios"]["INDI/NF-C"][s]
-    print(f"  {s:17s} INDI / NF-C = {r['geometric_mean']:.2f} [{r['low']:.2f}, {r['high']:.2f}], "
-          f"INDI / NF = {mse['INDI'][s] / mse['NF'][s]:.2f}")
+    print(f"  {s:17s} " + ", ".join(f"INDI / {c} = {r[s]['geometric_mean']:.2f} "
+                                    f"[{r[s]['low']:.2f}, {r[s]['high']:.2f}]" for c, r in indi_pairs.items()))
 print(f"INDI beats NF-C in every scenario: {indi_beats_nfc}")
 
 # %% [markdown]
+# In the book's full-mode run INDI's MSE is 26 to 33 % below NF-C's and 3 to 9 % below
+# NF's, with intervals clear of 1; HMAC beats it only on the waves (by 2 and 6 %).
 # The simulator has no accelerometer and so no IMU vibration: the acceleration comes from
 # differencing the motion-capture velocity, whose 5 mm/s white noise leaves the filtered
 # label with 6 mN of noise. With so clean a label, cancelling it directly (INDI) is hard to
 # beat, and NF-C is INDI with one more lag: chapter 5 showed that its estimate is a
-# first-order filter of the same label at about 50 rad/s. The paper's explanation may well
+# first-order filter of the same label at about 50 rad/s; the learned features win back
+# part of what that lag costs, not all of it. The paper's explanation may well
 # be right for its vehicle; this simulator cannot test it, because it does not model the
 # noise that hurts INDI alone. What it *can* vary is the noise that reaches every
 # controller: the velocity noise, which enters both the feedback and the label. The
@@ -191,22 +195,31 @@ indi_best_at_high_noise = noise_mse["INDI"][-1] < min(noise_mse[c][-1] for c in 
 
 # %%
 axis_rmse = {c: {s: (1e3 * summary["cells"][c][s]["rmse_x_m"]["mean"], 1e3 * summary["cells"][c][s]["rmse_z_m"]["mean"])
-                 for s in scenarios} for c in ("NF-C", "NF", "HMAC", "oracle")}  # [mm], (x, z)
+                 for s in scenarios} for c in CONTROLLERS if c != "PID"}  # [mm], (x, z)
+for c in ("NF-C", "NF", "HMAC", "oracle"):
+    print(f"  {c:7s} " + "  ".join(f"{s}: x {x:.2f} / z {z:.2f} mm"
+                                   for s, (x, z) in axis_rmse[c].items() if "wave" in s))
+print("vertical over horizontal RMSE, z / x:")
 for c, per in axis_rmse.items():
-    print(f"  {c:7s} " + "  ".join(f"{s}: x {x:.2f} / z {z:.2f} mm" for s, (x, z) in per.items() if "wave" in s))
+    print(f"  {c:10s} " + "  ".join(f"{s}: {z / x:.2f}" for s, (x, z) in per.items()))
 nf_z_over_hmac_z = {s: axis_rmse["NF"][s][1] / axis_rmse["HMAC"][s][1] for s in scenarios}
 
 # %% [markdown]
-# Online, the constant-condition assumption is not binding: $\hat a_m$ is adapted in
-# flight at a bandwidth near 8 Hz for a unit feature (chapter 5), fast enough to follow
-# the wind the vehicle meets as it crosses the jets. So NF shows no particular trouble on
-# the vertical axis here: its vertical errors are at most about half its errors along the
-# wind, and so are HMAC's. The controller with relatively the most vertical error on the
-# waves is NF-C, which has no features at all. Against HMAC, in the book's full-mode run, NF's
-# vertical error is the smaller one on the waves (1.17 against 1.32 mm) and the larger one
-# on the figure-8s (0.96 against 0.80 mm), where HMAC loses along the wind instead. The
-# figure-8s match chapter 4's offline finding: HMAC's features predict the vertical force
-# better than NF's, and the total force not better.
+# On the figure-8s every learned controller's vertical error is well under half its error
+# along the wind. On the waves, which cross the jets, every controller's vertical error is
+# relatively larger, and in the book's full-mode run NF's the most of all but PID's: about
+# two thirds of its horizontal error (2.00 against 2.99 mm on the wave, 2.32 against
+# 3.19 mm on the wave-transfer), relatively more than NF-C's, which has no features at
+# all. HMAC's stays near half (1.58 and 1.77 mm), with the same error along the wind as
+# NF's: on the waves HMAC's whole advantage over NF is vertical, as the paper describes.
+#
+# Is DAIML's constant condition the cause? Online the assumption is not binding:
+# $\hat a_m$ is adapted in flight at a bandwidth near 8 Hz for a unit feature (chapter 5),
+# fast enough to follow the wind the vehicle meets as it crosses the jets. And the other
+# DAIML networks do not share NF's weakness: NF5 and HMAC's own $\phi_m$ flown alone
+# (HMAC-phi_m) have vertical errors of 1.72 and 1.74 mm on the wave. It belongs to NF's one
+# trained network of three features, not visibly to DAIML. (Quick mode's models, trained in
+# seconds, do not show it: there NF's and HMAC's vertical errors on the waves are alike.)
 #
 # **HMAC against NF.** The paper's headline. The current run:
 
@@ -224,22 +237,28 @@ print(f"HMAC better than NF (interval below 1) in: {hmac_wins or 'none'}; "
 
 # %% [markdown]
 # In the book's full-mode run (20 seeds, 60 s flights, models trained in full) HMAC is
-# **worse** than NF in all four scenarios: by about 8 % in MSE on the figure-8s and by
-# 22 to 24 % on the waves, with intervals well clear of 1 and NF better on nearly every
-# seed. The paper's -25 % (figure-8), -29 % (wave) and -21 % (transfer) are not
-# reproduced. (Quick mode, with models trained in seconds on short flights and 3 short
-# test flights, can come out the other way: its ratios are printed above, and they are
+# **better** than NF on the waves, by 11 % in MSE on the wave and 15 % on the
+# wave-transfer, on every seed. On the figure-8s the two are level: +0.6 % on the figure-8
+# (interval [1.002, 1.010], NF better on 16 of 20 seeds) and -0.8 % on the
+# figure8-transfer (HMAC better on 18 of 20). The paper's -25 % (figure-8), -29 % (wave)
+# and -21 % (transfer) are reproduced in sign on the waves, at about half the size, and
+# not on the figure-8s. (Quick mode, with models trained in seconds on short flights and
+# 3 short test flights, comes out differently: its ratios are printed above, and they are
 # not the book's numbers.)
 #
 # Why? The diagnostic controllers split the ratio HMAC/NF into two factors, seed by seed:
 # HMAC-phi_m/NF (HMAC's manageable network against NF's, both flown alone) and
 # HMAC/HMAC-phi_m (what adding HMAC's latent block does to HMAC's own $\phi_m$); and NF5/NF
-# asks whether five features in one block would have done better than three.
+# asks whether five features in one block would have done better than three, and NF5/HMAC
+# whether they would have done better than HMAC's 3 + 2.
 
 # %%
 for pair in ("HMAC-phi_m/NF", "HMAC/HMAC-phi_m", "NF5/NF"):
     print(f"{pair:16s} " + "  ".join(
         f"{s}: {summary['ratios'][pair][s]['geometric_mean']:.3f}" for s in scenarios))
+nf5_hmac = {s: experiment.paired_ratio(result.records, "NF5", "HMAC", s) for s in scenarios}
+print(f"{'NF5/HMAC':16s} " + "  ".join(
+    f"{s}: {r['geometric_mean']:.3f} ({r['wins']}/{r['n']} seeds better)" for s, r in nf5_hmac.items()))
 effect = {c: {s: 1e3 * summary["cells"][c][s]["estimate_error_effect_m"]["mean"] for s in scenarios}
           for c in ("NF-C", "NF", "HMAC", "NF5", "HMAC-phi_m")}
 print("position error caused by the force-estimate error alone [mm] (experiment.estimate_error_effect):")
@@ -247,32 +266,40 @@ for c, per in effect.items():
     print(f"  {c:10s} " + "  ".join(f"{s}: {v:.2f}" for s, v in per.items()))
 
 # %% [markdown]
-# In the book's full-mode run the two factors divide the blame by path. On the waves most
-# of HMAC's deficit is already in its $\phi_m$: flown alone, HMAC's manageable network is
-# about 20 % worse than NF's, on both axes. On the figure-8s HMAC's $\phi_m$ alone is
-# within a few per cent of NF's, and the latent block itself costs most of the 8 %.
-# Caution with the first factor: each method was trained once, from one seed, so a
-# difference between two networks is the method *or* the draw of one training run. NF5,
-# DAIML again with five features, is about as much worse than NF on the waves as HMAC's
-# $\phi_m$ is: NF's network may simply generalise unusually well to the wave. (Chapter 4
-# compares the networks offline, on held-out flights.) What the diagnostics do show is that
-# "more features" is no remedy, and that the latent block does not make up the gap. The experiment's table of force
-# estimates shows the mechanism: the position error that each controller's
-# force-estimate error alone causes through the feedback
-# (`experiment.estimate_error_effect`) orders NF-C, NF and HMAC as their tracking errors
-# do, though it does not resolve every difference of a few per cent between the
-# diagnostics (the attitude loop's lag and the noise add their own share).
+# In the book's full-mode run the two factors split the ratio by path. HMAC's $\phi_m$
+# flown alone is 2 to 4 % worse than NF's in every scenario (better on only 2 or 3 of 20
+# seeds). The latent block then gains 2 to 4 % over HMAC's own $\phi_m$ on the figure-8s
+# and 14 to 18 % on the waves: on the figure-8s the two factors about cancel, on the
+# waves the latent block carries HMAC past NF. That is the paper's mechanism, seen where
+# it shows. Caution with the first factor: each method was trained once, from one seed,
+# so a difference between two networks is the method *or* the draw of one training run.
 #
-# Why does the latent block not help? One explanation fits the numbers: it has no
-# *information* that the manageable block lacks. The latent force drifts over tens of
-# seconds, and $\hat a_m$, adapted within about a second, already follows such slow
-# changes; the extra block adds coefficients, and coefficients cost variance. Chapter 5
-# found a second cost: with the latent block given the manageable block's gains, HMAC
-# tracks the figure-8 5 to 10 % better, so the slow prior the paper prescribes for
-# $\hat a_r$ is itself a handicap here. In the paper's real flights the balance may differ
-# (their latent effects, their noise, their networks); in this simulator, with the book's
-# fixed gains, the second network does not pay for itself, and the book reports that as
-# it is.
+# The third diagnostic changes the reading. NF5, DAIML alone with five features in one
+# block, is better than NF by 6 to 24 % and better than HMAC in every scenario, by 7 to
+# 11 % and on every seed (NF5/HMAC above). Five DAIML features in one fast block do what
+# HMAC's 3 + 2 do, and more: in this simulator the hierarchy is not what helps, the number
+# of features is, and Table I's comparison of HMAC (five features) with NF (three) mixes
+# the two. (Chapter 4 compares the networks offline, on held-out flights.) The
+# experiment's table of force estimates shows the mechanism, and one subtlety: the
+# position error that each controller's force-estimate error alone causes through the
+# feedback (`experiment.estimate_error_effect`) orders NF-C, NF, HMAC and NF5 as their
+# tracking errors do (it does not resolve every difference of a few per cent: the
+# attitude loop's lag and the noise add their own share), while the plain RMS of the
+# force-estimate error does not. With more coefficients, HMAC's and NF5's estimates are
+# noisier sample by sample, but that extra error is fast, where the feedback filters it
+# out; what they gain is in the slow part that moves the vehicle.
+#
+# Why does the latent block help, and why no more than two more DAIML features? One
+# explanation fits the numbers: what $\phi_r$ adds is two more feature shapes, not
+# information of another kind. The latent force drifts over tens of seconds, and
+# $\hat a_m$, adapted within about a second, already follows such slow changes; what the
+# extra coefficients buy is a better fit of the force on the waves, and NF5's two extra
+# DAIML features buy the same, without the slow prior. Chapter 5 found that prior to be a
+# handicap rather than the source of the gain: with the latent block given the manageable
+# block's gains, HMAC tracks the figure-8 2 to 5 % better. In the paper's real flights the
+# balance may differ (their latent effects, their noise, their networks); in this
+# simulator, with the book's fixed gains, the second network pays for itself on the
+# waves, a five-feature DAIML network pays more, and the book reports that as it is.
 #
 # **The transfer.** Air plate type 2 (more download, a tilted mount that pushes sideways)
 # was never seen in training. How much does each controller lose? Per seed, the MSE on the
@@ -290,9 +317,12 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 
 # %% [markdown]
 # Every controller, the oracle included, does worse with the new plate: its force is
-# larger and partly sideways. The learned controllers lose less than PID, INDI and NF-C,
-# about as much as the oracle: neither network was trained on the new plate, and neither
-# breaks on it; the online adaptation absorbs the new force. The paper's
+# larger and partly sideways. NF and HMAC lose about as much as INDI (within a few per
+# cent of its loss, one a little more, one a little less), less than NF-C and far less
+# than PID, and more than the oracle. Neither network was trained on the new plate, and
+# neither breaks on it: what absorbs the new force is the online estimate, and INDI's
+# direct cancellation of the measured residual absorbs it as well; the learned features
+# bring no advantage that is specific to the new plate. The paper's
 # NF crash on the wave-transfer has no counterpart here (nothing crashes), so the
 # transfer column says the same as the others.
 #
@@ -342,14 +372,16 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 #   MSE; the oracle shows how much room is left.
 # * Nothing crashes and the errors are millimetres: the simulator is a cleaner world than
 #   a real Crazyflie, so compare orderings and ratios, not values.
-# * INDI does well here, unlike in the paper (better than NF-C everywhere): the simulator
-#   has no IMU noise, and more velocity noise hurts the adaptive controllers more than INDI.
-# * HMAC does not beat NF in the book's run: it is 8 to 24 % worse in MSE, on the waves
-#   mostly through its $\phi_m$ (one trained network, so possibly one training run's
-#   luck), on the figure-8s through its latent block, which brings no information that a
-#   fast $\hat a_m$ lacks. The paper's -26 % is not reproduced.
-# * The new air plate costs every controller something; the learned ones lose least,
-#   after the oracle.
+# * INDI does well here, unlike in the paper (better than NF-C and NF everywhere, and than
+#   HMAC on the figure-8s): the simulator has no IMU noise, and more velocity noise hurts
+#   the adaptive controllers more than INDI.
+# * In the book's run HMAC beats NF on the waves (11 and 15 % lower MSE, on every seed),
+#   through its latent block and along the vertical axis, and ties it on the figure-8s
+#   (+0.6 and -0.8 %). The paper's -26 % is reproduced in sign on the waves only, at about
+#   half the size. But NF5, five DAIML features in one block, beats both: Table I's
+#   comparison is as much five features against three as hierarchy against none.
+# * The new air plate costs every controller something; the learned ones lose about as
+#   much as INDI, less than NF-C and PID, more than the oracle.
 #
 # ## Exercises
 #
@@ -372,6 +404,10 @@ RESULTS = {
     "learned_beat_nfc": learned_beat_nfc,
     "indi_beats_nfc": indi_beats_nfc,
     "indi_over_nf": {s: mse["INDI"][s] / mse["NF"][s] for s in scenarios},
+    "indi_paired": {c: {s: {k: r[s][k] for k in ("geometric_mean", "low", "high")} for s in scenarios}
+                    for c, r in indi_pairs.items()},
+    "nf5_over_hmac": {s: {k: r[k] for k in ("geometric_mean", "low", "high", "wins", "n")}
+                      for s, r in nf5_hmac.items()},
     "noise_mse_m2": noise_mse,
     "indi_best_at_high_noise": indi_best_at_high_noise,
     "hmac_over_nf": {s: {k: hmac_nf[s][k] for k in ("geometric_mean", "low", "high", "wins", "n")} for s in scenarios},

@@ -45,7 +45,7 @@ def test_chapter5_gain_tuning_claims(chapter5):
     assert n["settle_s"] < 0.5 and n["p_end"] < n["p0"] / 100  # "within a fraction of a second"
     assert 45 < n["bandwidth_continuous"] < 55  # "about 50 rad/s, 8 Hz"
     assert n["bandwidth_discrete"] == pytest.approx(n["bandwidth_continuous"], rel=0.05)  # "the bandwidths agree"
-    assert 0.15 < abs(n["p_end"] / n["p_inf_continuous"] - 1) < 0.45  # "differ by about 30 %"
+    assert 0.15 < abs(n["p_end"] / n["p_inf_continuous"] - 1) < 0.3  # "differ by about a fifth"
     assert n["bandwidth_noisy"] == pytest.approx(n["bandwidth_continuous"] / 4, rel=0.1)
 
 
@@ -55,23 +55,28 @@ def test_chapter5_flight_and_spectra_claims(chapter5):
     # "the estimate follows the force to a few millinewtons"
     assert max(f["estimate_error_rms_N"]) < 0.008
     assert all(e < 0.5 * s for e, s in zip(f["estimate_error_rms_N"], f["force_std_N"]))
-    assert f["max_block_coupling"] > 0.3  # P couples the blocks though it started block-diagonal
-    # "two directions (one per axis) are known far better than the rest; along the others P
-    # stays within an order of magnitude of its prior"
+    # P couples the blocks though it started block-diagonal: "of the order of 0.3"
+    assert 0.2 < f["max_block_coupling"] < 0.5
+    # "Its ten eigenvalues come in pairs, one per axis. The smallest pair lies hundreds of
+    # times below the prior and several times below any other pair. Along the directions the
+    # flight hardly excites P stays within an order of magnitude of its prior"
     eig = np.sort(f["P_end_eigenvalues"])
-    assert eig[2] > 10 * eig[1]
+    assert eig[0::2] == pytest.approx(eig[1::2], rel=0.05)
+    assert eig[1] < MANAGEABLE.prior_variance / 100
+    assert eig[2] > 4 * eig[1]
     assert eig[-1] > 0.1 * MANAGEABLE.prior_variance
+    assert chapter5["q_ratio"] == pytest.approx(360.0)  # "we *set* Q_r 360 times smaller than Q_m"
     # "With the book's gains a^_r is the slower of the two, as in the paper's Fig. 8"
     assert chapter5["f50"]["a_r"] < chapter5["f50"]["a_m"]
-    # "With equal gains a^_r moves as fast as a^_m"
+    # "With equal gains a^_r moves about as fast as a^_m, or faster"
     eq = chapter5["f50_equal_gains"]
     assert chapter5["slow_because_of_gains"] and eq["a_r"] >= 0.8 * eq["a_m"]
     # "The simulator's latent states do change more slowly than the wind met"
     t = chapter5["truth_f50"]
     assert t["draft (x)"] < t["wind met (x)"] and t["battery kappa"] < t["wind met (x)"]
-    # "the equal gains track better on every seed, by 5 to 10 per cent"
-    assert all(x < 1.0 for x in chapter5["equal_over_book_per_seed"])
-    assert 0.90 < chapter5["equal_over_book_mse"] < 0.97
+    # "the equal gains track better on every seed, by 2 to 5 per cent"
+    assert all(0.95 < x < 0.98 for x in chapter5["equal_over_book_per_seed"])
+    assert 0.95 < chapter5["equal_over_book_mse"] < 0.98
 
 
 def test_chapter5_recording(chapter5):
@@ -103,25 +108,43 @@ def test_chapter7_table_claims(chapter7):
     assert r["oracle_best"] and r["pid_worst"]
     assert r["pid_factor"] > 10  # "more than an order of magnitude in MSE"
     assert r["learned_beat_nfc"]  # "learning pays"
-    assert r["indi_beats_nfc"]  # "INDI beats NF-C in every scenario"
-    assert max(r["indi_over_nf"]["figure8"], r["indi_over_nf"]["figure8-transfer"]) < 1.25  # "within about 20 %"
+    assert r["indi_beats_nfc"]  # "INDI beats NF-C in every scenario, and NF too"
     for s, cells in ((s, {c: r["mse_m2"][c][s] for c in r["mse_m2"]}) for s in experiment.SCENARIO_NAMES):
-        assert cells["INDI"] < min(cells["NF-C"], cells["PID"]), s
+        assert cells["INDI"] < min(cells["NF-C"], cells["PID"], cells["NF"]), s
+        assert r["indi_over_nf"][s] < 1.0 and r["indi_paired"]["NF"][s]["geometric_mean"] < 1.0, s
+        assert r["indi_paired"]["NF-C"][s]["high"] < 1.0, s
+    # "HMAC beats it only on the waves": on the figure-8s INDI is better than HMAC in quick mode
+    # too; on the waves the full-mode run has HMAC ahead by 2 and 6 %, while quick mode's
+    # models (trained in seconds) leave HMAC level with NF and so behind INDI there as well.
+    for s in ("figure8", "figure8-transfer"):
+        assert r["indi_paired"]["HMAC"][s]["geometric_mean"] < 1.0, s
     assert r["transfer_hurts_all"]  # "every controller, the oracle included, does worse"
     loss = r["transfer_loss"]
-    # "The learned controllers lose less than PID, INDI and NF-C"
-    assert max(loss["NF"], loss["HMAC"]) < min(loss["PID"], loss["INDI"], loss["NF-C"])
+    # "NF and HMAC lose about as much as INDI (within a few per cent of its loss), less than
+    # NF-C and far less than PID, and more than the oracle"
+    for c in ("NF", "HMAC"):
+        assert abs(loss[c] / loss["INDI"] - 1.0) < 0.03, c
+        assert loss["oracle"] < loss[c] < loss["NF-C"], c
+        assert loss["PID"] - 1.0 > 1.5 * (loss[c] - 1.0), c
 
 
 def test_chapter7_axis_claims(chapter7):
-    # "NF's vertical errors are at most about half its errors along the wind, HMAC's too;
-    # on the waves NF-C's vertical error is relatively larger than NF's"
     axes = chapter7["axis_rmse_mm"]
-    for c in ("NF", "HMAC"):
-        for s, (x, z) in axes[c].items():
-            assert z / x < 0.55, (c, s, x, z)
+    ratio = {c: {s: z / x for s, (x, z) in per.items()} for c, per in axes.items()}
+    # "On the figure-8s every learned controller's vertical error is well under half its error
+    # along the wind. On the waves every controller's vertical error is relatively larger"
+    for c in ("NF", "HMAC", "NF5", "HMAC-phi_m"):
+        for s in ("figure8", "figure8-transfer"):
+            assert ratio[c][s] < 0.5, (c, s)
+    for c in ratio:
+        assert ratio[c]["wave"] > ratio[c]["figure8"] and ratio[c]["wave-transfer"] > ratio[c]["figure8-transfer"], c
+    # "HMAC's stays near half" on the waves
     for s in ("wave", "wave-transfer"):
-        assert axes["NF-C"][s][1] / axes["NF-C"][s][0] > 1.2 * axes["NF"][s][1] / axes["NF"][s][0]
+        assert 0.4 < ratio["HMAC"][s] < 0.65, s
+    # "NF's [ratio is] the most of all but PID's ... on the waves HMAC's whole advantage over NF
+    # is vertical": a full-mode finding about NF's one trained network (2.00 against 1.58 mm on
+    # the wave); quick mode's models, trained in seconds, do not show it (the chapter says so),
+    # so here only the mode-independent claims above are checked.
 
 
 def test_chapter7_noise_study_claims(chapter7):
@@ -134,11 +157,35 @@ def test_chapter7_noise_study_claims(chapter7):
     assert chapter7["indi_best_at_high_noise"]
 
 
+def test_chapter7_diagnostic_claims(chapter7):
+    r = chapter7["ratios"]
+    for s in experiment.SCENARIO_NAMES:
+        assert r["HMAC-phi_m/NF"][s] > 1.0, s  # "HMAC's phi_m flown alone is worse than NF's in every scenario"
+        assert r["HMAC/HMAC-phi_m"][s] < 1.0, s  # "the latent block then gains ..."
+        assert r["NF5/NF"][s] < 1.0, s  # "NF5 is better than NF"
+        assert chapter7["nf5_over_hmac"][s]["geometric_mean"] < 1.0, s  # "... and better than HMAC in every scenario"
+    # "... 2 to 4 % on the figure-8s and 14 to 18 % on the waves": more on each wave than on its figure-8
+    assert r["HMAC/HMAC-phi_m"]["wave"] < r["HMAC/HMAC-phi_m"]["figure8"]
+    assert r["HMAC/HMAC-phi_m"]["wave-transfer"] < r["HMAC/HMAC-phi_m"]["figure8-transfer"]
+    # "On the figure-8s the two are level" (+0.6 and -0.8 % in the full-mode run). HMAC's lead on
+    # the waves (11 and 15 %) is the full-mode models'; quick mode's models, trained in seconds on
+    # short flights, leave the two level there too, so the waves are not checked here.
+    for s in ("figure8", "figure8-transfer"):
+        assert abs(chapter7["hmac_over_nf"][s]["geometric_mean"] - 1.0) < 0.03, s
+    # the force-estimate error's effect on the position orders the extremes as the tracking does
+    effect, mse = chapter7["estimate_error_effect_mm"], chapter7["mse_m2"]
+    for s in experiment.SCENARIO_NAMES:
+        assert max(effect, key=lambda c: effect[c][s]) == max(effect, key=lambda c: mse[c][s]) == "NF-C", s
+        assert min(effect, key=lambda c: effect[c][s]) == min(effect, key=lambda c: mse[c][s]) == "NF5", s
+
+
 def test_chapter7_hmac_nf_numbers_are_the_records(chapter7):
     saved = json.loads(Path(chapter7["results_json"]).read_text())
     for s in experiment.SCENARIO_NAMES:
         recomputed = experiment.paired_ratio(saved["records"], "HMAC", "NF", s)
         assert chapter7["hmac_over_nf"][s]["geometric_mean"] == pytest.approx(recomputed["geometric_mean"], rel=1e-12)
+        nf5 = experiment.paired_ratio(saved["records"], "NF5", "HMAC", s)
+        assert chapter7["nf5_over_hmac"][s]["geometric_mean"] == pytest.approx(nf5["geometric_mean"], rel=1e-12)
         better = recomputed["high"] < 1.0
         assert (s in chapter7["hmac_better_in"]) == better
         assert (s in chapter7["nf_better_in"]) == (recomputed["low"] > 1.0)

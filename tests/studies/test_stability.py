@@ -258,19 +258,29 @@ def test_chapter6_flight_claims(chapter6):
         assert s["envelope_holds"] and s["a_priori_holds"] and s["cascade_holds"]
         assert s["realized_rate_min"] >= s["alpha"]
         assert s["P_below_P_bar_max"] < 1e-15 and s["P_min_eig_min"] >= s["p_min_bound"]
-        assert 0.5 < s["nees_per_parameter"][0] and s["nees_per_parameter"][1] < 4.0
-        assert s["cascade_over_s_after_ramp"][1] < 3.0
+        assert 0.5 < s["nees_per_parameter"][0] and s["nees_per_parameter"][1] < 4.5  # "between about 1 and 4"
+        assert 1.0 <= s["cascade_over_s_after_ramp"][0] and s["cascade_over_s_after_ramp"][1] < 2.5  # "1.3 to 2"
         assert s["a_priori_ball_V_min"] > 1e4 * s["V_max"]  # "astronomically conservative"
     nfc, hmac = r["summaries"]["NF-C"], r["summaries"]["HMAC"]
-    assert nfc["V_max_over_envelope_max"][0] > 0.5  # tight for NF-C
-    assert hmac["V_max_over_envelope_max"][1] < 1e-3  # loose by orders of magnitude for HMAC
+    assert nfc["V_max_over_envelope_max"][0] > 0.85  # tight for NF-C: "within about ten per cent"
+    assert hmac["V_max_over_envelope_max"][1] < 3e-4  # "four to five orders of magnitude" for HMAC
+    # "for HMAC [the realized rate] is a few times faster than lambda_r"
+    hmac_rates = [f["realized_rate"] for f in r["flights"] if f["controller"] == "HMAC"]
+    assert 1.5 * hmac["alpha"] < min(hmac_rates) and max(hmac_rates) < 6.0 * hmac["alpha"]
     assert nfc["P_min_eig_min"] < nfc["p_min_continuous"]  # the continuous p_min fails for the code
     for name, s in r["start"].items():  # the confident wrong start
         assert not s["crashed"] and s["envelope_holds"]
-        assert s["V0_over_normal_median"] > 30 and s["V_half_s"] < 0.2 * s["V0"]  # "tens to hundreds", "several-fold"
+        assert s["V0_over_normal_median"] > 20  # "tens (HMAC) to hundreds (NF-C) of times above"
         assert s["q_max_mm"] <= r["summaries"][name]["q_max_mm"]  # no larger than a normal start-up
     nfc, hmac = r["start"]["NF-C"], r["start"]["HMAC"]
+    assert nfc["V0_over_normal_median"] > 100
     assert nfc["V_half_s"] < 0.01 * nfc["V0"]  # "NF-C's by a factor of hundreds"
+    # "within half a second [HMAC's V] has dropped by more than an order of magnitude in the
+    # book's full-mode run (about 25-fold) ... with quick mode's models, trained in seconds,
+    # its V falls only a few-fold": the drop depends on the features, not on the flight's
+    # length (quick models give about four-fold with 6 s and with 30 s flights, the full
+    # models about 25-fold with either), so in quick mode the test can check only "a few-fold".
+    assert hmac["V_half_s"] < (0.1 if not r["quick"] else 0.35) * hmac["V0"]
     assert nfc["excess_1_2s"] < 2.0 < 3.0 < hmac["excess_1_2s"]  # NF-C back at the normal level, HMAC not
     assert nfc["envelope_half_s"] < 0.01 * nfc["V0"]  # NF-C's envelope comes down with V
     assert hmac["envelope_half_s"] > hmac["V0"]  # HMAC's rises
@@ -287,9 +297,10 @@ def test_chapter6_bad_gains_kalman_and_linear_claims(chapter6):
     assert r["bad_same_flight_mm"] < 1.0  # the same flight
     kal = r["kalman"]
     assert kal["a_max_abs_difference"] < 1e-12 * max(1.0, kal["a_max_abs"]) and kal["P_max_relative_difference"] < 1e-10
-    assert kal["tracking_effect_max_N"] < 1e-6
+    assert kal["tracking_effect_max_N"] < 1e-6  # "a fraction of a micronewton"
     assert kal["rmse_off_mm"] == pytest.approx(kal["rmse_on_mm"], rel=0.01)
     assert kal["small_gain_margin"]["NF-C"] > 1.0 > kal["small_gain_margin"]["HMAC"]
+    assert 40 < kal["small_gain_margin"]["NF-C"] < 60  # "by a factor of about fifty"
     lin = r["linear"]
     assert lin["certified_rate"] == pytest.approx(lin["eigen_rate"], rel=1e-6)
     assert min(lin["certificate_eigs"]) > 0 and max(lin["above_rate_eigs"]) < 0
