@@ -116,9 +116,10 @@ for s in scenarios:
 # Three things agree with the paper. **Learning pays**: NF and HMAC, which adapt the
 # coefficients of learned features, beat NF-C, which adapts a constant force, in every
 # scenario (though INDI, below, does about as well without learning). **PID is far
-# behind** everything that models the disturbance. And the simulator adds what the paper cannot have, the **oracle**: best everywhere, and by a
-# clear margin, so there is room left between the learned controllers and what this
-# controller structure could do with a perfect force estimate.
+# behind** everything that models the disturbance. And the simulator adds what the paper
+# cannot have, the **oracle**: best everywhere, and by a clear margin, so there is room
+# left between the learned controllers and what this controller structure could do with
+# a perfect force estimate.
 #
 # ## Where we differ, and why
 #
@@ -154,13 +155,13 @@ print(f"INDI beats NF-C in every scenario: {indi_beats_nfc}")
 # differencing the motion-capture velocity, whose 5 mm/s white noise leaves the filtered
 # label with 6 mN of noise. With so clean a label, cancelling it directly (INDI) is hard to
 # beat, and NF-C is INDI with one more lag: chapter 5 showed that its estimate is a
-# first-order filter of the same label at about 50 rad/s; the learned features win back
-# part of what that lag costs, not all of it. The paper's explanation may well
-# be right for its vehicle; this simulator cannot test it, because it does not model the
-# noise that hurts INDI alone. What it *can* vary is the noise that reaches every
-# controller: the velocity noise, which enters both the feedback and the label. The
-# adaptive controllers are told the noise (their $R$ is computed from it, chapter 5), INDI
-# keeps its 5 Hz filter:
+# first-order filter of the same label at about 50 rad/s. The learned features win back
+# part of what that lag costs (HMAC's, on the waves, a little more than all of it). The
+# paper's explanation may well be right for its vehicle; this simulator cannot test it,
+# because it does not model the noise that hurts INDI alone. What it *can* vary is the
+# noise that reaches every controller: the velocity noise, which enters both the feedback
+# and the label. The adaptive controllers are told the noise (their $R$ is computed from
+# it, chapter 5), INDI keeps its 5 Hz filter:
 
 # %%
 NOISE_FACTORS = (1, 3, 10)
