@@ -149,7 +149,7 @@ for s in scenarios:
 print(f"INDI beats NF-C in every scenario: {indi_beats_nfc}")
 
 # %% [markdown]
-# In the book's full-mode run INDI's MSE is 26 to 33 % below NF-C's and 3 to 9 % below
+# In the book's full-mode run INDI's MSE is 26 to 33 % below NF-C's and 3 to 10 % below
 # NF's, with intervals clear of 1; HMAC beats it only on the waves (by 2 and 6 %).
 # The simulator has no accelerometer and so no IMU vibration: the acceleration comes from
 # differencing the motion-capture velocity, whose 5 mm/s white noise leaves the filtered
@@ -242,8 +242,8 @@ print(f"HMAC better than NF (interval below 1) in: {hmac_wins or 'none'}; "
 # wave-transfer, on every seed. On the figure-8s the two are level: +0.6 % on the figure-8
 # (interval [1.002, 1.010], NF better on 16 of 20 seeds) and -0.8 % on the
 # figure8-transfer (HMAC better on 18 of 20). The paper's -25 % (figure-8), -29 % (wave)
-# and -21 % (transfer) are reproduced in sign on the waves, at about half the size, and
-# not on the figure-8s. (Quick mode, with models trained in seconds on short flights and
+# and -21 % (transfer) are reproduced in sign on the waves, at less than half the size,
+# and not on the figure-8s. (Quick mode, with models trained in seconds on short flights and
 # 3 short test flights, comes out differently: its ratios are printed above, and they are
 # not the book's numbers.)
 #
