@@ -50,11 +50,29 @@ class Page:
         return self.browser.send(method, params, session=self.session)
 
     def goto(self, url: str, timeout: float = 60.0) -> None:
-        """Navigate and wait for the load event."""
+        """Navigate and wait for the load event; a navigation the page starts by itself right
+        after loading (index.html's meta refresh to the first page) is followed to its load."""
         self.events.clear()
-        self.send("Page.navigate", url=url)
-        self.browser.wait_for(lambda e: e.get("method") == "Page.loadEventFired"
-                              and e.get("sessionId") == self.session, timeout)
+        frame = self.send("Page.navigate", url=url).get("frameId")
+        self._wait_for_load(0, timeout)
+        for _ in range(5):
+            mark = len(self.events)
+            self.browser.pump(0.5)
+            moved = [i for i, e in enumerate(self.events[mark:], mark)
+                     if e.get("method") in ("Page.frameRequestedNavigation", "Page.frameStartedLoading")
+                     and e.get("params", {}).get("frameId") == frame]
+            if not moved:
+                return
+            self._wait_for_load(moved[0], timeout)
+        raise RuntimeError(f"{url} kept navigating after it loaded")
+
+    def _wait_for_load(self, start: int, timeout: float) -> None:
+        """Wait until a load event arrives after events[start]."""
+        deadline = time.monotonic() + timeout
+        while not any(e.get("method") == "Page.loadEventFired" for e in self.events[start:]):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no load event within {timeout:.0f} s")
+            self.browser.pump(0.1)
 
     def evaluate(self, expression: str, await_promise: bool = False):
         reply = self.send("Runtime.evaluate", expression=expression, returnByValue=True,
