@@ -197,6 +197,14 @@ def drawn_colours(png: bytes, top: int) -> int:
     return len(body.getcolors(maxcolors=1 << 24))
 
 
+def drawn_threshold(first: int) -> float:
+    """Colours a screenshot must exceed to count as the recording drawn. The first screenshot
+    comes after the load event, when the viewer may already show its panels (about a thousand
+    colours) but not yet the plotted curves; a page that never draws the viewer (its loading or
+    error screen) stays at a few hundred. Drawn plots add well over half as many again."""
+    return max(1500, 1.5 * first)
+
+
 def test_the_embedded_viewer_renders_a_recording(served_book, browser_binary):
     _, base, _ = served_book
     with Browser(browser_binary) as browser:
@@ -213,10 +221,10 @@ def test_the_embedded_viewer_renders_a_recording(served_book, browser_binary):
         deadline_colours = 0
         for _ in range(int(VIEWER_TIMEOUT_S / 2)):
             deadline_colours = drawn_colours(page.screenshot(), top=40)
-            if deadline_colours > max(200, 4 * blank):
+            if deadline_colours > drawn_threshold(blank):
                 break
             browser.pump(2.0)
-        assert deadline_colours > max(200, 4 * blank), (
+        assert deadline_colours > drawn_threshold(blank), (
             f"the viewer did not draw the recording ({deadline_colours} colours, blank page {blank})")
         errors = page.console_errors() + page.failed_requests()
         assert not errors, f"the viewer logged errors: {errors}"
