@@ -29,6 +29,9 @@ import time
 import urllib.parse
 from pathlib import Path
 
+from hmac_mini.views.tables import in_notebook
+
+
 WINDOW_SIZE = "880x520"  # logical points: the page shows the PNG about this wide, so text stays legible
 START_TIMEOUT_S = 30.0
 LOAD_TIMEOUT_S = 30.0
@@ -202,15 +205,6 @@ def render_still(recording: str | Path, view: str, out_png: str | Path | None = 
     return out_png
 
 
-def _in_notebook() -> bool:
-    try:
-        from IPython import get_ipython
-    except ImportError:
-        return False
-    shell = get_ipython()
-    return shell is not None and "IPKernelApp" in getattr(shell, "config", {})
-
-
 def viewer_link(recording: str | Path, page_prefix: str = "../") -> str:
     """Relative link from a chapter page (``chapters/NN.html``) to the book's viewer page."""
     key = urllib.parse.quote(Path(recording).name)
@@ -255,7 +249,7 @@ def figure(recording: str | Path, view: str, caption: str, alt: str) -> None:
             print(f"Figures are not rendered here: {why}. The book keeps the viewer links.")
     if png_path is None:
         note = f"(Figure not rendered in this build: {_unavailable}.)"
-    if _in_notebook():
+    if in_notebook():
         from IPython.display import HTML, display
 
         png = png_path.read_bytes() if png_path else None

@@ -12,7 +12,8 @@ import re
 from collections.abc import Sequence
 
 
-def _in_notebook() -> bool:
+def in_notebook() -> bool:
+    """True inside a Jupyter kernel (the book's build), where outputs display as HTML."""
     try:
         from IPython import get_ipython
     except ImportError:
@@ -53,7 +54,7 @@ def show_table(rows: Sequence[Sequence], header: Sequence[str], floatfmt: str = 
     """Display a table: an HTML table in a notebook, aligned text when run as a script."""
     if len(header) == 0 or any(len(row) != len(header) for row in rows):
         raise ValueError("every row needs one value per header column")
-    if _in_notebook():
+    if in_notebook():
         from IPython.display import HTML, display
 
         display(HTML(table_html(rows, header, floatfmt, caption)))
@@ -93,7 +94,7 @@ def show_markdown(text: str) -> None:
     """Display Markdown with tables (e.g. Table I): its tables as HTML tables and the rest as
     Markdown in a notebook (the book's output renderer leaves Markdown tables as text), its
     headings as bold lines; printed as it is in a script."""
-    if not _in_notebook():
+    if not in_notebook():
         print(text)
         return
     from IPython.display import HTML, Markdown, display
