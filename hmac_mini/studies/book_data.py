@@ -7,6 +7,11 @@
   conditions, including the unseen test condition wind3, on a random path, the
   figure-8 and the wave, for adapt-then-predict evaluation. Never used for training.
 
+**Worlds.** Both sets exist in every named world (:mod:`hmac_mini.world.worlds`): the same
+flights and seeds, flown with the world's air plates (its training plate for the training
+set, its test plate for the held-out set) and its latent processes. The benign world's files
+keep their original names; another world's name is part of its files' names.
+
 Quick mode (``quick=True``; the chapters pass ``HMAC_QUICK=1`` down) keeps the structure
 and shortens every flight, so the chapters run in seconds. Both sets are cached in
 ``<out_dir>/datasets/`` (the chapters pass their output folder) and re-used by later
@@ -27,6 +32,7 @@ from hmac_mini.data import dataset
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.paths import prepare_folder
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
+from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
 
 TRAINING_SEED = 2024
 HELDOUT_SEED = 7
@@ -69,25 +75,31 @@ def simulator_fingerprint() -> str:
 
 
 def book_dataset(name: str, quick: bool, out_dir: str | os.PathLike,
-                 progress: bool = False) -> list[SubDataset]:
-    """The named dataset ("training" or "heldout"), loaded from ``<out_dir>/datasets/`` or
-    collected with PID flights (paper Sec. IV-B) and cached there.
+                 progress: bool = False, world: str = DEFAULT_WORLD) -> list[SubDataset]:
+    """The named dataset ("training" or "heldout") of a world, loaded from
+    ``<out_dir>/datasets/`` or collected with PID flights (paper Sec. IV-B) and cached there.
 
     Held-out sub-datasets use the condition index of the training conditions where
     the condition is one of them, and 3 for the test condition wind3.
     """
     spec = _spec(name, quick)
-    path = dataset_path(name, quick, out_dir)
+    the_world = lookup_world(world)
+    path = dataset_path(name, quick, out_dir, world)
     if path.exists():
         return dataset.load(path)
+    plate = the_world.training_plate if name == "training" else the_world.test_plate
     data = dataset.collect(spec["conditions"], spec["trajectories"], duration=spec["duration"],
-                           seed=spec["seed"], progress=progress, controller=PID)
+                           plate=plate, latent=the_world.latent, seed=spec["seed"], progress=progress,
+                           controller=PID)
     dataset.save_or_verify(path, data)
     return data
 
 
-def dataset_path(name: str, quick: bool, out_dir: str | os.PathLike) -> Path:
-    """Where :func:`book_dataset` caches ``name``: ``<out_dir>/datasets/<name>[_quick]_<fingerprint>.npz``."""
+def dataset_path(name: str, quick: bool, out_dir: str | os.PathLike, world: str = DEFAULT_WORLD) -> Path:
+    """Where :func:`book_dataset` caches ``name``:
+    ``<out_dir>/datasets/<name>[_quick][_<world>]_<fingerprint>.npz`` (no world part for the benign world)."""
     _spec(name, quick)
+    lookup_world(world)
     folder = prepare_folder(Path(out_dir) / "datasets", "dataset folder")
-    return folder / f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}.npz"
+    world_part = "" if world == DEFAULT_WORLD else f"_{world}"
+    return folder / f"{name}{'_quick' if quick else ''}{world_part}_{simulator_fingerprint()}.npz"

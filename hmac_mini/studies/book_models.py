@@ -44,6 +44,7 @@ import copy
 import dataclasses
 import hashlib
 import json
+import multiprocessing
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -59,6 +60,7 @@ from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchic
 from hmac_mini.learning.model_io import ModelFileError, load_networks, save_networks
 from hmac_mini.learning.ssml import SSMLConfig
 from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
 
 MODEL_NAMES = ("NF", "HMAC", "NF5")
 """The models :func:`book_models` trains (see the module docstring)."""
@@ -282,13 +284,18 @@ def data_digest(training: Sequence[SubDataset]) -> str:
     return digest.hexdigest()[:16]
 
 
-def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, out_dir: Path) -> Path:
-    """The cache file of model ``name`` for this configuration and training data."""
+def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, out_dir: Path,
+               world: str = DEFAULT_WORLD) -> Path:
+    """The cache file of model ``name`` for this configuration, training data and world
+    (``<out_dir>/models/<name>[_quick][_<world>][_seed<k>]_<fingerprint>_<hash>.npz``; the
+    benign world and seed 0 add no part, so the book's first models keep their names)."""
     from hmac_mini.studies.book_data import simulator_fingerprint  # late: book_data imports the simulator
 
     key = json.dumps({"config": _stored_config(name, config), "data": digest}, sort_keys=True)
     config_hash = hashlib.sha256(key.encode()).hexdigest()[:10]
-    stem = f"{name}{'_quick' if quick else ''}_{simulator_fingerprint()}_{config_hash}"
+    world_part = "" if world == DEFAULT_WORLD else f"_{world}"
+    seed_part = "" if config.seed == SEED else f"_seed{config.seed}"
+    stem = f"{name}{'_quick' if quick else ''}{world_part}{seed_part}_{simulator_fingerprint()}_{config_hash}"
     return Path(out_dir) / "models" / f"{stem}.npz"
 
 
@@ -310,18 +317,68 @@ def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> 
                      meta["history"], saved.config, path)
 
 
+@dataclass(frozen=True)
+class _Request:
+    """One model to train and cache: everything a worker process needs."""
+
+    name: str
+    path: Path
+    config: BookModelsConfig
+    training: tuple[SubDataset, ...]
+    progress: bool
+
+
+def _train_and_save(request: _Request) -> None:
+    """Train one model on one torch thread, normalise it and save it under its cache name."""
+    training = list(request.training)
+    digest = data_digest(training)
+    fit, validation = validation_split(training)
+    x_train = np.concatenate([ds.x for ds in fit])
+    with single_thread():
+        raw, history = _train_one(request.name, fit, validation, request.config, request.progress)
+    networks, rms = {}, {}
+    for key, net in raw.items():
+        networks[key], rms[key] = _normalised(net, x_train)
+    try:
+        save_networks(request.path, networks, config=_stored_config(request.name, request.config),
+                      metadata={"data_digest": digest, "output_rms": rms, "history": history,
+                                "condition_indices": sorted({d.condition_index for d in training})})
+    except FileExistsError:
+        pass  # another process saved it meanwhile: the caller's check decides
+
+
+def _train_missing(requests: Sequence[_Request], jobs: int) -> None:
+    """Train every request whose cache file is missing, in up to ``jobs`` forked processes.
+
+    Each model is trained alone on one thread from its own seed, so its weights do not depend
+    on ``jobs`` or on what else trains beside it. The slowest (HMAC) start first."""
+    todo = sorted((r for r in requests if not r.path.exists()), key=lambda r: r.name != "HMAC")
+    if jobs > 1 and len(todo) > 1 and "fork" in multiprocessing.get_all_start_methods():
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(todo))) as pool:
+            pool.map(_train_and_save, [replace(r, progress=False) for r in todo], chunksize=1)
+    else:
+        for request in todo:
+            _train_and_save(request)
+
+
 def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
                 config: BookModelsConfig | None = None,
-                training: Sequence[SubDataset] | None = None) -> dict[str, BookModel]:
+                training: Sequence[SubDataset] | None = None,
+                world: str = DEFAULT_WORLD, seed: int | None = None, jobs: int = 1) -> dict[str, BookModel]:
     """The book's trained models {"NF": ..., "HMAC": ..., "NF5": ...}, from the cache or trained.
 
     Args:
         quick: quick mode; picks the dataset and :data:`QUICK`.
         out_dir: the output folder; the model cache is its ``models/`` folder.
-        progress: show the training progress bars.
+        progress: show the training progress bars (with ``jobs == 1``).
         config: override the configuration (tests and exercises); default FULL or QUICK.
-        training: override the training flights (default ``book_dataset("training", quick, out_dir)``);
-            :func:`validation_split` takes the validation flights out of them.
+        training: override the training flights (default ``book_dataset("training", quick, out_dir,
+            world=world)``); :func:`validation_split` takes the validation flights out of them.
+        world: the named world whose training flights train the models (:mod:`hmac_mini.world.worlds`).
+        seed: the training seed (default the configuration's, :data:`SEED`): weights, batches,
+            discriminator coins and SSML splits all follow it.
+        jobs: train the missing models in this many processes (at most one per model); the
+            weights do not depend on it.
 
     Returns:
         one :class:`BookModel` per name of :data:`MODEL_NAMES`, trained on the same data.
@@ -330,36 +387,43 @@ def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
         BookModelCacheError: a cache file under the expected name is damaged or holds a
             different model (it is left untouched).
     """
-    config = (QUICK if quick else FULL) if config is None else config
-    if training is None:
-        from hmac_mini.studies.book_data import book_dataset
-
-        training = book_dataset("training", quick, out_dir, progress=progress)
-    digest = data_digest(training)
-    fit, validation = validation_split(training)
-    x_train = np.concatenate([ds.x for ds in fit])
-    models = {}
-    for name in MODEL_NAMES:
-        path = model_path(name, config, digest, quick, out_dir)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        expected = _stored_config(name, config)
-        if not path.exists():
-            with single_thread():
-                raw, history = _train_one(name, fit, validation, config, progress)
-            networks, rms = {}, {}
-            for key, net in raw.items():
-                networks[key], rms[key] = _normalised(net, x_train)
-            try:
-                save_networks(path, networks, config=expected,
-                              metadata={"data_digest": digest, "output_rms": rms, "history": history,
-                                        "condition_indices": sorted({d.condition_index for d in training})})
-            except FileExistsError:
-                pass  # another process saved it meanwhile: the check below decides
-        models[name] = _load_checked(path, name, expected, digest)
-    return models
+    return trained_sets(quick, out_dir, [(world, seed)], progress=progress, config=config,
+                        training=training, jobs=jobs)[(world, seed)]
 
 
-def book_features(name: str, quick: bool, out_dir: Path) -> dict[str, NumpyFeatures]:
+def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | None]], *,
+                 progress: bool = False, config: BookModelsConfig | None = None,
+                 training: Sequence[SubDataset] | None = None,
+                 jobs: int = 1) -> dict[tuple[str, int | None], dict[str, BookModel]]:
+    """Several sets of the book's models, one per (world, training seed), trained in one pool.
+
+    What :func:`book_models` gives for each pair, with every missing model of every set trained
+    side by side in up to ``jobs`` processes (the training-seed study of chapter 7 trains 30).
+    """
+    from hmac_mini.studies.book_data import book_dataset  # late: book_data imports the simulator
+
+    base = (QUICK if quick else FULL) if config is None else config
+    requests, plan = [], {}
+    for world, seed in sets:
+        lookup_world(world)
+        chosen = base if seed is None else replace(base, seed=int(seed))
+        flights = list(training) if training is not None else book_dataset("training", quick, out_dir,
+                                                                           progress=progress, world=world)
+        digest = data_digest(flights)
+        entries = {}
+        for name in MODEL_NAMES:
+            path = model_path(name, chosen, digest, quick, out_dir, world)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            entries[name] = (path, _stored_config(name, chosen), digest)
+            requests.append(_Request(name, path, chosen, tuple(flights), progress))
+        plan[(world, seed)] = entries
+    _train_missing(requests, jobs)
+    return {key: {name: _load_checked(path, name, expected, digest)
+                  for name, (path, expected, digest) in entries.items()}
+            for key, entries in plan.items()}
+
+
+def book_features(name: str, quick: bool, out_dir: Path, world: str = DEFAULT_WORLD) -> dict[str, NumpyFeatures]:
     """The feature functions of book model ``name`` for the controller.
 
     ``"HMAC"`` gives ``{"phi_m": ..., "phi_r": ...}``; ``"NF"`` and ``"NF5"`` give
@@ -368,7 +432,7 @@ def book_features(name: str, quick: bool, out_dir: Path) -> dict[str, NumpyFeatu
     """
     if name not in MODEL_NAMES:
         raise ValueError(f"unknown book model {name!r}; valid: {', '.join(MODEL_NAMES)}")
-    return book_models(quick, out_dir)[name].features()
+    return book_models(quick, out_dir, world=world)[name].features()
 
 
 # --- Scoring against the simulator's truth --------------------------------------------------
@@ -404,5 +468,5 @@ def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]
 
 
 __all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
-           "book_models", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
+           "book_models", "trained_sets", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
            "evaluate_against_truth", "pooled_rmse"]

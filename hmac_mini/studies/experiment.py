@@ -88,24 +88,27 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.control.factory import CONTROLLER_NAMES, make_controller
+from hmac_mini.control.gains import adaptive_gains
 from hmac_mini.flight.simulator import FlightLog, Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import OutputFolderError, prepare_folder
 from hmac_mini.studies.book_data import simulator_fingerprint
-from hmac_mini.studies.experiment_features import BookFeatures, FixedFeatures, features_fingerprint
+from hmac_mini.studies.experiment_features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
+                                                  features_fingerprint)
 from hmac_mini.studies.experiment_metrics import INTERVAL_METHOD, PAIRS, flight_record, summarise
 from hmac_mini.studies.experiment_recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
 from hmac_mini.studies.experiment_report import markdown_table
 from hmac_mini.studies.experiment_scenarios import (
     ADAPTIVE, ALL_CONTROLLERS, DIAGNOSTIC_CONTROLLERS, FULL_SEEDS, LEARNED, PAPER_TABLE_I, QUICK_SEEDS, SCENARIO_NAMES,
-    SCENARIOS, ExperimentConfig, ExperimentScenario, default_config, paper_ratio)
+    SCENARIOS, TABLE_I_WORLD, ExperimentConfig, ExperimentScenario, default_config, paper_ratio)
+from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
 from hmac_mini.studies.force_error_response import estimate_error_effect
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 
 __all__ = [  # the experiment's public names, wherever they are defined
     "ADAPTIVE", "ALL_CONTROLLERS", "DIAGNOSTIC_CONTROLLERS", "FORMAT", "FULL_SEEDS", "INTERVAL_METHOD", "LEARNED",
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
-    "SCHEMA_VERSION", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
+    "SCHEMA_VERSION", "TABLE_I_WORLD", "FEATURE_SOURCES", "IdealFeatures", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
     "FlightOutcome", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
     "fly", "main", "prepare_folder",
     "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
@@ -113,7 +116,7 @@ __all__ = [  # the experiment's public names, wherever they are defined
 ]
 
 FORMAT = "hmac_mini.experiment"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the world and the plate flown are in the configuration
 
 
 # --- one flight ----------------------------------------------------------------------------------
@@ -128,12 +131,13 @@ class FlightOutcome:
 
 
 def fly(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
-        features: Mapping[str, Mapping], keep_log: bool = False) -> FlightOutcome:
-    """Fly one controller through one scenario with one seed; the experiment's unit of work."""
-    sim = Simulator(spec.scenario(), sensors=spec.sensors)
+        features: Mapping[str, Mapping], keep_log: bool = False, world: str = DEFAULT_WORLD) -> FlightOutcome:
+    """Fly one controller through one scenario with one seed in a world; the experiment's unit
+    of work. The adaptive controllers fly the world's gains (:func:`hmac_mini.control.gains.adaptive_gains`)."""
+    sim = Simulator(spec.scenario(world), sensors=spec.sensors)
     adaptive = controller in ADAPTIVE
     law = DIAGNOSTIC_CONTROLLERS[controller][0] if controller in DIAGNOSTIC_CONTROLLERS else controller
-    options = {"sensors": spec.sensors, "record": True} if adaptive else {}
+    options = {"sensors": spec.sensors, "record": True, "gains": adaptive_gains(world)} if adaptive else {}
     c = make_controller(law, features=features[controller] if controller in LEARNED else None,
                         truth=sim.truth_probe() if controller == "oracle" else None, **options)
     c.name = controller
@@ -167,8 +171,8 @@ def _worker_init(source) -> None:
 
 
 def _worker_fly(task) -> FlightOutcome:
-    controller, spec, seed, config, keep_log = task
-    return fly(controller, spec, seed, config, _WORKER["features"], keep_log)
+    controller, spec, seed, config, keep_log, world = task
+    return fly(controller, spec, seed, config, _WORKER["features"], keep_log, world)
 
 
 
@@ -227,7 +231,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
                    overwrite: bool = False,
                    recording_prefix: str = "experiment", recording_dir: str | Path | None = None,
                    recordings: bool = True, progress: bool = False,
-                   models_dir: str | Path | None = None) -> ExperimentResult:
+                   models_dir: str | Path | None = None, world: str = DEFAULT_WORLD) -> ExperimentResult:
     """Run the experiment and write its files; see the module docstring.
 
     Args:
@@ -246,7 +250,11 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         progress: print a line every 20 flights.
         models_dir: the book's output folder whose ``models/`` caches the trained models that the
             default :class:`BookFeatures` loads (default: ``recording_dir``, else ``out_dir``).
+        world: the named world every flight is flown in (:mod:`hmac_mini.world.worlds`): its
+            plates, latent processes and adaptive gains; the default :class:`BookFeatures` are
+            the models trained in it. (The command's default is :data:`TABLE_I_WORLD`.)
     """
+    world = lookup_world(world).name
     controllers, specs = _check_names(controllers, scenarios)
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig (from default_config(quick)), got {config!r}")
@@ -264,7 +272,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
     learned = [c for c in controllers if c in LEARNED]
     if features is None and learned:
         features = BookFeatures(config.quick, models_dir if models_dir is not None else
-                                (recording_dir if recording_dir is not None else out))
+                                (recording_dir if recording_dir is not None else out), world=world)
     source = features if learned else FixedFeatures({})
     loaded = source.load()  # trains and caches the book's models on first use, here, once
     missing = [c for c in learned if c not in loaded]
@@ -272,12 +280,12 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         raise ValueError(f"the feature source gives no features for {', '.join(missing)}")
     model_s = time.perf_counter() - started
 
-    tasks = [(c, spec, seed, config, recordings and seed == config.showcase_seed)
+    tasks = [(c, spec, seed, config, recordings and seed == config.showcase_seed, world)
              for spec in specs for c in controllers for seed in config.seeds]
     if jobs == 1:
         flights = []
-        for k, (c, spec, seed, cfg, keep) in enumerate(tasks):
-            flights.append(fly(c, spec, seed, cfg, loaded, keep))
+        for k, (c, spec, seed, cfg, keep, _) in enumerate(tasks):
+            flights.append(fly(c, spec, seed, cfg, loaded, keep, world))
             if progress and (k + 1) % 20 == 0:
                 print(f"  {k + 1}/{len(tasks)} flights", file=sys.stderr)
     else:
@@ -295,10 +303,12 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         "format": FORMAT, "schema_version": SCHEMA_VERSION,
         "simulator_fingerprint": simulator_fingerprint(),
         "config": {
+            "world": world, "world_summary": lookup_world(world).summary,
             "quick": config.quick, "seeds": list(config.seeds), "duration_s": config.duration,
             "transient_s": config.transient, "showcase_seed": config.showcase_seed,
             "controllers": controllers, "scenarios": scenario_names,
-            "scenario_specs": {s.name: asdict(s) for s in specs},
+            "scenario_specs": {s.name: {**asdict(s), "plate_flown": s.plate_in(lookup_world(world))}
+                               for s in specs},
             "scenario_labels": {s.name: s.label or s.name for s in specs},
             "metric": "MSE = mean over t >= transient of ||p - p_d||^2 (true position) [m^2]; RMSE = sqrt(MSE) [m]",
             "features": {**source.describe(), "fingerprints": features_fingerprint({c: loaded[c] for c in learned})},

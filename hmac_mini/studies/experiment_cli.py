@@ -12,7 +12,9 @@ from pathlib import Path
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.experiment import run_experiment
-from hmac_mini.studies.experiment_scenarios import ALL_CONTROLLERS, SCENARIO_NAMES, default_config
+from hmac_mini.studies.experiment_features import FEATURE_SOURCES, BookFeatures, IdealFeatures
+from hmac_mini.studies.experiment_scenarios import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
+from hmac_mini.world.worlds import world_names
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +42,12 @@ def build_parser() -> argparse.ArgumentParser:
                                              "the last two are diagnostics, see DIAGNOSTIC_CONTROLLERS)")
     parser.add_argument("--scenarios", nargs="+", choices=SCENARIO_NAMES, default=list(SCENARIO_NAMES),
                         metavar="NAME", help=f"subset of: {', '.join(SCENARIO_NAMES)}")
+    parser.add_argument("--world", choices=world_names(), default=TABLE_I_WORLD, metavar="NAME",
+                        help=f"the world flown in, one of: {', '.join(world_names())} (default {TABLE_I_WORLD}; "
+                             "the models are those trained in it)")
+    parser.add_argument("--features", choices=FEATURE_SOURCES, default="book",
+                        help="book: the trained models of chapters 3-4; ideal: the world's ideal features "
+                             "(NF flies phi_m*, HMAC phi_m* and phi_r*, NF5 both in one block)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing results.json")
     return parser
 
@@ -55,17 +63,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:
         parser.error(str(error))
     try:
+        default_folder = f"experiment_{args.world}{'_ideal' if args.features == 'ideal' else ''}"
         out = (prepare_folder(args.out) if args.out is not None
-               else output_dir("experiment_quick" if config.quick else "experiment"))
+               else output_dir(default_folder + ("_quick" if config.quick else "")))
     except OutputFolderError as error:
         parser.error(f"--out: {error}")
+    features = (IdealFeatures(args.world) if args.features == "ideal"
+                else BookFeatures(config.quick, output_dir(), world=args.world, jobs=min(args.jobs, 2)))
+    print(f"world {args.world}, {args.features} features")
     print(f"{'quick' if config.quick else 'full'} mode: {len(args.controllers)} controllers x "
           f"{len(args.scenarios)} scenarios x {len(config.seeds)} seeds, {config.duration:g} s flights "
           f"(first {config.transient:g} s skipped), {args.jobs} job(s)")
     try:
         result = run_experiment(config, controllers=args.controllers, scenarios=args.scenarios, jobs=args.jobs,
                                 out_dir=out, overwrite=args.overwrite, progress=True,
-                                models_dir=output_dir())
+                                features=features, world=args.world)
     except (FileExistsError, OutputFolderError) as error:
         parser.error(str(error))
     print(result.table)

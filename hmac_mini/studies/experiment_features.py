@@ -1,5 +1,6 @@
-"""Where the experiment's learned controllers get their features: the book's trained models,
-or functions given directly; and a fingerprint that tells two sets of features apart."""
+"""Where the experiment's learned controllers get their features: the book's trained models
+(``--features book``), the world's ideal features (``--features ideal``), or functions given
+directly; and a fingerprint that tells two sets of features apart."""
 
 from __future__ import annotations
 
@@ -10,6 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.data.residual import D_IN
+from hmac_mini.studies.ideal_features import Concatenated, ideal_features
+from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
+
+FEATURE_SOURCES = ("book", "ideal")
+"""The command's ``--features`` choices: :class:`BookFeatures` and :class:`IdealFeatures`."""
 
 
 class BookFeatures:
@@ -24,24 +30,52 @@ class BookFeatures:
     Args:
         quick: quick mode (the quick models).
         out_dir: the book's output folder, whose ``models/`` holds the cached models.
+        world: the world whose training flights trained the models.
+        seed: the training seed (default the book's, :data:`hmac_mini.studies.book_models.SEED`).
+        jobs: processes for training missing models (the weights do not depend on it).
     """
 
-    def __init__(self, quick: bool, out_dir: Path):
+    def __init__(self, quick: bool, out_dir: Path, world: str = DEFAULT_WORLD, seed: int | None = None,
+                 jobs: int = 1):
         self.quick = bool(quick)
         self.out_dir = Path(out_dir)
+        self.world = lookup_world(world).name
+        self.seed = seed
+        self.jobs = int(jobs)
 
     def load(self) -> dict[str, dict]:
         # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
         # this process or another, load the cache. Its features() are book_features(name).
         from hmac_mini.studies.book_models import book_models
 
-        models = book_models(self.quick, self.out_dir)
+        models = book_models(self.quick, self.out_dir, world=self.world, seed=self.seed, jobs=self.jobs)
         features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
         features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
         return features
 
     def describe(self) -> dict:
-        return {"source": "hmac_mini.studies.book_models.book_models (book_features)", "quick": self.quick}
+        from hmac_mini.studies.book_models import SEED
+
+        return {"source": "hmac_mini.studies.book_models.book_models (book_features)", "quick": self.quick,
+                "trained_in": self.world, "training_seed": SEED if self.seed is None else int(self.seed)}
+
+
+class IdealFeatures:
+    """The world's ideal features (:mod:`hmac_mini.studies.ideal_features`) in the learned
+    controllers' places: NF flies phi_m*, HMAC phi_m* and phi_r* (the headroom study's NF-ideal
+    and HMAC-ideal), NF5 the two in one block (NF5-ideal), HMAC-phi_m phi_m* alone."""
+
+    def __init__(self, world: str = DEFAULT_WORLD):
+        self.world = lookup_world(world).name
+
+    def load(self) -> dict[str, dict]:
+        ideal = ideal_features(lookup_world(self.world))
+        phi_m, phi_r = ideal["phi_m"], ideal["phi_r"]
+        return {"NF": {"phi_m": phi_m}, "HMAC": {"phi_m": phi_m, "phi_r": phi_r},
+                "NF5": {"phi_m": Concatenated(phi_m, phi_r)}, "HMAC-phi_m": {"phi_m": phi_m}}
+
+    def describe(self) -> dict:
+        return {"source": "hmac_mini.studies.ideal_features.ideal_features", "world": self.world}
 
 
 class FixedFeatures:

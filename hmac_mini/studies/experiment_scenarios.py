@@ -12,6 +12,16 @@ from dataclasses import dataclass
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.params import SensorParams
+from hmac_mini.world.worlds import DEFAULT_WORLD, World, world as lookup_world
+
+TABLE_I_WORLD = "crooked-plate"
+"""The world of the book's main Table I and the command's default (chapter 7): the world
+designed to hold the paper's phenomenon (:mod:`hmac_mini.world.worlds`); the benign world is
+the contrast."""
+
+PLATE_ROLES = ("test", "transfer")
+"""A scenario's plate may be a role, resolved in the world it is flown in: ``"test"`` is the
+world's test plate, ``"transfer"`` its transfer plate (:class:`hmac_mini.world.worlds.World`)."""
 
 DIAGNOSTIC_CONTROLLERS: dict[str, tuple[str, str, str]] = {
     "NF5": ("NF", "NF5", "Neural-Fly's law (eqs. 6-8, one block) with a 5-feature DAIML phi_m: as many "
@@ -33,7 +43,10 @@ ADAPTIVE = ("NF-C",) + LEARNED
 class ExperimentScenario:
     """One column of Table I: a trajectory flown in a wind condition with an air plate.
 
-    The paper's four scenarios use only the first four fields. Two more exist for studies
+    ``plate`` is a plate name (:data:`hmac_mini.world.latent.AIR_PLATES`) or a role of
+    :data:`PLATE_ROLES`, which the world decides (Table I's scenarios use roles, so that the
+    same four columns are flown in every world). The paper's four scenarios use only the
+    first four fields. Two more exist for studies
     around them, never for Table I itself: ``sensors`` changes the motion-capture noise (the
     adaptive controllers are told it, as their label noise R is computed from it), and
     ``constant_force`` adds a constant world force [N] (see
@@ -49,16 +62,23 @@ class ExperimentScenario:
     constant_force: tuple[float, float] = (0.0, 0.0)
     sensors: SensorParams = SensorParams()
 
-    def scenario(self) -> Scenario:
-        return Scenario(self.condition, self.plate, constant_force=self.constant_force)
+    def plate_in(self, world: World) -> str:
+        """The plate this scenario flies in ``world`` (a role resolved, a name kept)."""
+        return {"test": world.test_plate, "transfer": world.transfer_plate}.get(self.plate, self.plate)
+
+    def scenario(self, world: str | World = DEFAULT_WORLD) -> Scenario:
+        """The simulator's scenario in a world: its plate and its latent processes."""
+        the_world = lookup_world(world) if isinstance(world, str) else world
+        return Scenario(self.condition, self.plate_in(the_world), the_world.latent,
+                        constant_force=self.constant_force)
 
 
 SCENARIOS: dict[str, ExperimentScenario] = {
     s.name: s for s in (
-        ExperimentScenario("figure8", "figure8", "type1", label="Figure 8"),
-        ExperimentScenario("wave", "wave", "type1", label="Wave"),
-        ExperimentScenario("figure8-transfer", "figure8", "type2", label="Figure8-transfer"),
-        ExperimentScenario("wave-transfer", "wave", "type2", label="Wave-transfer"),
+        ExperimentScenario("figure8", "figure8", "test", label="Figure 8"),
+        ExperimentScenario("wave", "wave", "test", label="Wave"),
+        ExperimentScenario("figure8-transfer", "figure8", "transfer", label="Figure8-transfer"),
+        ExperimentScenario("wave-transfer", "wave", "transfer", label="Wave-transfer"),
     )
 }
 SCENARIO_NAMES = tuple(SCENARIOS)

@@ -58,6 +58,11 @@ def test_cli_writes_valid_results_table_and_recordings(cli_run):
     assert results["format"] == experiment.FORMAT and results["schema_version"] == experiment.SCHEMA_VERSION
     assert results["simulator_fingerprint"] == simulator_fingerprint()
     config = results["config"]
+    assert config["world"] == experiment.TABLE_I_WORLD == "crooked-plate"  # the command's default world
+    assert config["features"]["trained_in"] == "crooked-plate"
+    assert {s: spec["plate_flown"] for s, spec in config["scenario_specs"].items()} == {
+        "figure8": "type2-refitted", "wave": "type2-refitted",
+        "figure8-transfer": "type1-refitted", "wave-transfer": "type1-refitted"}
     assert config["quick"] and config["seeds"] == [0, 1] and config["duration_s"] == 8.0
     assert config["controllers"] == list(CONTROLLER_NAMES)
     assert config["scenarios"] == list(experiment.SCENARIO_NAMES)
@@ -122,7 +127,8 @@ def test_cli_writes_valid_results_table_and_recordings(cli_run):
 
 def test_two_runs_are_identical_and_do_not_depend_on_jobs(shared_out, cli_run):
     config = experiment.default_config(quick=True, **SMALL)
-    subset = dict(controllers=["PID", "NF", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"])
+    subset = dict(controllers=["PID", "NF", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"],
+                  world=experiment.TABLE_I_WORLD)
     one = experiment.run_experiment(config, jobs=1, out_dir=shared_out / "jobs1", recordings=False, **subset)
     two = experiment.run_experiment(config, jobs=2, out_dir=shared_out / "jobs2", recordings=False, **subset)
     assert one.results == two.results
@@ -240,3 +246,36 @@ def test_bench_reports_the_experiment_wall_time(shared_out, monkeypatch):
     figures = bench_experiment.run(quick=True)
     assert figures["flights"] == 6 * 4 and figures["experiment_wall_s"] > 0
     assert figures["simulated_x_realtime"] == pytest.approx(24 * 5.0 / figures["experiment_wall_s"])
+
+
+def test_ideal_features_fly_the_headroom_studys_structures(shared_out):
+    """--features ideal: NF, NF5 and HMAC fly exactly the headroom study's NF-ideal, NF5-ideal and
+    HMAC-ideal (the same features, gains and flights), and the world changes the flights."""
+    from hmac_mini.studies.headroom import HeadroomConfig, fly_ideal
+    from hmac_mini.world.worlds import world
+
+    config = experiment.default_config(quick=True, n_seeds=2, duration=6.0)
+    runs = {name: experiment.run_experiment(config, controllers=["NF", "NF5", "HMAC"], scenarios=["wave"],
+                                            features=experiment.IdealFeatures(name), world=name,
+                                            out_dir=shared_out / f"ideal_{name}", recordings=False)
+            for name in ("benign", "crooked-plate")}
+    headroom_config = HeadroomConfig(seeds=(0, 1), duration=6.0, transient=config.transient)
+    for name, run in runs.items():
+        assert run.results["config"]["features"]["source"].endswith("ideal_features")
+        for r in run.records:
+            structure = {"NF": "NF-ideal", "NF5": "NF5-ideal", "HMAC": "HMAC-ideal"}[r["controller"]]
+            reference = fly_ideal(structure, world(name), "wave", r["seed"], headroom_config)
+            assert r["mse_m2"] == reference["mse_m2"], (name, r["controller"], r["seed"])
+        assert set(run.summary["ratios"]) >= {"HMAC/NF", "NF5/NF"}
+    assert runs["benign"].records[0]["mse_m2"] != runs["crooked-plate"].records[0]["mse_m2"]
+
+
+def test_unknown_world_or_features_name_the_valid_ones():
+    for flag, value, valid in (("--world", "flat", "crooked-plate"), ("--features", "perfect", "ideal")):
+        proc = subprocess.run([sys.executable, "-m", "hmac_mini.experiment", flag, value],
+                              cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
+        assert value in proc.stderr and valid in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    with pytest.raises(ValueError, match="valid: benign, crooked-plate"):
+        experiment.run_experiment(experiment.default_config(True, 1, 6.0), controllers=["PID"], world="flat",
+                                  out_dir=Path("unused"))

@@ -1,0 +1,75 @@
+"""How much of the true force a set of features spans: the windowed R² (issue 10; chapters 4, 7).
+
+No peer reports it, and a simulator can: it knows the true manageable and latent forces
+(``truth_m``, ``truth_r`` of :class:`hmac_mini.data.subdataset.SubDataset`). For features
+phi and a true force f on a flight cut into windows of ``window`` samples, the best fit per
+window,
+
+    a_w = argmin_a sum_{k in w} |f_k - phi(x_k) a|^2      (one coefficient column per axis),
+
+is what an adaptation law could at best find if the coefficients were allowed to change only
+from window to window, and
+
+    R^2 = 1 - sum_k |f_k - phi(x_k) a_w(k)|^2 / sum_k |f_k - mean_flight(f)|^2
+
+(pooled over flights and axes) says how much of the force's variation about each flight's
+mean the features' span holds at that time scale. 1: all of it; 0: no more than the flight's
+mean. A constant feature alone already scores the share of the variation that is slower than
+a window. The fit is the package's per-feature ridge solve (:func:`hmac_mini.learning.lstsq.fit_coefficients`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.learning.lstsq import fit_coefficients
+
+WINDOW = 200
+"""Samples per window: 2 s at the book's 100 Hz, SSML's window (:mod:`hmac_mini.studies.book_models`),
+over which a_r is meant to be nearly constant."""
+
+
+def feature_rows(phi: Callable, x: np.ndarray) -> np.ndarray:
+    """phi evaluated on every row of x: (N, dim). Uses a batched ``phi.batch`` where there is one."""
+    batch = getattr(phi, "batch", None)
+    if batch is not None:
+        return np.asarray(batch(x), dtype=float)
+    return np.array([np.asarray(phi(row), dtype=float) for row in x])
+
+
+def windowed_residual(features: np.ndarray, force: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """f - phi a_w on one flight, with a_w fitted per window (the last, shorter window too)."""
+    if features.shape[0] != force.shape[0]:
+        raise ValueError(f"features have {features.shape[0]} rows, the force {force.shape[0]}")
+    residual = np.empty_like(force, dtype=float)
+    for start in range(0, len(force), window):
+        rows = slice(start, start + window)
+        a = fit_coefficients(features[rows], force[rows])
+        residual[rows] = force[rows] - features[rows] @ a
+    return residual
+
+
+def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, window: int = WINDOW) -> float:
+    """R² (module docstring) of ``truth_m`` (target "manageable") or ``truth_r`` ("latent") by phi."""
+    field = {"manageable": "truth_m", "latent": "truth_r"}.get(target)
+    if field is None:
+        raise ValueError(f"unknown target {target!r}; valid: manageable, latent")
+    residual_ss = total_ss = 0.0
+    for flight in flights:
+        force = getattr(flight, field)
+        if force is None:
+            raise ValueError(f"flight {flight.condition!r} carries no {field}; only simulated flights do")
+        residual = windowed_residual(feature_rows(phi, flight.x), force, window)
+        residual_ss += float((residual**2).sum())
+        total_ss += float(((force - force.mean(axis=0)) ** 2).sum())
+    return 1.0 - residual_ss / total_ss
+
+
+def representation_table(flights: Sequence[SubDataset], features: Mapping[str, Callable],
+                         window: int = WINDOW) -> dict[str, dict[str, float]]:
+    """{feature name: {"manageable": R², "latent": R²}} for every named feature function."""
+    return {name: {target: windowed_r2(flights, phi, target, window) for target in ("manageable", "latent")}
+            for name, phi in features.items()}

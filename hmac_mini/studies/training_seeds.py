@@ -1,0 +1,255 @@
+"""The learned controllers over several training seeds, in each world (issue 10, step 3; chapter 7).
+
+    python -m hmac_mini.studies.training_seeds [--quick] [--worlds NAME ...] [--training-seeds N]
+                                               [--flight-seeds N] [--jobs N] [--out DIR] [--overwrite]
+
+A network trained once is one draw: a difference between two trained controllers is the
+method *or* the draw of one training run. So in each world the book's three models
+(:mod:`hmac_mini.studies.book_models`: NF, NF5, HMAC) are trained from ``N`` training seeds
+(seed 0 is the book's model), and each set flies the figure-8 and the wave in wind3 over the
+same paired flight seeds (the experiment's flights, :func:`hmac_mini.studies.experiment.fly`,
+with the world's gains). The world's ideal features fly the same flights once
+(:class:`hmac_mini.studies.experiment.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal).
+
+**Two intervals for one ratio**, e.g. HMAC/NF on a path:
+
+* *flight seeds only*: the book's models (training seed 0), the t-interval of the per-flight-seed
+  log-ratios (:func:`hmac_mini.studies.seed_statistics.paired_ratio`), as Table I has it;
+* *training seeds*: per training seed, the geometric mean of the paired ratio over the flight
+  seeds; then the t-interval of those logs over the training seeds. It holds the spread of
+  training, which the first does not.
+
+Learned against ideal (HMAC/HMAC-ideal, NF/NF-ideal, NF5/NF5-ideal) pairs each training seed's
+flights with the ideal flights of the same flight seed, summarised the second way.
+
+**Representation** (:mod:`hmac_mini.studies.representation`): on the world's held-out flights
+(:func:`hmac_mini.studies.book_data.book_dataset`), the windowed R² of the true latent force by
+HMAC's phi_r, by each model's phi_m and by phi_r*, and of the true manageable force by each
+phi_m and by phi_m*, per training seed.
+
+Full mode: 5 training seeds, 6 flight seeds of 60 s (5 s skipped); quick: 2 training seeds,
+2 flight seeds of 12 s (4 s skipped). Writes ``training_seeds.json`` in ``--out`` (default
+``<output>/training_seeds``); models are cached in ``<output>/models`` as the book's are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
+from hmac_mini.studies.book_data import book_dataset, simulator_fingerprint
+from hmac_mini.studies.book_models import MODEL_NAMES, trained_sets
+from hmac_mini.studies.experiment import SCENARIOS, default_config, fly
+from hmac_mini.studies.experiment_features import IdealFeatures
+from hmac_mini.studies.ideal_features import Concatenated
+from hmac_mini.studies.representation import WINDOW, representation_table
+from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
+from hmac_mini.world.worlds import WORLDS
+
+FORMAT = "hmac_mini.training_seeds"
+PATHS = ("figure8", "wave")
+CONTROLLERS = ("NF", "NF5", "HMAC")
+WORLD_NAMES = ("benign", "crooked-plate")
+LEARNED_RATIOS = (("HMAC", "NF"), ("NF5", "NF"), ("HMAC", "NF5"))
+IDEAL = "ideal"
+"""The training-seed entry of the ideal features' flights."""
+
+
+def study_settings(quick: bool, training_seeds: int | None = None, flight_seeds: int | None = None) -> dict:
+    """Seeds and flight length of the study (module docstring), checked."""
+    n_train = (2 if quick else 5) if training_seeds is None else int(training_seeds)
+    n_flight = (2 if quick else 6) if flight_seeds is None else int(flight_seeds)
+    if n_train < 2:
+        raise ValueError(f"--training-seeds must be at least 2 (an interval over training seeds needs two), got {n_train}")
+    if n_flight < 2:
+        raise ValueError(f"--flight-seeds must be at least 2 (a paired interval needs two), got {n_flight}")
+    return {"quick": bool(quick), "training_seeds": list(range(n_train)), "config": default_config(quick, n_flight)}
+
+
+# Worker processes are forked copies of the parent, with every set of features already loaded.
+_FEATURES: dict = {}
+
+
+def _fly_task(task) -> dict:
+    world_name, training_seed, controller, path, flight_seed, config = task
+    outcome = fly(controller, SCENARIOS[path], flight_seed, config, _FEATURES[(world_name, training_seed)],
+                  world=world_name)
+    record = outcome.record
+    return {"world": world_name, "training_seed": training_seed, "controller": controller, "scenario": path,
+            "seed": flight_seed, "crashed": record["crashed"], "mse_m2": record["mse_m2"]}
+
+
+def _ratio_over_training_seeds(records: list[dict], numerator: tuple, denominator: tuple, path: str,
+                               training_seeds: Sequence[int]) -> dict:
+    """Per training seed, the geometric mean over flight seeds of the paired ratio; then their
+    t-interval on logs. ``numerator``/``denominator``: (controller, training seed or None = the
+    same as the loop's, or IDEAL)."""
+    per_seed = []
+    for s in training_seeds:
+        rows = []
+        for (controller, fixed), tag in ((numerator, "a"), (denominator, "b")):
+            seed = s if fixed is None else fixed
+            rows += [{**r, "controller": tag} for r in records
+                     if r["controller"] == controller and r["training_seed"] == seed]
+        ratio = paired_ratio(rows, "a", "b", path)
+        if ratio["geometric_mean"] is not None:
+            per_seed.append(ratio["geometric_mean"])
+    stats = t_interval(np.log(per_seed))
+    out = {"per_training_seed": per_seed, "n": stats["n"], "geometric_mean": None, "low": None, "high": None,
+           "wins": int(sum(r < 1 for r in per_seed))}
+    if stats["mean"] is not None:
+        out["geometric_mean"] = math.exp(stats["mean"])
+    if stats["low"] is not None:
+        out.update(low=math.exp(stats["low"]), high=math.exp(stats["high"]))
+    return out
+
+
+def summarise(records: list[dict], training_seeds: Sequence[int]) -> dict:
+    """Per path: the learned ratios with both intervals, and learned over ideal."""
+    out = {}
+    for path in PATHS:
+        entry = {}
+        for a, b in LEARNED_RATIOS:
+            book = [r for r in records if r["training_seed"] == training_seeds[0]]
+            flight_only = paired_ratio(book, a, b, path)
+            entry[f"{a}/{b}"] = {
+                "training_seeds": _ratio_over_training_seeds(records, (a, None), (b, None), path, training_seeds),
+                "flight_seeds_book_model": {k: flight_only[k] for k in ("geometric_mean", "low", "high", "n", "wins")},
+            }
+        for c in CONTROLLERS:
+            entry[f"{c}/{c}-ideal"] = {"training_seeds": _ratio_over_training_seeds(
+                records, (c, None), (c, IDEAL), path, training_seeds)}
+        ideal = [r for r in records if r["training_seed"] == IDEAL]
+        for a, b in LEARNED_RATIOS:
+            r = paired_ratio(ideal, a, b, path)
+            entry[f"{a}-ideal/{b}-ideal"] = {k: r[k] for k in ("geometric_mean", "low", "high", "n", "wins")}
+        out[path] = entry
+    return out
+
+
+def _representation(world_name: str, models: dict, quick: bool, models_dir: Path) -> dict:
+    """The windowed R² table per training seed, and the ideal features' row."""
+    heldout = book_dataset("heldout", quick, models_dir, world=world_name)
+    ideal = IdealFeatures(world_name).load()
+    out = {"window_samples": WINDOW, "ideal": representation_table(heldout, {
+        "phi_m*": ideal["NF"]["phi_m"], "phi_r*": ideal["HMAC"]["phi_r"],
+        "[phi_m*, phi_r*]": Concatenated(ideal["NF"]["phi_m"], ideal["HMAC"]["phi_r"])}), "per_training_seed": {}}
+    for seed, model_set in models.items():
+        f = {name: model_set[name].features() for name in MODEL_NAMES}
+        out["per_training_seed"][str(seed)] = representation_table(heldout, {
+            "NF phi_m": f["NF"]["phi_m"], "NF5 phi_m": f["NF5"]["phi_m"], "HMAC phi_m": f["HMAC"]["phi_m"],
+            "HMAC phi_r": f["HMAC"]["phi_r"], "HMAC [phi_m, phi_r]": Concatenated(f["HMAC"]["phi_m"], f["HMAC"]["phi_r"])})
+    return out
+
+
+def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] = WORLD_NAMES, jobs: int = 1,
+                        progress: bool = False) -> dict:
+    """Train, fly and summarise (module docstring); the JSON-ready result."""
+    quick, seeds, config = settings["quick"], settings["training_seeds"], settings["config"]
+    started = time.perf_counter()
+    sets = trained_sets(quick, models_dir, [(w, s) for w in worlds for s in seeds], jobs=jobs)
+    train_s = time.perf_counter() - started
+    models = {w: {s: sets[(w, s)] for s in seeds} for w in worlds}
+    for w in worlds:
+        for s in seeds:
+            _FEATURES[(w, s)] = {name: models[w][s][name].features() for name in MODEL_NAMES}
+        _FEATURES[(w, IDEAL)] = IdealFeatures(w).load()
+    tasks = [(w, s, c, path, f, config) for w in worlds for s in (*seeds, IDEAL) for c in CONTROLLERS
+             for path in PATHS for f in config.seeds]
+    started = time.perf_counter()
+    try:
+        if jobs > 1:
+            with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
+                records = pool.map(_fly_task, tasks, chunksize=4)
+        else:
+            records = [_fly_task(t) for t in tasks]
+    finally:
+        _FEATURES.clear()
+    fly_s = time.perf_counter() - started
+    if progress:
+        print(f"trained {len(sets)} sets in {train_s:.0f} s, flew {len(tasks)} flights in {fly_s:.0f} s",
+              file=sys.stderr)
+    return {
+        "format": FORMAT, "simulator_fingerprint": simulator_fingerprint(),
+        "quick": quick, "worlds": list(worlds), "training_seeds": seeds, "flight_seeds": list(config.seeds),
+        "duration_s": config.duration, "transient_s": config.transient, "condition": "wind3",
+        "metric": "MSE of the true position after the transient [m^2]",
+        "records": records,
+        "summary": {w: summarise([r for r in records if r["world"] == w], seeds) for w in worlds},
+        "representation": {w: _representation(w, models[w], quick, models_dir) for w in worlds},
+    }
+
+
+def _interval(r: dict) -> str:
+    if r.get("geometric_mean") is None:
+        return "n/a"
+    inside = "" if r.get("low") is None else f" [{r['low']:.3f}, {r['high']:.3f}]"
+    return f"{r['geometric_mean']:.3f}{inside}"
+
+
+def describe(results: dict) -> str:
+    """The terminal summary: per world and path, each ratio with both intervals, then R²."""
+    lines = [f"{len(results['training_seeds'])} training seeds x {len(results['flight_seeds'])} flight seeds "
+             f"x {results['duration_s']:g} s, wind3"]
+    for w in results["worlds"]:
+        lines.append(f"world {w}:")
+        for path, entry in results["summary"][w].items():
+            for a, b in LEARNED_RATIOS:
+                r = entry[f"{a}/{b}"]
+                lines.append(f"  {path:8s} {a}/{b}: training seeds {_interval(r['training_seeds'])}, "
+                             f"flight seeds (book model) {_interval(r['flight_seeds_book_model'])}")
+            lines.append(f"  {path:8s} learned/ideal: " + ", ".join(
+                f"{c} {_interval(entry[f'{c}/{c}-ideal']['training_seeds'])}" for c in CONTROLLERS))
+        rep = results["representation"][w]
+        mean = {name: {t: float(np.mean([row[name][t] for row in rep["per_training_seed"].values()]))
+                       for t in ("manageable", "latent")} for name in next(iter(rep["per_training_seed"].values()))}
+        lines.append("  R^2 (manageable, latent): " + "; ".join(
+            f"{name} {v['manageable']:.3f}, {v['latent']:.3f}" for name, v in {**rep["ideal"], **mean}.items()))
+    return "\n".join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _Parser(prog="python -m hmac_mini.studies.training_seeds", description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="2 training seeds, 2 flight seeds of 12 s")
+    parser.add_argument("--worlds", nargs="+", choices=tuple(WORLDS), default=list(WORLD_NAMES), metavar="NAME",
+                        help=f"worlds, of: {', '.join(WORLDS)}")
+    parser.add_argument("--training-seeds", type=int, default=None, metavar="N")
+    parser.add_argument("--flight-seeds", type=int, default=None, metavar="N")
+    parser.add_argument("--jobs", type=int, default=2, metavar="N", help="processes for training and flights (at most 2)")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing training_seeds.json")
+    args = parser.parse_args(argv)
+    try:
+        settings = study_settings(args.quick, args.training_seeds, args.flight_seeds)
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+        folder = prepare_folder(args.out) if args.out is not None else output_dir("training_seeds")
+        models_dir = output_dir()
+    except (ValueError, OutputFolderError) as error:
+        parser.error(str(error))
+    target = folder / "training_seeds.json"
+    if target.exists() and not args.overwrite:
+        parser.error(f"{target} exists; pass --overwrite or another --out")
+    results = training_seed_study(settings, models_dir, args.worlds, args.jobs, progress=True)
+    target.write_text(json.dumps(results, indent=1) + "\n")
+    print(describe(results))
+    print(f"wrote {target}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
