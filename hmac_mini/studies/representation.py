@@ -15,7 +15,9 @@ from window to window, and
 (pooled over flights and axes) says how much of the force's variation about each flight's
 mean the features' span holds at that time scale. 1: all of it; 0: no more than the flight's
 mean. A constant feature alone already scores the share of the variation that is slower than
-a window. The fit is the package's per-feature ridge solve (:func:`hmac_mini.learning.lstsq.fit_coefficients`).
+a window, so two windows are reported (:data:`WINDOWS`): 2 s, what an adaptation law that
+follows the force within seconds could use, and the whole flight (one coefficient column per
+flight), which asks whether the features hold the force's *shape*. The fit is the package's per-feature ridge solve (:func:`hmac_mini.learning.lstsq.fit_coefficients`).
 """
 
 from __future__ import annotations
@@ -31,6 +33,9 @@ WINDOW = 200
 """Samples per window: 2 s at the book's 100 Hz, SSML's window (:mod:`hmac_mini.studies.book_models`),
 over which a_r is meant to be nearly constant."""
 
+WINDOWS = {"2 s": WINDOW, "flight": None}
+"""The reported windows: ``None`` is the whole flight."""
+
 
 def feature_rows(phi: Callable, x: np.ndarray) -> np.ndarray:
     """phi evaluated on every row of x: (N, dim). Uses a batched ``phi.batch`` where there is one."""
@@ -40,10 +45,14 @@ def feature_rows(phi: Callable, x: np.ndarray) -> np.ndarray:
     return np.array([np.asarray(phi(row), dtype=float) for row in x])
 
 
-def windowed_residual(features: np.ndarray, force: np.ndarray, window: int = WINDOW) -> np.ndarray:
-    """f - phi a_w on one flight, with a_w fitted per window (the last, shorter window too)."""
+def windowed_residual(features: np.ndarray, force: np.ndarray, window: int | None = WINDOW) -> np.ndarray:
+    """f - phi a_w on one flight, with a_w fitted per window (the last, shorter window too;
+    ``window=None``: one fit over the whole flight)."""
     if features.shape[0] != force.shape[0]:
         raise ValueError(f"features have {features.shape[0]} rows, the force {force.shape[0]}")
+    window = len(force) if window is None else int(window)
+    if window < features.shape[1]:
+        raise ValueError(f"a window of {window} samples cannot fit {features.shape[1]} coefficients")
     residual = np.empty_like(force, dtype=float)
     for start in range(0, len(force), window):
         rows = slice(start, start + window)
@@ -52,7 +61,7 @@ def windowed_residual(features: np.ndarray, force: np.ndarray, window: int = WIN
     return residual
 
 
-def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, window: int = WINDOW) -> float:
+def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, window: int | None = WINDOW) -> float:
     """R² (module docstring) of ``truth_m`` (target "manageable") or ``truth_r`` ("latent") by phi."""
     field = {"manageable": "truth_m", "latent": "truth_r"}.get(target)
     if field is None:
@@ -69,7 +78,21 @@ def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, windo
 
 
 def representation_table(flights: Sequence[SubDataset], features: Mapping[str, Callable],
-                         window: int = WINDOW) -> dict[str, dict[str, float]]:
-    """{feature name: {"manageable": R², "latent": R²}} for every named feature function."""
-    return {name: {target: windowed_r2(flights, phi, target, window) for target in ("manageable", "latent")}
-            for name, phi in features.items()}
+                         windows: Mapping[str, int | None] = WINDOWS) -> dict[str, dict[str, dict[str, float]]]:
+    """{feature name: {window name: {"manageable": R², "latent": R²}}} for every named feature
+    function and window of ``windows``."""
+    table = {}
+    for name, phi in features.items():
+        rows = [feature_rows(phi, flight.x) for flight in flights]
+        table[name] = {}
+        for label, window in windows.items():
+            table[name][label] = {}
+            for target, field in (("manageable", "truth_m"), ("latent", "truth_r")):
+                residual_ss = total_ss = 0.0
+                for flight, features_of_flight in zip(flights, rows):
+                    force = getattr(flight, field)
+                    residual = windowed_residual(features_of_flight, force, window)
+                    residual_ss += float((residual**2).sum())
+                    total_ss += float(((force - force.mean(axis=0)) ** 2).sum())
+                table[name][label][target] = 1.0 - residual_ss / total_ss
+    return table

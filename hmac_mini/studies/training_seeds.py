@@ -51,7 +51,7 @@ from hmac_mini.studies.book_models import MODEL_NAMES, trained_sets
 from hmac_mini.studies.experiment import SCENARIOS, default_config, fly
 from hmac_mini.studies.experiment_features import IdealFeatures
 from hmac_mini.studies.ideal_features import Concatenated
-from hmac_mini.studies.representation import WINDOW, representation_table
+from hmac_mini.studies.representation import WINDOWS, representation_table
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 from hmac_mini.world.worlds import WORLDS
 
@@ -140,7 +140,7 @@ def _representation(world_name: str, models: dict, quick: bool, models_dir: Path
     """The windowed R² table per training seed, and the ideal features' row."""
     heldout = book_dataset("heldout", quick, models_dir, world=world_name)
     ideal = IdealFeatures(world_name).load()
-    out = {"window_samples": WINDOW, "ideal": representation_table(heldout, {
+    out = {"windows_samples": WINDOWS, "ideal": representation_table(heldout, {
         "phi_m*": ideal["NF"]["phi_m"], "phi_r*": ideal["HMAC"]["phi_r"],
         "[phi_m*, phi_r*]": Concatenated(ideal["NF"]["phi_m"], ideal["HMAC"]["phi_r"])}), "per_training_seed": {}}
     for seed, model_set in models.items():
@@ -210,10 +210,14 @@ def describe(results: dict) -> str:
             lines.append(f"  {path:8s} learned/ideal: " + ", ".join(
                 f"{c} {_interval(entry[f'{c}/{c}-ideal']['training_seeds'])}" for c in CONTROLLERS))
         rep = results["representation"][w]
-        mean = {name: {t: float(np.mean([row[name][t] for row in rep["per_training_seed"].values()]))
-                       for t in ("manageable", "latent")} for name in next(iter(rep["per_training_seed"].values()))}
-        lines.append("  R^2 (manageable, latent): " + "; ".join(
-            f"{name} {v['manageable']:.3f}, {v['latent']:.3f}" for name, v in {**rep["ideal"], **mean}.items()))
+        for label in WINDOWS:
+            mean = {name: {t: float(np.mean([row[name][label][t] for row in rep["per_training_seed"].values()]))
+                           for t in ("manageable", "latent")}
+                    for name in next(iter(rep["per_training_seed"].values()))}
+            ideal = {name: v[label] for name, v in rep["ideal"].items()}
+            lines.append(f"  R^2 over {label} windows (manageable, latent; learned: mean over training seeds): "
+                         + "; ".join(f"{name} {v['manageable']:.2f}, {v['latent']:.2f}"
+                                     for name, v in {**ideal, **mean}.items()))
     return "\n".join(lines)
 
 
