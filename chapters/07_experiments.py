@@ -21,9 +21,20 @@
 # numbers), an oracle that knows the true force, and intervals on every number. Then it
 # compares, honestly, what agrees with the paper and what does not, and why.
 #
+# It does so in two worlds (chapter 2). The **crooked-plate** world was designed to hold the
+# paper's phenomenon, a latent force that is different on every flight and whose shape is not
+# the wind's; chapter 5 measured, with ideal features and before any learned controller flew
+# there, how much a perfect hierarchy could gain in it (its *headroom*). Its Table I is the
+# book's main table. The **benign** world, the book's original, whose latent force lies in the
+# manageable features' span, is the contrast, and most of the dissection below is done there.
+# Each learned model is then trained from five seeds in each world, so that a difference
+# between two networks can be told from the draw of one training run.
+#
 # **You will:** run the protocol (`hmac_mini/studies/experiment.py`), read our Table I beside the
-# paper's, look at the flights (the paper's Fig. 7) in rerun, and take apart the result:
-# the absolute scale, INDI, NF-C, the learned features, HMAC against NF, the transfer.
+# paper's in both worlds, look at the flights (the paper's Fig. 7) in rerun, take apart the
+# result (the absolute scale, INDI, NF-C, the learned features, HMAC against NF, the
+# transfer), put intervals over training seeds on it, and measure how much of the headroom
+# learning takes.
 
 # %%
 import dataclasses
@@ -32,7 +43,7 @@ import os
 import numpy as np
 
 from hmac_mini import views
-from hmac_mini.studies import experiment
+from hmac_mini.studies import experiment, training_seeds
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
 from hmac_mini.paths import output_dir, quick_mode
@@ -63,8 +74,11 @@ print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.
 # | Figure8-transfer | figure-8 | type 2 | the wind, the plate |
 # | Wave-transfer | wave | type 2 | the wind, the path, the plate |
 #
-# The controllers are chapter 5's (`hmac_mini/control/factory.py`), on one harness with one
-# set of gains fixed from physics before any flight: **PID**; **INDI**, which cancels the
+# In each world the plates are that world's (the crooked-plate world flies plate type 2, re-fitted
+# before every flight, and transfers to a re-fitted type 1), the models are those trained on
+# that world's training flights (chapters 3-4), and the adaptive controllers fly that world's
+# gains (chapter 5). The controllers are chapter 5's (`hmac_mini/control/factory.py`), on one
+# harness with one set of gains fixed from physics before any flight: **PID**; **INDI**, which cancels the
 # filtered measured residual directly; **NF-C**, eqs. 6-8 with a constant feature
 # (adaptation without learning); **NF**, eqs. 6-8 with DAIML's $\phi_m$; **HMAC**, with
 # $\phi_m$ and $\phi_r$; and the **oracle**, eq. 6 handed the simulator's true force, the
@@ -79,10 +93,49 @@ print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.
 # controllers are compared *per seed*: the ratio of their MSEs, summarised by its
 # geometric mean with a t-interval on the logarithms.
 
+# ## Table I in the crooked-plate world
+#
+# The six controllers of Table I and NF5, over the same seeds, in the world designed for the
+# hierarchy:
+
+# %%
+MAIN_WORLD = experiment.TABLE_I_WORLD  # "crooked-plate"
+MAIN_CONTROLLERS = CONTROLLER_NAMES + ("NF5",)
+main = experiment.run_experiment(
+    config, controllers=MAIN_CONTROLLERS, jobs=JOBS, world=MAIN_WORLD,
+    out_dir=OUT / "07_experiments_crooked_plate", overwrite=True,  # the chapter's own folder
+    recording_prefix="07_experiments_crooked_plate", recording_dir=OUT, models_dir=OUT)
+views.show_markdown(main.table)
+print(f"wall time {main.wall_s:.0f} s for {len(main.records)} flights")
+
+# %%
+scenarios = list(experiment.SCENARIO_NAMES)
+main_ratios = {pair: main.summary["ratios"][pair] for pair in ("HMAC/NF", "NF5/NF")}
+main_nf5_hmac = {s: experiment.paired_ratio(main.records, "NF5", "HMAC", s) for s in scenarios}
+for s in scenarios:
+    r, n5, p = main_ratios["HMAC/NF"][s], main_nf5_hmac[s], experiment.paper_ratio(s)
+    paper = "NF crashed" if p is None else f"{p:.3f}"
+    print(f"  {s:17s} HMAC / NF = {r['geometric_mean']:.3f} [{r['low']:.3f}, {r['high']:.3f}] "
+          f"({r['wins']}/{r['n']} seeds better), paper {paper}; NF5 / HMAC = {n5['geometric_mean']:.3f} "
+          f"[{n5['low']:.3f}, {n5['high']:.3f}]")
+main_mse = {c: {s: main.summary["cells"][c][s]["mse_m2"]["mean"] for s in scenarios} for c in MAIN_CONTROLLERS}
+main_crashes = sum(main.summary["cells"][c][s]["crashes"] for c in MAIN_CONTROLLERS for s in scenarios)
+main_oracle_best = all(main_mse["oracle"][s] == min(main_mse[c][s] for c in CONTROLLER_NAMES) for s in scenarios)
+main_pid_worst = all(main_mse["PID"][s] == max(main_mse[c][s] for c in CONTROLLER_NAMES) for s in scenarios)
+print(f"crashes: {main_crashes}; oracle best everywhere: {main_oracle_best}; PID worst everywhere: {main_pid_worst}")
+
+# %% [markdown]
+# MAIN_TABLE_PROSE
+#
+# ## The contrast: the benign world
+#
+# The same protocol in the book's original world, with both diagnostic controllers. Most of
+# this chapter's dissection is done here, where the models were first trained.
+
 # %%
 CONTROLLERS = CONTROLLER_NAMES + tuple(experiment.DIAGNOSTIC_CONTROLLERS)
 result = experiment.run_experiment(
-    config, controllers=CONTROLLERS, jobs=JOBS,
+    config, controllers=CONTROLLERS, jobs=JOBS, world="benign",
     out_dir=OUT / "07_experiments", overwrite=True,  # the chapter's own folder, rewritten on every run
     recording_prefix="07_experiments", recording_dir=OUT, models_dir=OUT)
 views.show_markdown(result.table)
@@ -91,12 +144,11 @@ print(f"wall time {result.wall_s:.0f} s for {len(result.records)} flights")
 # %% [markdown]
 # ## What agrees with the paper
 #
-# Collect the facts the discussion needs: the mean MSE of every cell, the crashes, and the
-# paired ratios.
+# Collect the facts the discussion needs, in the benign world: the mean MSE of every cell, the
+# crashes, and the paired ratios.
 
 # %%
 summary = result.summary
-scenarios = list(experiment.SCENARIO_NAMES)
 mse = {c: {s: summary["cells"][c][s]["mse_m2"]["mean"] for s in scenarios} for c in CONTROLLERS}
 crashes = sum(summary["cells"][c][s]["crashes"] for c in CONTROLLERS for s in scenarios)
 ratio = {pair: {s: summary["ratios"][pair][s]["geometric_mean"] for s in scenarios} for pair in summary["ratios"]}
@@ -327,6 +379,78 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # NF crash on the wave-transfer has no counterpart here (nothing crashes), so the
 # transfer column says the same as the others.
 #
+# ## Training seeds: one network is one draw
+#
+# Every number so far flew one trained network per method, each from one training seed. A
+# network is a draw: another seed gives other weights, and a difference between NF and HMAC of
+# a few per cent may be the method or the draw. So each world's three models are trained from
+# five seeds (seed 0 is the book's; `hmac_mini/studies/training_seeds.py`), and each set flies the
+# figure-8 and the wave over the same paired flight seeds. For a ratio such as HMAC/NF there
+# are then two intervals:
+#
+# * *flight seeds only*: the book's models, the per-flight-seed ratios, as in Table I above;
+# * *training seeds*: per training seed, the geometric mean over the flight seeds of the paired
+#   ratio $r_s$; then the t-interval of $\log r_s$ over the training seeds, mapped back through
+#   exp. It holds the spread of training, which the first does not.
+#
+# The world's ideal features fly the same flights, so each learned controller is also compared
+# with its ideal counterpart: HMAC/HMAC-ideal says how far learning is from the features that
+# hold the true force's shapes.
+
+# %%
+seed_settings = training_seeds.study_settings(QUICK)
+seed_results = training_seeds.training_seed_study(seed_settings, OUT, jobs=JOBS)
+print(f"{len(seed_results['training_seeds'])} training seeds x {len(seed_results['flight_seeds'])} flight seeds "
+      f"x {seed_results['duration_s']:g} s per world")
+
+
+def interval(r):
+    """A ratio with its interval, as text."""
+    if r["low"] is None:
+        return f"{r['geometric_mean']:.3f}"
+    return f"{r['geometric_mean']:.3f} [{r['low']:.3f}, {r['high']:.3f}]"
+
+
+seed_rows = []
+for w in seed_results["worlds"]:
+    for path, entry in seed_results["summary"][w].items():
+        for pair in ("HMAC/NF", "NF5/NF", "HMAC/NF5"):
+            seed_rows.append([w, path, pair, interval(entry[pair]["training_seeds"]),
+                              f"{entry[pair]['training_seeds']['wins']}/{entry[pair]['training_seeds']['n']}",
+                              interval(entry[pair]["flight_seeds_book_model"])])
+views.show_table(seed_rows, ["world", "path", "ratio", "over training seeds", "seeds below 1",
+                             "flight seeds, book model"],
+                 caption="Paired MSE ratios with both intervals (95 %, geometric means).")
+
+ideal_rows = []
+for w in seed_results["worlds"]:
+    for path, entry in seed_results["summary"][w].items():
+        ideal_rows.append([w, path] + [interval(entry[f"{c}/{c}-ideal"]["training_seeds"])
+                                       for c in training_seeds.CONTROLLERS]
+                          + [interval(entry["HMAC-ideal/NF-ideal"]), interval(entry["HMAC-ideal/NF5-ideal"])])
+views.show_table(ideal_rows, ["world", "path", "NF / NF-ideal", "NF5 / NF5-ideal", "HMAC / HMAC-ideal",
+                              "HMAC-ideal / NF-ideal", "HMAC-ideal / NF5-ideal"],
+                 caption="Learned over ideal (over training seeds) and the ideal structures' own ratios.")
+
+# %%
+rep_rows = []
+for w in seed_results["worlds"]:
+    rep = seed_results["representation"][w]
+    per_seed = list(rep["per_training_seed"].values())
+    for name in per_seed[0]:
+        values = [row[name]["flight"]["latent"] for row in per_seed]
+        manageable = [row[name]["flight"]["manageable"] for row in per_seed]
+        rep_rows.append([w, name, f"{np.mean(manageable):.2f} ({min(manageable):.2f}-{max(manageable):.2f})",
+                         f"{np.mean(values):.2f} ({min(values):.2f}-{max(values):.2f})"])
+    for name, v in rep["ideal"].items():
+        rep_rows.append([w, name, f"{v['flight']['manageable']:.2f}", f"{v['flight']['latent']:.2f}"])
+views.show_table(rep_rows, ["world", "features", "R² manageable", "R² latent"],
+                 caption="Whole-flight R² of the true forces by each feature set on the world's held-out "
+                         "flights (chapter 4): mean over training seeds (range).")
+
+# %% [markdown]
+# SEEDS_PROSE
+#
 # ## The flights (the paper's Fig. 7)
 #
 # One recording per scenario holds every controller's flight of seed 0, side by side:
@@ -414,6 +538,19 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 
 # %%
 RESULTS = {
+    "main_world": MAIN_WORLD,
+    "main_config": main.results["config"],
+    "main_mse_m2": main_mse,
+    "main_crashes": main_crashes,
+    "main_oracle_best": main_oracle_best,
+    "main_pid_worst": main_pid_worst,
+    "main_ratios": {pair: {s: {k: r[s][k] for k in ("geometric_mean", "low", "high", "wins", "n")} for s in scenarios}
+                    for pair, r in main_ratios.items()},
+    "main_nf5_over_hmac": {s: {k: r[k] for k in ("geometric_mean", "low", "high", "wins", "n")}
+                           for s, r in main_nf5_hmac.items()},
+    "seed_summary": seed_results["summary"],
+    "seed_representation": seed_results["representation"],
+    "seed_settings": {k: seed_results[k] for k in ("worlds", "training_seeds", "flight_seeds", "duration_s")},
     "config": result.results["config"],
     "mse_m2": mse,
     "crashes": crashes,

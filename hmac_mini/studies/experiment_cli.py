@@ -10,6 +10,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hmac_mini.control.factory import CONTROLLER_NAMES
+
+DEFAULT_CONTROLLERS = CONTROLLER_NAMES + ("NF5",)
+"""The command's default controllers: Table I's six and the NF5 diagnostic."""
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.experiment import run_experiment
 from hmac_mini.studies.experiment_features import FEATURE_SOURCES, BookFeatures, IdealFeatures
@@ -36,9 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, metavar="S", help="flight length [s]")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="worker processes (default: the number of CPUs; results do not depend on it)")
-    parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default <output>/experiment[_quick])")
-    parser.add_argument("--controllers", nargs="+", choices=ALL_CONTROLLERS, default=list(CONTROLLER_NAMES),
-                        metavar="NAME", help=f"subset of: {', '.join(ALL_CONTROLLERS)} (default: the first six; "
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="output folder (default <output>/experiment_<world>[_ideal][_quick])")
+    parser.add_argument("--controllers", nargs="+", choices=ALL_CONTROLLERS, default=list(DEFAULT_CONTROLLERS),
+                        metavar="NAME", help=f"subset of: {', '.join(ALL_CONTROLLERS)} (default: Table I's six "
+                                             "and NF5, so that results.json holds HMAC/NF and NF5/NF; "
                                              "the last two are diagnostics, see DIAGNOSTIC_CONTROLLERS)")
     parser.add_argument("--scenarios", nargs="+", choices=SCENARIO_NAMES, default=list(SCENARIO_NAMES),
                         metavar="NAME", help=f"subset of: {', '.join(SCENARIO_NAMES)}")

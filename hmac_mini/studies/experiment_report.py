@@ -37,7 +37,8 @@ def markdown_table(results: dict) -> str:
     n = len(config["seeds"])
     head = "| Controller | " + " | ".join(labels) + " |\n|---|" + "---|" * len(scenarios)
     lines = [
-        f"# Table I in simulation ({'quick' if config['quick'] else 'full'} mode)",
+        f"# Table I in simulation: the {config.get('world', 'benign')} world "
+        f"({'quick' if config['quick'] else 'full'} mode)",
         "",
         f"{n} seeds (common random numbers), {config['duration_s']:g} s flights, error counted for "
         f"t >= {config['transient_s']:g} s; position error of the true position; "

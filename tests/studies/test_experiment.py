@@ -64,13 +64,17 @@ def test_cli_writes_valid_results_table_and_recordings(cli_run):
         "figure8": "type2-refitted", "wave": "type2-refitted",
         "figure8-transfer": "type1-refitted", "wave-transfer": "type1-refitted"}
     assert config["quick"] and config["seeds"] == [0, 1] and config["duration_s"] == 8.0
-    assert config["controllers"] == list(CONTROLLER_NAMES)
+    assert config["controllers"] == list(CONTROLLER_NAMES) + ["NF5"]
     assert config["scenarios"] == list(experiment.SCENARIO_NAMES)
-    assert set(config["features"]["fingerprints"]) == {"NF", "HMAC"}
+    assert set(config["features"]["fingerprints"]) == {"NF", "HMAC", "NF5"}
+    for pair in ("HMAC/NF", "NF5/NF"):  # the paired ratios the issue asks results.json to keep
+        for s in experiment.SCENARIO_NAMES:
+            r = results["summary"]["ratios"][pair][s]
+            assert r["n"] == 2 and r["low"] < r["geometric_mean"] < r["high"]
 
     records = results["records"]
     keys = [(r["controller"], r["scenario"], r["seed"]) for r in records]
-    assert len(keys) == len(set(keys)) == 6 * 4 * 2
+    assert len(keys) == len(set(keys)) == 7 * 4 * 2
     for r in records:
         assert not r["crashed"] and r["crash_reason"] is None
         assert r["mse_m2"] > 0 and r["rmse_m"] == pytest.approx(math.sqrt(r["mse_m2"]), rel=1e-12)
