@@ -5,10 +5,17 @@ a baseline measured in the same run, and no test asserts a time. Sections:
 
 * simulation: the closed loop (PID, wind3, plate type 1, all latent effects) as a
   multiple of real time, next to bare pymunk stepping at the same 1 kHz;
+* flights: the closed loop's real-time factor per controller (PID, INDI, NF-C, NF, HMAC,
+  NF5, the oracle and the ideal-feature controllers), one flight of the studies each, as a
+  multiple of real time and over PID's time, from :mod:`hmac_mini.bench.flights`;
 * learning: DAIML and SSML training time, the feature networks' forward pass (numpy
   against torch), from :mod:`hmac_mini.bench.learning`;
 * control: the HMAC control step against the PID step, from :mod:`hmac_mini.bench.control`;
-* experiment: the wall time of the Table I experiment, from :mod:`hmac_mini.bench.experiment`.
+* experiment: the wall time of the Table I experiment, from :mod:`hmac_mini.bench.experiment`;
+* budget: the full-mode book's work (trainings, and every study's flights, counted from the
+  code's settings) times this run's unit costs (the flights section's, and short training
+  runs scaled to the book's epochs and passes): an estimated wall time per study, from
+  :mod:`hmac_mini.bench.budget`.
 
 ``--json FILE`` also writes the figures; ``--quick`` shortens every measurement.
 """
@@ -74,6 +81,7 @@ def bench_simulation(duration: float = 20.0, repeats: int = 3) -> dict:
 # Optional sections, provided by other modules of the package when they exist:
 # module name -> function returning a dict of figures.
 _SECTIONS = {
+    "flights": ("hmac_mini.bench.flights", "run"),
     "learning": ("hmac_mini.bench.learning", "run"),
     "control": ("hmac_mini.bench.control", "run"),
     "experiment": ("hmac_mini.bench.experiment", "run"),
@@ -90,6 +98,9 @@ def run(quick: bool = False) -> dict:
         except ModuleNotFoundError:
             continue
         figures[section] = getattr(module, function)(quick=quick)
+    from hmac_mini.bench import budget  # last: it costs the book with the flights section's figures
+
+    figures["budget"] = budget.run(quick=quick, flight_figures=figures.get("flights"))
     return figures
 
 

@@ -4,7 +4,9 @@ Each function runs its measurement once, on synthetic data of the planar simulat
 (d_in = 6, two axes, 50 Hz flights from :mod:`hmac_mini.studies.synthetic`), and returns a flat dict
 of numbers whose keys carry their units. Wall-clock times depend on the machine and on
 ``torch.get_num_threads()`` (the caller's choice; on 2 cores, 1 thread is usually fastest for
-networks this small), which is returned with the figures.
+networks this small), which is returned with the figures. :func:`run` measures on one thread,
+as the book trains (:func:`hmac_mini.studies.book_models.single_thread`): on a shared machine
+a second thread waits for cores that other processes hold, and the figures would time that.
 
 What "per 1,000 samples·epoch" means:
 
@@ -25,6 +27,7 @@ import torch
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.features import NumpyFeatures, make_phi_m, make_phi_r
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
+from hmac_mini.studies.book_models import single_thread
 from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
 
 PLANAR = TwoSourceSpec(n_conditions=3, flights_per_condition=2, d_in=6, n_axes=2)
@@ -104,7 +107,8 @@ def time_feature_forward(repeats: int = 5000, seed: int = 0) -> dict:
 def run(quick: bool = False) -> dict:
     """All learning figures in one flat dict (what ``python -m hmac_mini.bench`` prints)."""
     figures = {}
-    figures.update(time_daiml(epochs=10 if quick else 50))
-    figures.update(time_ssml(duration_s=4.0 if quick else 10.0))
-    figures.update(time_feature_forward(repeats=1000 if quick else 5000))
+    with single_thread():
+        figures.update(time_daiml(epochs=10 if quick else 50))
+        figures.update(time_ssml(duration_s=4.0 if quick else 10.0))
+        figures.update(time_feature_forward(repeats=1000 if quick else 5000))
     return figures

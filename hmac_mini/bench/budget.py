@@ -1,0 +1,246 @@
+"""The full-mode book's budget: how much work each study is, and an estimate of its wall time.
+
+The work is *counted* from the code's own settings, never typed in here, so the count follows
+the code when a setting changes:
+
+* **datasets** (:mod:`hmac_mini.studies.book_data`): per world of the training-seed study, the
+  training and the held-out PID flights (their conditions x paths x duration);
+* **trainings** (:mod:`hmac_mini.studies.book_models`, :mod:`hmac_mini.studies.training_seeds`):
+  worlds x training seeds x the three models (NF, NF5, HMAC); seed 0 of each world is the
+  book's model set, which Table I flies too;
+* **Table I** (:mod:`hmac_mini.studies.experiment`): per world of :data:`TABLE_I_PLAN`, its
+  controllers x the four scenarios x the full-mode seeds, each flight of the full-mode length;
+* **training seeds**: the study's own tasks, worlds x (training seeds + the ideal features) x
+  NF, NF5, HMAC x its two paths x its flight seeds;
+* **headroom** (:mod:`hmac_mini.studies.headroom`; its results are frozen, so this is the cost
+  of flying them again): per world, the three ideal structures x two paths x its seeds;
+* **regime map** (:mod:`hmac_mini.studies.regime`): the full map's points x structures x paths x
+  seeds.
+
+Not counted: the chapters' own smaller flights (e.g. chapter 7's velocity-noise study), the
+recordings, the representation tables, and the chapters' rendering.
+
+**Unit costs, measured in the same run.** A flight costs its simulated seconds times the wall
+seconds per simulated second of its controller, from :mod:`hmac_mini.bench.flights` (the
+crooked-plate figure-8 in wind3; the benign world and the regime map's shaped force are taken
+to cost the same). HMAC-phi_m flies Neural-Fly's law on a 3-feature phi_m and is costed as NF;
+the training-seed study's ideal flights (the experiment's laws on the ideal features) are
+costed as the headroom's NF-ideal, NF5-ideal and HMAC-ideal, which are the same laws on the
+same features.
+
+A training costs what its epochs and passes cost. Both are measured on a short run
+(:func:`training_unit_costs`) with the book's full-mode learner settings
+(:data:`hmac_mini.studies.book_models.FULL`), one torch thread as the book trains, on
+synthetic flights (:mod:`hmac_mini.studies.synthetic`) of the full training set's shape: as
+many flights, split by the same validation rule, at the book's 100 Hz:
+
+* a DAIML epoch is one step per training flight on fixed-size batches, plus a validation check
+  every ``validate_every`` epochs, so its cost does not depend on the flights' length: measured
+  over a few epochs (whole checks included) and multiplied by the schedule's epochs;
+* an SSML pass at stride 1 is one step per window position, each step over all flights at
+  once: the cost per step is measured on flights cut to a few hundred window positions and
+  multiplied by the positions of a full-length pass and by the schedule's passes.
+
+The epochs are the schedule's *caps*: DAIML stops early on its validation flights, so the
+training estimate is an upper bound, not a prediction; the bookkeeping around the learners
+(normalisation, the hierarchical rounds' least-squares fits, saving) is left out.
+
+**Wall time** spreads a study over the machine's worker processes (at most 2: every study's
+pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share,
+trainings as the longest-first greedy schedule that :func:`hmac_mini.studies.book_models.trained_sets`
+follows (HMAC first). Everything here is an estimate from this run's unit costs on this
+machine: a busy machine inflates every figure, the ratios between studies less so.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+from hmac_mini.control.factory import CONTROLLER_NAMES
+from hmac_mini.learning.daiml import train_daiml
+from hmac_mini.learning.ssml import train_ssml
+from hmac_mini.studies import book_data, regime, training_seeds
+from hmac_mini.studies.book_models import FULL, MODEL_NAMES, SAMPLE_RATE_HZ, single_thread, validation_split
+from hmac_mini.studies.experiment import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
+from hmac_mini.studies.headroom import PATHS as HEADROOM_PATHS
+from hmac_mini.studies.headroom import STRUCTURES, HeadroomConfig
+from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+
+TABLE_I_PLAN = {"benign": ALL_CONTROLLERS, TABLE_I_WORLD: CONTROLLER_NAMES + ("NF5",)}
+"""Chapter 7's Table I runs (issue 10): every controller with both diagnostics in the benign
+world, and the six with NF5 in the world of the main table."""
+
+COST_AS = {"HMAC-phi_m": "NF"}
+"""Controllers costed as another of :mod:`hmac_mini.bench.flights` (module docstring)."""
+IDEAL_COST = {"NF": "NF-ideal", "NF5": "NF5-ideal", "HMAC": "HMAC-ideal"}
+"""The training-seed study's ideal flights, costed as the headroom's structures."""
+
+STUDIES = ("datasets", "table_I", "training_seeds", "headroom", "regime")
+
+
+def _add(seconds: dict, kind: str, simulated_s: float) -> None:
+    kind = COST_AS.get(kind, kind)
+    seconds[kind] = seconds.get(kind, 0.0) + simulated_s
+
+
+def _study(flights: list[tuple[str, float]]) -> dict:
+    """{"flights": n, "simulated_s": {controller: seconds}} from (controller, seconds) pairs."""
+    seconds: dict[str, float] = {}
+    for kind, duration in flights:
+        _add(seconds, kind, duration)
+    return {"flights": len(flights), "simulated_s": seconds}
+
+
+def training_shape() -> dict:
+    """The full training set's shape: flights per condition, conditions, samples per flight, and
+    how many of them train (the rest validate), from book_data's and book_models' rules."""
+    spec = book_data._spec("training", quick=False)
+    samples = int(round(spec["duration"] * SAMPLE_RATE_HZ))
+    flights = _synthetic(len(spec["conditions"]), len(spec["trajectories"]), 1.0)
+    fit, validation = validation_split(flights)
+    return {"conditions": len(spec["conditions"]), "flights_per_condition": len(spec["trajectories"]),
+            "samples_per_flight": samples, "fit_flights": len(fit), "validation_flights": len(validation)}
+
+
+def book_plan() -> dict:
+    """The full-mode book's work (module docstring): the trainings and every study's flights."""
+    worlds = training_seeds.WORLD_NAMES
+    seed_settings = training_seeds.study_settings(quick=False)
+    n_training_seeds = len(seed_settings["training_seeds"])
+
+    datasets = []
+    for _ in worlds:
+        for name in ("training", "heldout"):
+            spec = book_data._spec(name, quick=False)
+            datasets += [("PID", spec["duration"])] * (len(spec["conditions"]) * len(spec["trajectories"]))
+
+    table = default_config(quick=False)
+    table_i = [(c, table.duration) for w, controllers in TABLE_I_PLAN.items() for c in controllers
+               for _ in SCENARIO_NAMES for _ in table.seeds]
+
+    flown = seed_settings["config"]
+    seeds_flights = []
+    for _ in worlds:
+        for s in (*seed_settings["training_seeds"], training_seeds.IDEAL):
+            for c in training_seeds.CONTROLLERS:
+                kind = IDEAL_COST[c] if s == training_seeds.IDEAL else c
+                seeds_flights += [(kind, flown.duration)] * (len(training_seeds.PATHS) * len(flown.seeds))
+
+    head = HeadroomConfig.make(quick=False)
+    headroom = [(s, head.duration) for _ in worlds for s in STRUCTURES for _ in HEADROOM_PATHS for _ in head.seeds]
+    regime_flights = [(s, head.duration) for _ in regime.points(quick=False) for s in regime.STRUCTURES
+                      for _ in regime.PATHS for _ in head.seeds]
+
+    return {
+        "worlds": list(worlds),
+        "trainings": {"sets": [(w, s) for w in worlds for s in seed_settings["training_seeds"]],
+                      "models": list(MODEL_NAMES), "count": len(worlds) * n_training_seeds * len(MODEL_NAMES)},
+        "studies": {"datasets": _study(datasets), "table_I": _study(table_i),
+                    "training_seeds": _study(seeds_flights), "headroom": _study(headroom),
+                    "regime": _study(regime_flights)},
+    }
+
+
+def _synthetic(n_conditions: int, per_condition: int, duration_s: float):
+    return two_source_flights(TwoSourceSpec(n_conditions=n_conditions, flights_per_condition=per_condition,
+                                            duration_s=duration_s, dt=1.0 / SAMPLE_RATE_HZ))
+
+
+def training_unit_costs(epochs: int = 20, ssml_steps: int = 200) -> dict:
+    """Seconds per DAIML epoch (NF's and NF5's networks) and per SSML step (HMAC's phi_r), on a
+    short run with the full-mode settings and the full training set's shape (module docstring)."""
+    shape = training_shape()
+    daiml = FULL.daiml_alone
+    if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1:
+        raise ValueError(f"epochs must be a positive multiple of {daiml.validate_every} (whole validation "
+                         f"checks) and ssml_steps positive; got {epochs} and {ssml_steps}")
+    enough = (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ  # pools of a few batches
+    fit, validation = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], enough))
+    ssml = replace(FULL.hierarchical.ssml, passes=1, stride=1)
+    short = (ssml.window + ssml_steps - 1) / SAMPLE_RATE_HZ
+    ssml_fit, _ = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], short))
+    out = {}
+    with single_thread():
+        train_daiml(fit, replace(daiml, epochs=1, patience=None), validation=validation, progress=False)  # warm-up
+        for key, config in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", FULL.daiml_wide)):
+            start = time.perf_counter()
+            train_daiml(fit, replace(config, epochs=epochs, patience=None), validation=validation, progress=False)
+            out[key] = (time.perf_counter() - start) / epochs
+        start = time.perf_counter()
+        result = train_ssml(ssml_fit, ssml, progress=False)
+        out["ssml_step_s"] = (time.perf_counter() - start) / len(result.history.step_loss)
+    out.update(epochs_timed=epochs, ssml_steps_timed=len(result.history.step_loss))
+    return out
+
+
+def model_estimates(units: dict, shape: dict | None = None) -> dict[str, float]:
+    """Seconds to train each model at the full-mode caps: NF and NF5 their DAIML epochs, HMAC the
+    schedule's DAIML epochs and its SSML passes at stride 1 over full-length flights."""
+    shape = training_shape() if shape is None else shape
+    h = FULL.hierarchical
+    steps_per_pass = len(range(0, shape["samples_per_flight"] - h.ssml.window + 1, h.ssml.stride))
+    passes = h.rounds * h.passes_per_round
+    return {"NF": FULL.daiml_alone.epochs * units["daiml_epoch_s"],
+            "NF5": FULL.daiml_wide.epochs * units["daiml_wide_epoch_s"],
+            "HMAC": FULL.daiml_epochs * units["daiml_epoch_s"] + passes * steps_per_pass * units["ssml_step_s"]}
+
+
+def greedy_makespan(durations: list[float], workers: int) -> float:
+    """Wall time of jobs handed out longest first, each to the worker that frees up first."""
+    loads = [0.0] * max(1, workers)
+    for d in sorted(durations, reverse=True):
+        loads[loads.index(min(loads))] += d
+    return max(loads)
+
+
+def default_workers() -> int:
+    """Worker processes of the studies on this machine: its cores, at most 2 (module docstring)."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def estimate(plan: dict, flight_cost: dict[str, float], models: dict[str, float], workers: int) -> dict:
+    """Per study its flights, simulated hours and estimated wall minutes; the trainings' too.
+
+    ``flight_cost``: wall seconds per simulated second per controller; ``models``: seconds per
+    training of each model (:func:`model_estimates`)."""
+    out = {}
+    for name, study in plan["studies"].items():
+        missing = sorted(set(study["simulated_s"]) - set(flight_cost))
+        if missing:
+            raise ValueError(f"no measured cost for {', '.join(missing)}; add it to hmac_mini.bench.flights")
+        wall = sum(s * flight_cost[k] for k, s in study["simulated_s"].items()) / workers
+        out[name] = {"flights": study["flights"], "simulated_h": sum(study["simulated_s"].values()) / 3600,
+                     "wall_min": wall / 60}
+    jobs = [models[name] for _ in plan["trainings"]["sets"] for name in plan["trainings"]["models"]]
+    out["trainings"] = {"count": len(jobs), "wall_min": greedy_makespan(jobs, workers) / 60}
+    return out
+
+
+def run(quick: bool = False, flight_figures: dict | None = None) -> dict:
+    """The flat figures ``python -m hmac_mini.bench`` prints in its "budget" section.
+
+    ``flight_figures``: the "flights" section of the same run (measured here if not given)."""
+    from hmac_mini.bench import flights
+
+    if flight_figures is None:
+        flight_figures = flights.run(quick=quick)
+    units = training_unit_costs(epochs=5 if quick else 20, ssml_steps=40 if quick else 200)
+    shape = training_shape()
+    models = model_estimates(units, shape)
+    workers = default_workers()
+    plan = book_plan()
+    est = estimate(plan, flights.seconds_per_simulated_second(flight_figures), models, workers)
+    figures = {"workers": workers, "training_fit_flights": shape["fit_flights"],
+               "daiml_epoch_s": units["daiml_epoch_s"], "daiml_nf5_epoch_s": units["daiml_wide_epoch_s"],
+               "ssml_step_s": units["ssml_step_s"]}
+    figures.update({f"train_{name}_at_caps_min": s / 60 for name, s in models.items()})
+    figures["trainings"] = est["trainings"]["count"]
+    figures["trainings_wall_est_min"] = est["trainings"]["wall_min"]
+    for name in STUDIES:
+        figures[f"{name}_flights"] = est[name]["flights"]
+        figures[f"{name}_simulated_h"] = est[name]["simulated_h"]
+        figures[f"{name}_wall_est_min"] = est[name]["wall_min"]
+    figures["book_wall_est_h"] = (est["trainings"]["wall_min"] + sum(est[n]["wall_min"] for n in STUDIES)) / 60
+    return figures
