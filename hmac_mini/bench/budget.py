@@ -43,7 +43,9 @@ many flights, split by the same validation rule, at the book's 100 Hz:
 
 The epochs are the schedule's *caps*: DAIML stops early on its validation flights, so the
 training estimate is an upper bound, not a prediction; the bookkeeping around the learners
-(normalisation, the hierarchical rounds' least-squares fits, saving) is left out.
+(normalisation, the hierarchical rounds' least-squares fits, saving) is left out. The same
+scaling with quick mode's settings (``training_unit_costs(quick=True)``, ``model_estimates(...,
+config=QUICK)``) can be held against a real quick-mode training of one set, which is short.
 
 **Wall time** spreads a study over the machine's worker processes (at most 2: every study's
 pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share,
@@ -62,7 +64,8 @@ from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.learning.daiml import train_daiml
 from hmac_mini.learning.ssml import train_ssml
 from hmac_mini.studies import book_data, regime, training_seeds
-from hmac_mini.studies.book_models import FULL, MODEL_NAMES, SAMPLE_RATE_HZ, single_thread, validation_split
+from hmac_mini.studies.book_models import (FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ, BookModelsConfig, single_thread,
+                                           validation_split)
 from hmac_mini.studies.experiment import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
 from hmac_mini.studies.headroom import PATHS as HEADROOM_PATHS
 from hmac_mini.studies.headroom import STRUCTURES, HeadroomConfig
@@ -93,10 +96,11 @@ def _study(flights: list[tuple[str, float]]) -> dict:
     return {"flights": len(flights), "simulated_s": seconds}
 
 
-def training_shape() -> dict:
-    """The full training set's shape: flights per condition, conditions, samples per flight, and
-    how many of them train (the rest validate), from book_data's and book_models' rules."""
-    spec = book_data._spec("training", quick=False)
+def training_shape(quick: bool = False) -> dict:
+    """The training set's shape (full mode unless ``quick``): flights per condition, conditions,
+    samples per flight, and how many of them train (the rest validate), from book_data's and
+    book_models' rules."""
+    spec = book_data._spec("training", quick=quick)
     samples = int(round(spec["duration"] * SAMPLE_RATE_HZ))
     flights = _synthetic(len(spec["conditions"]), len(spec["trajectories"]), 1.0)
     fit, validation = validation_split(flights)
@@ -148,25 +152,26 @@ def _synthetic(n_conditions: int, per_condition: int, duration_s: float):
                                             duration_s=duration_s, dt=1.0 / SAMPLE_RATE_HZ))
 
 
-def training_unit_costs(epochs: int = 20, ssml_steps: int = 200) -> dict:
+def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = False) -> dict:
     """Seconds per DAIML epoch (NF's and NF5's networks) and per SSML step (HMAC's phi_r), on a
-    short run with the full-mode settings and the full training set's shape (module docstring)."""
-    shape = training_shape()
-    daiml = FULL.daiml_alone
+    short run with the full-mode settings and the full training set's shape (module docstring);
+    ``quick``: quick mode's settings and shape instead."""
+    shape, config = training_shape(quick), QUICK if quick else FULL
+    daiml = config.daiml_alone
     if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1:
         raise ValueError(f"epochs must be a positive multiple of {daiml.validate_every} (whole validation "
                          f"checks) and ssml_steps positive; got {epochs} and {ssml_steps}")
     enough = (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ  # pools of a few batches
     fit, validation = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], enough))
-    ssml = replace(FULL.hierarchical.ssml, passes=1, stride=1)
+    ssml = replace(config.hierarchical.ssml, passes=1, stride=1)
     short = (ssml.window + ssml_steps - 1) / SAMPLE_RATE_HZ
     ssml_fit, _ = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], short))
     out = {}
     with single_thread():
         train_daiml(fit, replace(daiml, epochs=1, patience=None), validation=validation, progress=False)  # warm-up
-        for key, config in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", FULL.daiml_wide)):
+        for key, learner in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", config.daiml_wide)):
             start = time.perf_counter()
-            train_daiml(fit, replace(config, epochs=epochs, patience=None), validation=validation, progress=False)
+            train_daiml(fit, replace(learner, epochs=epochs, patience=None), validation=validation, progress=False)
             out[key] = (time.perf_counter() - start) / epochs
         start = time.perf_counter()
         result = train_ssml(ssml_fit, ssml, progress=False)
@@ -175,16 +180,16 @@ def training_unit_costs(epochs: int = 20, ssml_steps: int = 200) -> dict:
     return out
 
 
-def model_estimates(units: dict, shape: dict | None = None) -> dict[str, float]:
-    """Seconds to train each model at the full-mode caps: NF and NF5 their DAIML epochs, HMAC the
-    schedule's DAIML epochs and its SSML passes at stride 1 over full-length flights."""
+def model_estimates(units: dict, shape: dict | None = None, config: BookModelsConfig = FULL) -> dict[str, float]:
+    """Seconds to train each model at the caps of ``config``: NF and NF5 their DAIML epochs, HMAC
+    the schedule's DAIML epochs and its SSML passes over flights of the shape's length."""
     shape = training_shape() if shape is None else shape
-    h = FULL.hierarchical
+    h = config.hierarchical
     steps_per_pass = len(range(0, shape["samples_per_flight"] - h.ssml.window + 1, h.ssml.stride))
     passes = h.rounds * h.passes_per_round
-    return {"NF": FULL.daiml_alone.epochs * units["daiml_epoch_s"],
-            "NF5": FULL.daiml_wide.epochs * units["daiml_wide_epoch_s"],
-            "HMAC": FULL.daiml_epochs * units["daiml_epoch_s"] + passes * steps_per_pass * units["ssml_step_s"]}
+    return {"NF": config.daiml_alone.epochs * units["daiml_epoch_s"],
+            "NF5": config.daiml_wide.epochs * units["daiml_wide_epoch_s"],
+            "HMAC": config.daiml_epochs * units["daiml_epoch_s"] + passes * steps_per_pass * units["ssml_step_s"]}
 
 
 def greedy_makespan(durations: list[float], workers: int) -> float:

@@ -6,7 +6,7 @@ import pytest
 
 from hmac_mini.bench import budget, flights
 from hmac_mini.studies import book_data, regime, training_seeds
-from hmac_mini.studies.book_models import FULL, MODEL_NAMES, SAMPLE_RATE_HZ
+from hmac_mini.studies.book_models import FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ
 from hmac_mini.studies.experiment import SCENARIO_NAMES, default_config
 from hmac_mini.studies.headroom import PATHS, STRUCTURES, HeadroomConfig
 
@@ -58,9 +58,10 @@ def test_headroom_regime_and_datasets_follow_their_modules(plan):
     assert set(datasets["simulated_s"]) == {"PID"}
 
 
-def test_the_training_shape_is_the_full_training_set_split_for_validation():
-    shape = budget.training_shape()
-    spec = book_data._spec("training", quick=False)
+@pytest.mark.parametrize("quick", [False, True])
+def test_the_training_shape_is_the_training_set_split_for_validation(quick):
+    shape = budget.training_shape(quick)
+    spec = book_data._spec("training", quick=quick)
     assert shape["fit_flights"] + shape["validation_flights"] == len(spec["conditions"]) * len(spec["trajectories"])
     assert shape["validation_flights"] == len(spec["conditions"])  # the last flight of each condition
     assert shape["samples_per_flight"] == round(spec["duration"] * SAMPLE_RATE_HZ)
@@ -75,6 +76,9 @@ def test_model_estimates_scale_epochs_and_passes_by_the_full_schedule():
     ssml_only = budget.model_estimates({"daiml_epoch_s": 0.0, "daiml_wide_epoch_s": 0.0, "ssml_step_s": 1.0}, shape)
     positions = len(range(0, 1000 - h.ssml.window + 1, h.ssml.stride))
     assert ssml_only["HMAC"] == h.rounds * h.passes_per_round * positions
+    quick = budget.model_estimates({"daiml_epoch_s": 1.0, "daiml_wide_epoch_s": 1.0, "ssml_step_s": 0.0}, shape,
+                                   QUICK)
+    assert quick["NF"] == QUICK.daiml_alone.epochs < FULL.daiml_alone.epochs
 
 
 def test_greedy_makespan_hands_the_longest_job_out_first():
