@@ -28,7 +28,7 @@ the training-seed study's ideal flights (the experiment's laws on the ideal feat
 costed as the headroom's NF-ideal, NF5-ideal and HMAC-ideal, which are the same laws on the
 same features.
 
-A training costs what its epochs and passes cost. Both are measured on a short run
+A training costs what its epochs and passes cost. Both are measured on short runs (the best of two)
 (:func:`training_unit_costs`) with the book's full-mode learner settings
 (:data:`hmac_mini.studies.book_models.FULL`), one torch thread as the book trains, on
 synthetic flights (:mod:`hmac_mini.studies.synthetic`) of the full training set's shape: as
@@ -152,31 +152,33 @@ def _synthetic(n_conditions: int, per_condition: int, duration_s: float):
                                             duration_s=duration_s, dt=1.0 / SAMPLE_RATE_HZ))
 
 
-def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = False) -> dict:
+def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = False, repeats: int = 2) -> dict:
     """Seconds per DAIML epoch (NF's and NF5's networks) and per SSML step (HMAC's phi_r), on a
-    short run with the full-mode settings and the full training set's shape (module docstring);
-    ``quick``: quick mode's settings and shape instead."""
+    short run with the full-mode settings and the full training set's shape (module docstring),
+    the best of ``repeats`` runs; ``quick``: quick mode's settings and shape instead."""
     shape, config = training_shape(quick), QUICK if quick else FULL
     daiml = config.daiml_alone
-    if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1:
+    if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1 or repeats < 1:
         raise ValueError(f"epochs must be a positive multiple of {daiml.validate_every} (whole validation "
-                         f"checks) and ssml_steps positive; got {epochs} and {ssml_steps}")
+                         f"checks), ssml_steps and repeats positive; got {epochs}, {ssml_steps}, {repeats}")
     enough = (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ  # pools of a few batches
     fit, validation = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], enough))
     ssml = replace(config.hierarchical.ssml, passes=1, stride=1)
     short = (ssml.window + ssml_steps - 1) / SAMPLE_RATE_HZ
     ssml_fit, _ = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], short))
-    out = {}
+    out, steps = {}, 0
     with single_thread():
         train_daiml(fit, replace(daiml, epochs=1, patience=None), validation=validation, progress=False)  # warm-up
-        for key, learner in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", config.daiml_wide)):
+        for _ in range(repeats):  # best of: the least disturbed by other processes
+            for key, learner in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", config.daiml_wide)):
+                start = time.perf_counter()
+                train_daiml(fit, replace(learner, epochs=epochs, patience=None), validation=validation,
+                            progress=False)
+                out[key] = min(out.get(key, float("inf")), (time.perf_counter() - start) / epochs)
             start = time.perf_counter()
-            train_daiml(fit, replace(learner, epochs=epochs, patience=None), validation=validation, progress=False)
-            out[key] = (time.perf_counter() - start) / epochs
-        start = time.perf_counter()
-        result = train_ssml(ssml_fit, ssml, progress=False)
-        out["ssml_step_s"] = (time.perf_counter() - start) / len(result.history.step_loss)
-    out.update(epochs_timed=epochs, ssml_steps_timed=len(result.history.step_loss))
+            steps = len(train_ssml(ssml_fit, ssml, progress=False).history.step_loss)
+            out["ssml_step_s"] = min(out.get("ssml_step_s", float("inf")), (time.perf_counter() - start) / steps)
+    out.update(epochs_timed=epochs, ssml_steps_timed=steps, best_of=repeats)
     return out
 
 
