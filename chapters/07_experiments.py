@@ -548,6 +548,8 @@ RESULTS = {
                     for pair, r in main_ratios.items()},
     "main_nf5_over_hmac": {s: {k: r[k] for k in ("geometric_mean", "low", "high", "wins", "n")}
                            for s, r in main_nf5_hmac.items()},
+    "main_results_json": str(main.paths["results"]),
+    "seed_records": seed_results["records"],
     "seed_summary": seed_results["summary"],
     "seed_representation": seed_results["representation"],
     "seed_settings": {k: seed_results[k] for k in ("worlds", "training_seeds", "flight_seeds", "duration_s")},

@@ -216,3 +216,70 @@ def test_chapter7_recordings(chapter7):
     pid = [r["mse_m2"] for r in saved["records"] if r["controller"] == "PID" and r["scenario"] == "figure8"]
     assert 10 ** mse[:, 0] == pytest.approx(1e6 * np.array(pid), rel=1e-9)
     assert not math.isnan(chapter7["wall_s"])
+
+
+def test_chapter7_main_table_is_the_crooked_plate_world(chapter7):
+    r = chapter7
+    assert r["main_world"] == "crooked-plate" == r["main_config"]["world"]
+    assert r["main_config"]["features"]["trained_in"] == "crooked-plate"
+    assert r["config"]["world"] == "benign"  # the contrast
+    assert r["main_crashes"] == 0 and r["main_oracle_best"] and r["main_pid_worst"]
+    main = json.loads(Path(r["main_results_json"]).read_text())
+    for pair in ("HMAC/NF", "NF5/NF"):
+        for s in experiment.SCENARIO_NAMES:
+            assert r["main_ratios"][pair][s]["geometric_mean"] == main["summary"]["ratios"][pair][s]["geometric_mean"]
+
+
+def test_chapter7_training_seed_study_is_consistent(chapter7):
+    from hmac_mini.studies import training_seeds
+    from hmac_mini.studies.seed_statistics import geometric_mean, paired_ratio
+
+    r = chapter7
+    settings = r["seed_settings"]
+    assert settings["worlds"] == ["benign", "crooked-plate"] and len(settings["training_seeds"]) == 2
+    records = r["seed_records"]
+    # Training seed 0 is the book's model: its flights are the Table I flights of the same seeds,
+    # bit for bit (same models, world, gains, paths and flight seeds; Table I's quick flights
+    # are as long as the study's).
+    main = {(x["controller"], x["scenario"], x["seed"]): x["mse_m2"]
+            for x in json.loads(Path(r["main_results_json"]).read_text())["records"]}
+    book = [x for x in records if x["world"] == "crooked-plate" and x["training_seed"] == 0]
+    assert len(book) == 3 * 2 * len(settings["flight_seeds"])
+    for x in book:
+        assert x["mse_m2"] == main[(x["controller"], x["scenario"], x["seed"])]
+    for w in settings["worlds"]:
+        for path in training_seeds.PATHS:
+            entry = r["seed_summary"][w][path]
+            mine = [x for x in records if x["world"] == w]
+            # per training seed: the geometric mean over flight seeds of the paired ratio
+            per_seed = [paired_ratio([x for x in mine if x["training_seed"] == k], "HMAC", "NF", path)["geometric_mean"]
+                        for k in settings["training_seeds"]]
+            ts = entry["HMAC/NF"]["training_seeds"]
+            assert ts["per_training_seed"] == pytest.approx(per_seed, rel=1e-12)
+            assert ts["geometric_mean"] == pytest.approx(geometric_mean(per_seed), rel=1e-12)
+            assert ts["low"] < ts["geometric_mean"] < ts["high"]
+            assert entry["HMAC/NF"]["flight_seeds_book_model"]["geometric_mean"] == pytest.approx(
+                paired_ratio([x for x in mine if x["training_seed"] == 0], "HMAC", "NF", path)["geometric_mean"])
+            # learned over ideal pairs the same flight seeds with the ideal features' flights
+            ideal = [x for x in mine if x["training_seed"] == training_seeds.IDEAL]
+            for c in training_seeds.CONTROLLERS:
+                ratios = []
+                for k in settings["training_seeds"]:
+                    rows = [{**x, "controller": "a"} for x in mine if x["training_seed"] == k and x["controller"] == c]
+                    rows += [{**x, "controller": "b"} for x in ideal if x["controller"] == c]
+                    ratios.append(paired_ratio(rows, "a", "b", path)["geometric_mean"])
+                assert entry[f"{c}/{c}-ideal"]["training_seeds"]["geometric_mean"] == pytest.approx(
+                    geometric_mean(ratios), rel=1e-12)
+        rep = r["seed_representation"][w]
+        assert set(rep["per_training_seed"]) == {str(k) for k in settings["training_seeds"]}
+        for table in [rep["ideal"], *rep["per_training_seed"].values()]:
+            for name, windows in table.items():
+                for target in ("manageable", "latent"):
+                    # a window nested in the flight fits at least as well: R2 over 2 s >= over the flight
+                    assert windows["flight"][target] <= windows["2 s"][target] + 1e-3, (w, name, target)  # up to the ridge
+                    assert windows["2 s"][target] <= 1.0
+        # span inclusion: [phi_m*, phi_r*] spans at least what each of its parts spans
+        for window in ("2 s", "flight"):
+            for target in ("manageable", "latent"):
+                both = rep["ideal"]["[phi_m*, phi_r*]"][window][target]
+                assert both >= max(rep["ideal"]["phi_m*"][window][target], rep["ideal"]["phi_r*"][window][target]) - 1e-3
