@@ -322,6 +322,173 @@ views.figure(rec.path, view="per-condition fit residual [N]",
              alt="Residual of the per-condition fit over time.")
 
 # %% [markdown]
+# ## A second world
+#
+# Everything above happens in the book's original world, named **benign**
+# (`hmac_mini/world/worlds.py`). Its latent force is real and large, but look at what it is
+# made of: the battery's sag and the plate's download together are $(\kappa - 1 - \eta)\,T
+# b(\theta)$, a coefficient that drifts over tens of seconds times the commanded thrust along
+# the body axis. The shape $T b(\theta)$ hardly changes (the vehicle flies near hover), so
+# the force is a slowly drifting, mostly vertical offset, and offsets are what a fast
+# adaptation follows without effort: the manageable block's features span it already.
+# A second, slow block has nothing left to win. Chapter 5 measures this with features that
+# are exactly right, and finds the hierarchy's gain nil in this world.
+#
+# The paper's premise needs a latent force of another kind:
+#
+# * **unlabelled**: no condition the experimenter writes down says what it is;
+# * **different every flight**, so that no training set can memorise it;
+# * **slowly drifting** within a flight, so that a slow block can average the label noise
+#   over a long time;
+# * with a **state-dependent shape that changes at the trajectory's own frequencies**, so that
+#   a fast block adapting an offset has to chase it, and **outside the span of the wind's
+#   shapes**, so that the manageable block cannot absorb it.
+#
+# The book's second world, **crooked-plate**, is the best physically honest candidate
+# found (chapter 5 tells the search). Plate type 2, the larger plate of the paper's
+# Fig. 6c, is re-fitted by hand before every flight, and nobody measures the angle
+# $\alpha$ at which it ends up: each flight draws its own, uniform in $\pm 20°$. The wash's
+# push on the plate, $\eta T$, now acts along the tilted normal $n_\alpha = \cos\alpha\, b -
+# \sin\alpha\, e$, so part of the download becomes a side force $\eta T \sin\alpha$; and the
+# plate's flat-plate drag acts along $n_\alpha$ too,
+#
+# $$ f_\text{plate} = -\tfrac12 \rho\, C_n A\; v_n |v_n|\; n_\alpha,
+#    \qquad v_n = n_\alpha \cdot v_\text{air}, $$
+#
+# quadratic in the air velocity across the tilted plate, along a direction that differs
+# from flight to flight. Every number, with its source as `hmac_mini/world/latent.py` gives it:
+
+# %%
+from hmac_mini.studies.ideal_features import ManageableFeatures
+from hmac_mini.studies.representation import windowed_r2
+from hmac_mini.world.latent import LatentDisturbance, air_plate
+from hmac_mini.world.params import AIR_DENSITY
+from hmac_mini.world.worlds import world
+
+crooked = world("crooked-plate")
+plate = air_plate(crooked.training_plate)
+tilt_deg = float(np.degrees(plate.mount_tilt))
+views.show_table([
+    ["plate area A", f"{plate.area} m^2", "10 cm square (Fig. 6c shows the plate, gives no size)"],
+    ["normal drag coefficient C_n", f"{plate.normal_cd}", "flat square plate across the flow"],
+    ["download eta (mean)", f"{plate.download:.0%} of T", "the wash hitting the plate"],
+    ["its flutter", "+-25 %, 10 s", "plate and mount flex with rotor speed, temperature"],
+    ["side push of the wash", f"{plate.side:.0%} of T", "type 2 is mounted tilted (Fig. 6c)"],
+    ["mounting angle alpha", f"+-{tilt_deg:.0f} deg per flight",
+     "assumption: a visibly crooked mount"],
+], ["quantity", "value", "source (hmac_mini/world/latent.py)"])
+side_push = plate.download * vehicle.weight * np.sin(plate.mount_tilt)
+drag_per_speed2 = 0.5 * AIR_DENSITY * plate.normal_cd * plate.area * np.sin(plate.mount_tilt) ** 2
+print(f"at alpha = {tilt_deg:.0f} deg and hover: side push of the wash {1e3 * side_push:.1f} mN;")
+print(f"normal drag of a horizontal air speed V: {1e3 * drag_per_speed2:.2f} V^2 mN "
+      f"({1e3 * drag_per_speed2:.1f} mN at 1 m/s, {1e3 * drag_per_speed2 * 4.5**2:.0f} mN "
+      f"in a 4.5 m/s jet)")
+
+# %% [markdown]
+# Two of these numbers are assumptions, not measurements, and the book says so. The tilt's
+# range: the candidate world *refitted-plate* flies plate type 1 at $\pm 10°$, a 1.4 cm
+# height difference across its 8 cm on foam-tape standoffs; $\pm 20°$ (2.7 cm) is the most
+# a visibly crooked mount would pass. And the candidate *aged cell* of chapter 5, a battery
+# whose internal resistance bends the thrust curve: a voltage drop of up to 6 % under the
+# hover current, from a resistance rise of about 0.08 ohm at about 3 A on 3.9 V; its source
+# (Bitcraze's note on battery health) says that the resistance rises with age, not by how
+# much. The plate's drag and download are the benign world's own laws, on the larger plate.
+#
+# The crooked-plate world has its own datasets: the same flights and seeds as above, flown
+# with the re-fitted plate type 2 (its training set is what chapters 3, 4 and 7 learn from
+# in this world, its held-out set what they test on). The simulator draws each flight's
+# angle from the flight seed's latent stream (`Simulator.fly` splits the seed into wind,
+# latent and sensor streams), so we can read it off without flying:
+
+# %%
+crooked_training = book_data.book_dataset("training", QUICK, OUT, progress=not QUICK,
+                                          world=crooked.name)
+crooked_heldout = book_data.book_dataset("heldout", QUICK, OUT, progress=not QUICK,
+                                         world=crooked.name)
+print(f"crooked-plate: {len(crooked_training)} training and {len(crooked_heldout)} held-out "
+      f"flights, "
+      f"plate {crooked.training_plate}")
+
+
+def mount_angle(d, the_world):
+    """The plate's mounting angle [deg] on the flight behind sub-dataset d."""
+    latent_stream = np.random.SeedSequence(d.meta["flight_seed"]).spawn(3)[1]
+    latent = LatentDisturbance(d.meta["plate"], the_world.latent,
+                               np.random.default_rng(latent_stream))
+    return float(np.degrees(latent.mount_angle))
+
+
+mount_angles = [mount_angle(d, crooked) for d in crooked_training]
+print("mounting angle of each training flight [deg]: "
+      + ", ".join(f"{a:+.1f}" for a in mount_angles))
+
+# %% [markdown]
+# Does the new world's latent force have the character the premise needs? Three numbers,
+# on each world's training set: how much of $f_r$'s mean square is horizontal; how much of
+# its variation about each flight's mean a **constant per 2 s window** misses (a slowly
+# drifting offset scores near zero); and how much a fit of the ideal manageable features
+# $\phi_m^*$ per 2 s window misses (`hmac_mini/studies/ideal_features.py`: the eight shapes
+# of the rotor and body drag, which the fast block adapts; the windowed $R^2$ is
+# `hmac_mini/studies/representation.py`'s).
+
+# %%
+def constant_feature(x):
+    return np.ones(1)
+
+
+world_character = {}
+for name, sets in (("benign", training), ("crooked-plate", crooked_training)):
+    f_r_world = np.concatenate([d.truth_r for d in sets])
+    world_character[name] = {
+        "horizontal share": float((f_r_world[:, 0] ** 2).sum() / (f_r_world**2).sum()),
+        "missed by a 2 s constant": 1.0 - windowed_r2(sets, constant_feature, "latent"),
+        "missed by phi_m* per 2 s": 1.0 - windowed_r2(sets, ManageableFeatures(), "latent"),
+        "rms f_r [mN]": (1e3 * np.sqrt((f_r_world**2).mean(axis=0))).round(1).tolist(),
+    }
+views.show_table([[name] + [f"{v:.3f}" if isinstance(v, float) else str(v) for v in c.values()]
+                  for name, c in world_character.items()],
+                 ["world"] + list(world_character["benign"]),
+                 caption="The latent force f_r in both worlds")
+
+# %% [markdown]
+# In the book's full-mode run the crooked plate makes the latent force larger (its RMS on
+# x more than doubles, 17 mN against 7), two and a half times as horizontal (12 % of its
+# mean square against 5 %) and less of an offset (a 2 s constant misses 21 % of its
+# variation, against 12 %); the training flights' angles spread from $-20°$ to $+17°$.
+# Quick mode's 12 s flights, printed above, give the same ordering with other values. The
+# last column is the sobering one: per 2 s window the manageable shapes $\phi_m^*$ still
+# hold all but about 2 % of the latent force (98 % against 99 % in the benign world; quick
+# mode: 91 % against 96 %). The new world holds more of what the premise asks for, but
+# little of it lies outside the fast block's reach; chapter 5 measures what that leaves the
+# hierarchy.
+#
+# The picture: the latent force along the same flight (same seed, wind2) in both worlds.
+
+# %%
+benign_flight = windy
+crooked_flight = crooked_training[training.index(windy)]
+assert crooked_flight.meta["flight_seed"] == benign_flight.meta["flight_seed"], "the same flight"
+with views.open_recording("02_second_world", OUT) as worlds_rec:
+    for axis, column in (("x", 0), ("z", 1)):
+        for label, d in (("benign", benign_flight), ("crooked_plate", crooked_flight)):
+            views.log_series(worlds_rec, f"worlds/{axis}/{label}", d.t, d.truth_r[:, column],
+                             names=[f"f_r,{axis} {label.replace('_', '-')}"])
+    worlds_rec.blueprint(blueprints.chapter2_worlds())
+print(f"Recording saved: {worlds_rec.path}")
+
+# %% tags=["remove-input"]
+views.figure(worlds_rec.path, view="latent force f_r,x in both worlds [N]",
+             caption="The horizontal latent force on one wind2 flight (same seed) in the benign "
+                     "world and with the crooked plate: the tilted plate adds a side push of its "
+                     "own and more variation.",
+             alt="Two curves over time: a small horizontal latent force (benign) and a larger, "
+                 "more varying one (crooked plate).")
+views.figure(worlds_rec.path, view="latent force f_r,z in both worlds [N]",
+             caption="The vertical latent force on the same flight in both worlds: the "
+                     "larger plate's download is the larger offset.",
+             alt="Two curves over time of the vertical latent force, both mostly offsets.")
+
+# %% [markdown]
 # ## Summary
 #
 # * Labels $y = m a - m g - T b(\theta)$ from the five-point stencil are unbiased, with
@@ -331,6 +498,10 @@ views.figure(rec.path, view="per-condition fit residual [N]",
 #   the larger of the two.
 # * Coefficients per condition capture the first and miss the second; what they miss
 #   is the latent force. That is the case for two representations.
+# * In the benign world that latent force is a slowly drifting, mostly vertical offset in the
+#   manageable span. The second world, crooked-plate (plate type 2 re-fitted at its own
+#   angle every flight), makes it larger, more horizontal and less of an offset, yet per 2 s
+#   window the manageable shapes still hold about 98 % of it (full mode).
 #
 # ## Exercises
 #
@@ -359,4 +530,9 @@ RESULTS = {
     "fit_rmse": fit_rmse,
     "latent_corr": latent_corr.tolist(),
     "recording": str(rec.path),
+    "world_character": world_character,
+    "mount_angles_deg": mount_angles,
+    "crooked_datasets": {"training": len(crooked_training), "heldout": len(crooked_heldout)},
+    "side_push_N": float(side_push),
+    "worlds_recording": str(worlds_rec.path),
 }

@@ -40,6 +40,14 @@ def chapter2() -> rrb.Container:
     )
 
 
+def chapter2_worlds() -> rrb.Container:
+    """The latent force of one flight in the benign and the crooked-plate world, one axis per view."""
+    return rrb.Vertical(
+        rrb.TimeSeriesView(origin="/plots/worlds/x", name="latent force f_r,x in both worlds [N]"),
+        rrb.TimeSeriesView(origin="/plots/worlds/z", name="latent force f_r,z in both worlds [N]"),
+    )
+
+
 # Chapter 5's force entities under /plots/force (each with an x and a z column) and their colours,
 # the same in the x and the z view: true force grey, estimate green, its two blocks blue and orange.
 FORCE_SERIES = {"true": (220, 220, 220), "estimate": (77, 175, 74), "manageable_part": (55, 126, 184),

@@ -70,3 +70,67 @@ def test_chapter2_recording_and_datasets(chapter2, tmp_path_factory):
     assert sum(e.startswith("/world/flights/") and e.endswith("/path") for e in entities) == len(chapter2["training"])
     t, kappa = read_scalars(path, "/plots/latent/kappa")
     assert np.all(np.diff(kappa[:, 0]) < 0)  # the battery only sags
+
+
+def test_chapter2_second_world_claims(chapter2):
+    r = chapter2["RESULTS"]
+    benign, crooked = r["world_character"]["benign"], r["world_character"]["crooked-plate"]
+    # "a slowly drifting, mostly vertical offset" in the benign world
+    assert benign["horizontal share"] < 0.1
+    # the crooked plate makes it "larger (its RMS on x more than doubles)", "more horizontal"
+    # and "less of an offset"
+    assert crooked["rms f_r [mN]"][0] > 2 * benign["rms f_r [mN]"][0]
+    assert crooked["rms f_r [mN]"][1] > benign["rms f_r [mN]"][1]
+    assert crooked["horizontal share"] > 2 * benign["horizontal share"]
+    assert crooked["missed by a 2 s constant"] > 1.3 * benign["missed by a 2 s constant"]
+    # "per 2 s window the manageable shapes still hold [most] of it (quick: 91 % against 96 %)"
+    assert benign["missed by phi_m* per 2 s"] < crooked["missed by phi_m* per 2 s"] < 0.15
+    # "each flight draws its own [angle], uniform in +-20 deg"
+    angles = np.array(r["mount_angles_deg"])
+    assert np.all(np.abs(angles) <= 20.0) and angles.max() - angles.min() > 20.0
+    assert len(set(np.round(angles, 6))) == len(angles)
+    # the side push at 20 deg and hover, eta W sin(alpha)
+    assert r["side_push_N"] == pytest.approx(0.06 * 0.041 * 9.81 * np.sin(np.radians(20.0)), rel=1e-3)
+    # the crooked-plate datasets: "the same flights and seeds as above"
+    assert r["crooked_datasets"] == {"training": len(chapter2["training"]), "heldout": len(chapter2["heldout"])}
+    assert [d.meta["flight_seed"] for d in chapter2["crooked_training"]] == \
+        [d.meta["flight_seed"] for d in chapter2["training"]]
+    assert {d.meta["plate"] for d in chapter2["crooked_training"] + chapter2["crooked_heldout"]} == {"type2-refitted"}
+
+
+def test_chapter2_mount_angle_is_the_simulators(chapter2):
+    """The chapter reads each flight's angle off the flight seed; the simulator flies that angle."""
+    from hmac_mini.control.pid import PID
+    from hmac_mini.flight.simulator import Simulator
+    from hmac_mini.flight.trajectories import make_trajectory
+
+    crooked = chapter2["crooked"]
+    for d, angle in list(zip(chapter2["crooked_training"], chapter2["RESULTS"]["mount_angles_deg"]))[:3]:
+        seed = d.meta["flight_seed"]
+        sim = Simulator(crooked.scenario(d.condition, d.meta["plate"]))
+        seen = []
+
+        class Probe(PID):
+            def force(self, meas, ref):
+                seen.append(sim._env.latent.mount_angle)  # the simulator's own draw, mid-flight
+                return super().force(meas, ref)
+
+        sim.fly(Probe(), make_trajectory(d.meta["trajectory"], seed=seed), 0.05, seed=seed)
+        assert np.degrees(seen[0]) == pytest.approx(angle, rel=1e-12)
+
+
+def test_chapter2_second_world_recording(chapter2):
+    path = chapter2["RESULTS"]["worlds_recording"]
+    entities = entity_paths(path)
+    flights = {"benign": chapter2["benign_flight"], "crooked_plate": chapter2["crooked_flight"]}
+    for column, axis in enumerate("xz"):
+        for label, d in flights.items():
+            t, values = read_scalars(path, f"/plots/worlds/{axis}/{label}")
+            assert np.array_equal(values[:, 0], d.truth_r[:, column]), (axis, label)
+    # the captions: the crooked plate adds "a side push of its own and more variation" on x,
+    # and "the larger plate's download is the larger offset" on z
+    benign, crooked = (flights[k].truth_r for k in ("benign", "crooked_plate"))
+    assert abs(crooked[:, 0].mean()) > abs(benign[:, 0].mean()) + 0.005
+    assert crooked[:, 0].std() > 1.5 * benign[:, 0].std()
+    assert crooked[:, 1].mean() < benign[:, 1].mean() - 0.005
+    assert "/plots/worlds/x/benign" in entities
