@@ -98,6 +98,18 @@ def chapter5() -> rrb.Container:
     )
 
 
+def chapter5_headroom() -> rrb.Container:
+    """Ideal features: the frozen headroom per world as bars (figure-8 and wave side by side, the
+    intervals in the label tables) and the three structures' errors along one flight."""
+    return rrb.Horizontal(
+        labelled_bars("/plots/headroom", "headroom per world: figure-8 (orange), wave (green)",
+                      ["/plots/headroom/figure8/labels", "/plots/headroom/wave/labels"]),
+        rrb.TimeSeriesView(origin="/plots/error",
+                           name="position error of NF-ideal, NF5-ideal, HMAC-ideal [mm]"),
+        column_shares=[1, 1],
+    )
+
+
 def experiment(magnified_group: str = "magnified_50x") -> rrb.Container:
     """One Table I scenario: every controller's flight of one seed, side by side.
 
