@@ -328,11 +328,11 @@ views.figure(rec.path, view="per-condition fit residual [N]",
 # (`hmac_mini/world/worlds.py`). Its latent force is real and large, but look at what it is
 # made of: the battery's sag and the plate's download together are $(\kappa - 1 - \eta)\,T
 # b(\theta)$, a coefficient that drifts over tens of seconds times the commanded thrust along
-# the body axis. The shape $T b(\theta)$ hardly changes (the vehicle flies near hover), so
+# the body axis. The shape $T b(\theta)$ changes little (the vehicle flies near hover), so
 # the force is a slowly drifting, mostly vertical offset, and offsets are what a fast
 # adaptation follows without effort: the manageable block's features span it already.
 # A second, slow block has nothing left to win. Chapter 5 measures this with features that
-# are exactly right, and finds the hierarchy's gain nil in this world.
+# are exactly right, and finds that the hierarchy gains nothing in this world.
 #
 # The paper's premise needs a latent force of another kind:
 #
@@ -361,7 +361,7 @@ views.figure(rec.path, view="per-condition fit residual [N]",
 # %%
 from hmac_mini.studies.ideal_features import ManageableFeatures
 from hmac_mini.studies.representation import windowed_r2
-from hmac_mini.world.latent import LatentDisturbance, air_plate
+from hmac_mini.world.latent import LatentDisturbance, LatentParams, air_plate
 from hmac_mini.world.params import AIR_DENSITY
 from hmac_mini.world.worlds import world
 
@@ -369,10 +369,11 @@ crooked = world("crooked-plate")
 plate = air_plate(crooked.training_plate)
 tilt_deg = float(np.degrees(plate.mount_tilt))
 views.show_table([
-    ["plate area A", f"{plate.area} m^2", "10 cm square (Fig. 6c shows the plate, gives no size)"],
+    ["plate area A", f"{plate.area} m^2", "10 cm square; Fig. 6c shows it, gives no size"],
     ["normal drag coefficient C_n", f"{plate.normal_cd}", "flat square plate across the flow"],
     ["download eta (mean)", f"{plate.download:.0%} of T", "the wash hitting the plate"],
-    ["its flutter", "+-25 %, 10 s", "plate and mount flex with rotor speed, temperature"],
+    ["its flutter", f"+-{LatentParams().flutter_sigma:.0%}, {LatentParams().flutter_time:.0f} s",
+     "plate and mount flex with rotor speed, temperature"],
     ["side push of the wash", f"{plate.side:.0%} of T", "type 2 is mounted tilted (Fig. 6c)"],
     ["mounting angle alpha", f"+-{tilt_deg:.0f} deg per flight",
      "assumption: a visibly crooked mount"],
@@ -392,7 +393,8 @@ print(f"normal drag of a horizontal air speed V: {1e3 * drag_per_speed2:.2f} V^2
 # whose internal resistance bends the thrust curve: a voltage drop of up to 6 % under the
 # hover current, from a resistance rise of about 0.08 ohm at about 3 A on 3.9 V; its source
 # (Bitcraze's note on battery health) says that the resistance rises with age, not by how
-# much. The plate's drag and download are the benign world's own laws, on the larger plate.
+# much. The plate's area is the book's choice too (the paper gives none). The plate's drag
+# and download are the benign world's own laws, on the larger plate.
 #
 # The crooked-plate world has its own datasets: the same flights and seeds as above, flown
 # with the re-fitted plate type 2 (its training set is what chapters 3, 4 and 7 learn from
@@ -406,8 +408,7 @@ crooked_training = book_data.book_dataset("training", QUICK, OUT, progress=not Q
 crooked_heldout = book_data.book_dataset("heldout", QUICK, OUT, progress=not QUICK,
                                          world=crooked.name)
 print(f"crooked-plate: {len(crooked_training)} training and {len(crooked_heldout)} held-out "
-      f"flights, "
-      f"plate {crooked.training_plate}")
+      f"flights, plate {crooked.training_plate}")
 
 
 def mount_angle(d, the_world):
@@ -443,7 +444,7 @@ for name, sets in (("benign", training), ("crooked-plate", crooked_training)):
         "horizontal share": float((f_r_world[:, 0] ** 2).sum() / (f_r_world**2).sum()),
         "missed by a 2 s constant": 1.0 - windowed_r2(sets, constant_feature, "latent"),
         "missed by phi_m* per 2 s": 1.0 - windowed_r2(sets, ManageableFeatures(), "latent"),
-        "rms f_r [mN]": (1e3 * np.sqrt((f_r_world**2).mean(axis=0))).round(1).tolist(),
+        "rms f_r (x, z) [mN]": (1e3 * np.sqrt((f_r_world**2).mean(axis=0))).round(1).tolist(),
     }
 views.show_table([[name] + [f"{v:.3f}" if isinstance(v, float) else str(v) for v in c.values()]
                   for name, c in world_character.items()],

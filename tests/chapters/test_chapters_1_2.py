@@ -79,8 +79,8 @@ def test_chapter2_second_world_claims(chapter2):
     assert benign["horizontal share"] < 0.1
     # the crooked plate makes it "larger (its RMS on x more than doubles)", "more horizontal"
     # and "less of an offset"
-    assert crooked["rms f_r [mN]"][0] > 2 * benign["rms f_r [mN]"][0]
-    assert crooked["rms f_r [mN]"][1] > benign["rms f_r [mN]"][1]
+    assert crooked["rms f_r (x, z) [mN]"][0] > 2 * benign["rms f_r (x, z) [mN]"][0]
+    assert crooked["rms f_r (x, z) [mN]"][1] > benign["rms f_r (x, z) [mN]"][1]
     assert crooked["horizontal share"] > 2 * benign["horizontal share"]
     assert crooked["missed by a 2 s constant"] > 1.3 * benign["missed by a 2 s constant"]
     # "per 2 s window the manageable shapes still hold [most] of it (quick: 91 % against 96 %)"

@@ -103,3 +103,14 @@ def test_legend_room_keeps_the_data_below_the_legend():
     lo, hi = legend_room([np.array([1.0, 2.0]), np.array([3.0])], legend_rows=8)
     data_top = (3.0 - lo) / (hi - lo)  # where the highest value sits, as a share of the height
     assert lo < 1.0 and data_top <= 1 - 0.06 * 9 + 1e-9
+
+
+def test_second_world_and_headroom_layouts_show_what_chapters_2_and_5_write():
+    from hmac_mini.studies import blueprints
+
+    worlds = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter2_worlds())}
+    assert worlds == {("TimeSeries", "/plots/worlds/x"), ("TimeSeries", "/plots/worlds/z")}
+    head = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter5_headroom())}
+    assert ("BarChart", "/plots/headroom") in head and ("TimeSeries", "/plots/error") in head
+    for table in ("/plots/headroom/figure8/labels", "/plots/headroom/wave/labels"):
+        assert ("TextDocument", table) in head
