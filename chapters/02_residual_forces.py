@@ -23,7 +23,8 @@
 # **You will:** fly the PID through the three training conditions, differentiate
 # velocity with the five-point stencil, compute the labels $y$ of eq. (1), split them
 # into their manageable and latent parts, and see why one set of coefficients per wind
-# condition is not enough.
+# condition is not enough. Then you will meet the book's second world, built to give the
+# latent force the character the paper's premise needs, and see how far it does.
 
 # %%
 import numpy as np

@@ -26,8 +26,9 @@
 # paper's printed sign would make it unstable; derive the $P$ update for two blocks with
 # different forgetting rates; watch $P$ set the adaptation gain by itself; then fly HMAC
 # with the trained features and look at $\hat a_m$ and $\hat a_r$ over time and in
-# frequency (the paper's Fig. 8). Last, you will ask whether that figure shows something
-# about the data or only about the gains.
+# frequency (the paper's Fig. 8), and ask whether that figure shows something about the
+# data or only about the gains. Last, with features that are exactly right, you will measure
+# what the hierarchy could buy at all, in the book's world and in one designed for it.
 
 # %%
 import dataclasses
