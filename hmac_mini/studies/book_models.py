@@ -44,7 +44,10 @@ import copy
 import dataclasses
 import hashlib
 import json
-import multiprocessing
+import pickle
+import subprocess
+import sys
+import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -348,17 +351,37 @@ def _train_and_save(request: _Request) -> None:
 
 
 def _train_missing(requests: Sequence[_Request], jobs: int) -> None:
-    """Train every request whose cache file is missing, in up to ``jobs`` forked processes.
+    """Train every request whose cache file is missing, in up to ``jobs`` worker processes.
 
     Each model is trained alone on one thread from its own seed, so its weights do not depend
-    on ``jobs`` or on what else trains beside it. The slowest (HMAC) start first."""
+    on ``jobs`` or on what else trains beside it. The workers are fresh interpreters
+    (``python -m hmac_mini.studies.book_models``, handed their requests on stdin), not forks:
+    a process forked after torch has run a parallel region inherits OpenMP's thread pool in a
+    state that can deadlock the child's first matrix product. The slowest (HMAC) start first,
+    dealt out in turn so that every worker gets a like share."""
     todo = sorted((r for r in requests if not r.path.exists()), key=lambda r: r.name != "HMAC")
-    if jobs > 1 and len(todo) > 1 and "fork" in multiprocessing.get_all_start_methods():
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(todo))) as pool:
-            pool.map(_train_and_save, [replace(r, progress=False) for r in todo], chunksize=1)
-    else:
+    if jobs <= 1 or len(todo) <= 1:
         for request in todo:
             _train_and_save(request)
+        return
+    shares = [todo[i::jobs] for i in range(min(jobs, len(todo)))]
+    workers = []
+    for share in shares:
+        log = tempfile.TemporaryFile()
+        worker = subprocess.Popen([sys.executable, "-m", "hmac_mini.studies.book_models"],
+                                  stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
+        worker.stdin.write(pickle.dumps([replace(r, progress=False) for r in share]))
+        worker.stdin.close()
+        workers.append((worker, log))
+    failures = []
+    for worker, log in workers:
+        worker.wait()
+        log.seek(0)
+        if worker.returncode != 0:
+            failures.append(log.read().decode(errors="replace")[-3000:])
+        log.close()
+    if failures:
+        raise RuntimeError(f"training in a worker process failed:\n{failures[0]}")
 
 
 def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
@@ -470,3 +493,8 @@ def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]
 __all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
            "book_models", "trained_sets", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
            "evaluate_against_truth", "pooled_rmse"]
+
+
+if __name__ == "__main__":  # a training worker of _train_missing: its requests arrive on stdin
+    for _request in pickle.loads(sys.stdin.buffer.read()):
+        _train_and_save(_request)
