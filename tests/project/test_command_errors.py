@@ -13,10 +13,10 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def run(module: str, *args: str, env_out: Path) -> subprocess.CompletedProcess:
+def run(module: str, *args: str, env_out: Path, timeout: float = 120) -> subprocess.CompletedProcess:
     env = dict(os.environ, HMAC_OUT=str(env_out), HMAC_QUICK="1")
     return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, env=env, capture_output=True, text=True,
-                          timeout=120)
+                          timeout=timeout)
 
 
 def assert_refused(proc: subprocess.CompletedProcess, *pieces: str) -> None:
@@ -79,3 +79,43 @@ def test_bench_json_naming_a_folder(tmp_path):
 
 def test_bench_bad_flag(tmp_path):
     assert_refused(run("hmac_mini.bench", "--fast", env_out=tmp_path), "unrecognized arguments: --fast")
+
+
+# The training-seed study trains and flies for minutes even in quick mode: each refusal must come
+# from its argument checks, before any of that (well inside the timeout, and nothing written to the
+# output folder, where the models and datasets would be cached).
+TRAINING_SEEDS = "hmac_mini.studies.training_seeds"
+
+
+def refused_before_any_work(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    env_out = tmp_path / "hmac_out"
+    proc = run(TRAINING_SEEDS, "--quick", *args, env_out=env_out, timeout=30)
+    written = [p for p in env_out.rglob("*") if p.is_file()] if env_out.exists() else []
+    assert written == [], written
+    return proc
+
+
+@pytest.mark.parametrize("argv, pieces", [
+    (["--training-seeds", "1"], ("--training-seeds must be at least 2", "got 1")),
+    (["--flight-seeds", "1"], ("--flight-seeds must be at least 2", "got 1")),
+    (["--jobs", "0"], ("--jobs must be at least 1", "got 0")),
+    (["--worlds", "flat"], ("invalid choice: 'flat'", "'benign'", "'crooked-plate'")),
+])
+def test_training_seeds_bad_flags(tmp_path, argv, pieces):
+    assert_refused(refused_before_any_work(tmp_path, *argv), *pieces)
+
+
+def test_training_seeds_refuses_to_replace_results(tmp_path):
+    out = tmp_path / "existing"
+    out.mkdir()
+    (out / "training_seeds.json").write_text("{}")
+    proc = refused_before_any_work(tmp_path, "--out", str(out))
+    assert_refused(proc, "training_seeds.json exists", "--overwrite")
+    assert (out / "training_seeds.json").read_text() == "{}"
+    assert sorted(p.name for p in out.iterdir()) == ["training_seeds.json"]
+
+
+def test_training_seeds_out_that_is_a_file(tmp_path, a_file):
+    proc = refused_before_any_work(tmp_path, "--out", str(a_file))
+    assert_refused(proc, "is a file, not a folder", str(a_file))
+    assert a_file.read_text() == "not a folder"
