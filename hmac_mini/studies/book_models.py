@@ -1,7 +1,8 @@
 """The book's trained models, defined once: what chapters 3-4 train and chapters 5-7 fly.
 
-Three models, all trained on ``book_dataset("training")`` (12 PID flights in nowind, wind1,
-wind2; plate type 1) from one seed:
+Three models, all trained on ``book_dataset("training", world=...)`` (12 PID flights in nowind,
+wind1, wind2 with the world's training plate) from one training seed (the book's is
+:data:`SEED`; chapter 7 trains five per world, :mod:`hmac_mini.studies.training_seeds`):
 
 * ``"NF"``: phi_m by DAIML alone (eq. 3), Neural-Fly's representation (2 learned features
   and the constant);

@@ -1,23 +1,28 @@
 """The paper's flight experiment (Sec. IV-D, Table I) in simulation.
 
     python -m hmac_mini.experiment [--quick] [--seeds N] [--jobs N] [--out DIR]
+                                   [--world NAME] [--features book|ideal]
                                    [--controllers NAME ...] [--scenarios NAME ...]
                                    [--duration S] [--overwrite]
 
-**Protocol** (the paper's, Sec. IV-C/D). The learned features are trained once, on the
-book's training flights: the three training conditions (no wind, wind 1, wind 2) with
-air plate type 1 (:mod:`hmac_mini.studies.book_models`). Every controller then flies in the
-unseen test condition wind3:
+**Protocol** (the paper's, Sec. IV-C/D), in one named world (:mod:`hmac_mini.world.worlds`;
+the command's default is :data:`TABLE_I_WORLD`). The learned features are trained once, on
+the world's training flights: the three training conditions (no wind, wind 1, wind 2) with
+the world's training plate (:mod:`hmac_mini.studies.book_models`); ``--features ideal`` flies
+the world's ideal features instead (:class:`IdealFeatures`). Every controller then flies in
+the unseen test condition wind3, with the world's adaptive gains:
 
-    ================= ============ ========== =========================================
-    scenario          trajectory   air plate  what it tests
-    ================= ============ ========== =========================================
-    figure8           figure-8     type 1     a new wind, the training vehicle
-    wave              wave         type 1     a new wind and a new path
-    figure8-transfer  figure-8     type 2     ... and a new air plate, models not retrained
-    wave-transfer     wave         type 2     ... both
-    ================= ============ ========== =========================================
+    ================= ============ ============== =====================================
+    scenario          trajectory   air plate      what it tests
+    ================= ============ ============== =====================================
+    figure8           figure-8     test plate     a new wind, the training vehicle
+    wave              wave         test plate     a new wind and a new path
+    figure8-transfer  figure-8     transfer plate ... and a new air plate, models not retrained
+    wave-transfer     wave         transfer plate ... both
+    ================= ============ ============== =====================================
 
+(benign world: type 1, and type 2 for the transfer; crooked-plate: type 2 re-fitted every
+flight, and a re-fitted type 1 for the transfer),
 with the six controllers of :mod:`hmac_mini.control.factory` (PID, INDI, NF-C, NF, HMAC,
 oracle), each over the same seeds. Two more, outside Table I, can be asked for to tell
 *why* HMAC and NF differ (:data:`DIAGNOSTIC_CONTROLLERS`): NF5 (one block of five DAIML
@@ -56,7 +61,7 @@ in a fixed order, so any N gives identical results.
 times or paths, so two runs write identical files. The run refuses to replace an existing
 ``results.json`` unless ``--overwrite`` is given (or ``--out`` names a new folder).
 
-**Outputs** in ``--out`` (default ``<output>/experiment`` or ``<output>/experiment_quick``):
+**Outputs** in ``--out`` (default ``<output>/experiment_<world>[_ideal][_quick]``):
 ``results.json``, ``table.md`` (laid out like Table I, the paper's numbers beside ours)
 and one rerun recording per scenario, ``experiment_<scenario>.rrd``, in which all
 controllers' flights of one seed (``showcase_seed``) can be compared side by side.
