@@ -17,7 +17,22 @@ mean the features' span holds at that time scale. 1: all of it; 0: no more than 
 mean. A constant feature alone already scores the share of the variation that is slower than
 a window, so two windows are reported (:data:`WINDOWS`): 2 s, what an adaptation law that
 follows the force within seconds could use, and the whole flight (one coefficient column per
-flight), which asks whether the features hold the force's *shape*. The fit is the package's per-feature ridge solve (:func:`hmac_mini.learning.lstsq.fit_coefficients`).
+flight), which asks whether the features hold the force's *shape*.
+
+The fit is the exact least squares of the definition (``numpy.linalg.lstsq``: the minimum-norm
+solution where features are collinear), not the package's ridge
+(:func:`hmac_mini.learning.lstsq.fit_coefficients`). That ridge is relative to each feature's
+mean square, and within a short window a learned feature that barely varies is nearly
+collinear with the constant: its mean square is large, its variation small, and the ridge
+shrinks exactly the direction the window needs, so R² would understate the span.
+
+Two properties follow from the definition (the tests check both). Each 2 s window lies inside
+its flight, so a fit per window can do anything the one fit per flight does: R² over 2 s is at
+least R² over the flight, for every feature set. And adding features never lowers R² (the
+span only grows): [phi_m, phi_r] scores at least as much as phi_m or phi_r alone. Both hold
+to rounding. R² <= 1 always; R² >= 0 wherever the features hold a constant (a window's mean
+is never further from the force than the flight's); a set without one (HMAC's phi_r) can
+score below 0.
 """
 
 from __future__ import annotations
@@ -27,7 +42,6 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.learning.lstsq import fit_coefficients
 
 WINDOW = 200
 """Samples per window: 2 s at the book's 100 Hz, SSML's window (:mod:`hmac_mini.studies.book_models`),
@@ -56,25 +70,58 @@ def windowed_residual(features: np.ndarray, force: np.ndarray, window: int | Non
     residual = np.empty_like(force, dtype=float)
     for start in range(0, len(force), window):
         rows = slice(start, start + window)
-        a = fit_coefficients(features[rows], force[rows])
+        a = np.linalg.lstsq(features[rows], force[rows], rcond=None)[0]  # argmin of the docstring
         residual[rows] = force[rows] - features[rows] @ a
     return residual
 
 
-def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, window: int | None = WINDOW) -> float:
-    """R² (module docstring) of ``truth_m`` (target "manageable") or ``truth_r`` ("latent") by phi."""
-    field = {"manageable": "truth_m", "latent": "truth_r"}.get(target)
+TARGETS = {"manageable": "truth_m", "latent": "truth_r"}
+"""The two true forces by target name, and their fields of :class:`SubDataset`."""
+
+
+def _field(target: str) -> str:
+    field = TARGETS.get(target)
     if field is None:
-        raise ValueError(f"unknown target {target!r}; valid: manageable, latent")
+        raise ValueError(f"unknown target {target!r}; valid: {', '.join(TARGETS)}")
+    return field
+
+
+def _pooled_r2(flights: Sequence[SubDataset], rows: Sequence[np.ndarray], field: str,
+               window: int | None) -> float:
+    """R² of the module docstring, pooled over flights and axes, from precomputed feature rows."""
     residual_ss = total_ss = 0.0
-    for flight in flights:
+    for flight, features in zip(flights, rows):
         force = getattr(flight, field)
         if force is None:
             raise ValueError(f"flight {flight.condition!r} carries no {field}; only simulated flights do")
-        residual = windowed_residual(feature_rows(phi, flight.x), force, window)
+        residual = windowed_residual(features, force, window)
         residual_ss += float((residual**2).sum())
         total_ss += float(((force - force.mean(axis=0)) ** 2).sum())
+    if total_ss == 0.0:
+        raise ValueError(f"{field} is constant on every flight: R² about the flight's mean is undefined")
     return 1.0 - residual_ss / total_ss
+
+
+def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, window: int | None = WINDOW) -> float:
+    """R² (module docstring) of ``truth_m`` (target "manageable") or ``truth_r`` ("latent") by phi."""
+    field = _field(target)
+    return _pooled_r2(flights, [feature_rows(phi, flight.x) for flight in flights], field, window)
+
+
+class Joined:
+    """phi(x) = [phi_1(x), phi_2(x), ...]: several feature sets as one (e.g. HMAC's [phi_m, phi_r]),
+    with a batched :meth:`batch` that uses each part's own (:func:`feature_rows`)."""
+
+    def __init__(self, *parts: Callable):
+        if not parts:
+            raise ValueError("Joined needs at least one feature function")
+        self.parts = parts
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(part(x), dtype=float) for part in self.parts])
+
+    def batch(self, x: np.ndarray) -> np.ndarray:
+        return np.hstack([feature_rows(part, x) for part in self.parts])
 
 
 def representation_table(flights: Sequence[SubDataset], features: Mapping[str, Callable],
@@ -84,15 +131,7 @@ def representation_table(flights: Sequence[SubDataset], features: Mapping[str, C
     table = {}
     for name, phi in features.items():
         rows = [feature_rows(phi, flight.x) for flight in flights]
-        table[name] = {}
-        for label, window in windows.items():
-            table[name][label] = {}
-            for target, field in (("manageable", "truth_m"), ("latent", "truth_r")):
-                residual_ss = total_ss = 0.0
-                for flight, features_of_flight in zip(flights, rows):
-                    force = getattr(flight, field)
-                    residual = windowed_residual(features_of_flight, force, window)
-                    residual_ss += float((residual**2).sum())
-                    total_ss += float(((force - force.mean(axis=0)) ** 2).sum())
-                table[name][label][target] = 1.0 - residual_ss / total_ss
+        table[name] = {label: {target: _pooled_r2(flights, rows, field, window)
+                               for target, field in TARGETS.items()}
+                       for label, window in windows.items()}
     return table
