@@ -50,8 +50,7 @@ from hmac_mini.studies.book_data import book_dataset, simulator_fingerprint
 from hmac_mini.studies.book_models import MODEL_NAMES, trained_sets
 from hmac_mini.studies.experiment import SCENARIOS, default_config, fly
 from hmac_mini.studies.experiment_features import IdealFeatures
-from hmac_mini.studies.ideal_features import Concatenated
-from hmac_mini.studies.representation import WINDOWS, representation_table
+from hmac_mini.studies.representation import WINDOWS, Joined, representation_table
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 from hmac_mini.world.worlds import WORLDS
 
@@ -142,12 +141,12 @@ def _representation(world_name: str, models: dict, quick: bool, models_dir: Path
     ideal = IdealFeatures(world_name).load()
     out = {"windows_samples": WINDOWS, "ideal": representation_table(heldout, {
         "phi_m*": ideal["NF"]["phi_m"], "phi_r*": ideal["HMAC"]["phi_r"],
-        "[phi_m*, phi_r*]": Concatenated(ideal["NF"]["phi_m"], ideal["HMAC"]["phi_r"])}), "per_training_seed": {}}
+        "[phi_m*, phi_r*]": Joined(ideal["NF"]["phi_m"], ideal["HMAC"]["phi_r"])}), "per_training_seed": {}}
     for seed, model_set in models.items():
         f = {name: model_set[name].features() for name in MODEL_NAMES}
         out["per_training_seed"][str(seed)] = representation_table(heldout, {
             "NF phi_m": f["NF"]["phi_m"], "NF5 phi_m": f["NF5"]["phi_m"], "HMAC phi_m": f["HMAC"]["phi_m"],
-            "HMAC phi_r": f["HMAC"]["phi_r"], "HMAC [phi_m, phi_r]": Concatenated(f["HMAC"]["phi_m"], f["HMAC"]["phi_r"])})
+            "HMAC phi_r": f["HMAC"]["phi_r"], "HMAC [phi_m, phi_r]": Joined(f["HMAC"]["phi_m"], f["HMAC"]["phi_r"])})
     return out
 
 
