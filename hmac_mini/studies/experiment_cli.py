@@ -13,6 +13,7 @@ from hmac_mini.control.factory import CONTROLLER_NAMES
 
 DEFAULT_CONTROLLERS = CONTROLLER_NAMES + ("NF5",)
 """The command's default controllers: Table I's six and the NF5 diagnostic."""
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.experiment import run_experiment
 from hmac_mini.studies.experiment_features import FEATURE_SOURCES, BookFeatures, IdealFeatures
@@ -20,19 +21,8 @@ from hmac_mini.studies.experiment_scenarios import ALL_CONTROLLERS, SCENARIO_NAM
 from hmac_mini.world.worlds import world_names
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line (exit code 2) and names the valid
-    flags when it meets an unknown one."""
-
-    def error(self, message: str):
-        if "unrecognized arguments" in message:
-            flags = sorted({o for a in self._actions for o in a.option_strings})
-            message += f"; valid flags: {', '.join(flags)}"
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m hmac_mini.experiment", allow_abbrev=False,
+    parser = OneLineParser(prog="python -m hmac_mini.experiment", allow_abbrev=False,
                      description="Table I of the HMAC paper in simulation (see the module docstring).")
     parser.add_argument("--quick", action="store_true", help="3 seeds x 12 s flights (default: 20 seeds x 60 s)")
     parser.add_argument("--seeds", type=int, metavar="N", help="number of seeds, 0 .. N-1")

@@ -28,7 +28,6 @@ replace one unless ``--overwrite``.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
@@ -43,6 +42,7 @@ from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
 from hmac_mini.control.gains import AdaptiveGains, adaptive_gains
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.ideal_features import Concatenated, ideal_features
 from hmac_mini.studies.seed_statistics import paired_ratio
@@ -201,7 +201,7 @@ def prepare_study(args, default_folder: str, file_name: str) -> tuple[HeadroomCo
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.headroom", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m hmac_mini.studies.headroom", description=__doc__.split("\n")[0])
     parser.add_argument("--world", default="benign", help=f"one of: {', '.join(world_names())}")
     parser.add_argument("--quick", action="store_true", help="2 seeds of 12 s (a smoke test)")
     parser.add_argument("--seeds", type=int, default=None, help="number of paired flight seeds (0..N-1)")

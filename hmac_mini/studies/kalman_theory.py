@@ -28,7 +28,6 @@ covariance propagation.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -40,7 +39,8 @@ from scipy import signal
 
 from hmac_mini.control.composite import discretisation
 from hmac_mini.control.gains import BANDWIDTH, MANAGEABLE, label_noise_std
-from hmac_mini.paths import output_dir
+from hmac_mini.command_line import OneLineParser
+from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.world.params import RateParams, VehicleParams
 
 
@@ -156,23 +156,25 @@ def theory_map() -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hmac_mini.studies.kalman_theory", description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, default=None)
+    parser = OneLineParser(prog="python -m hmac_mini.studies.kalman_theory", description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default <output>/regime)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing kalman_theory.json")
     args = parser.parse_args(argv)
-    folder = args.out if args.out is not None else output_dir("regime")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        print(f"error: cannot create the output folder {folder}: {error.strerror}; pass another --out", file=sys.stderr)
-        return 2
+        folder = prepare_folder(args.out) if args.out is not None else output_dir("regime")
+    except OutputFolderError as error:
+        parser.error(f"--out: {error}")
+    target = folder / "kalman_theory.json"
+    if target.exists() and not args.overwrite:
+        parser.error(f"{target} exists; pass --overwrite or another --out")
     rows = theory_map()
-    (folder / "kalman_theory.json").write_text(json.dumps(rows, indent=1, sort_keys=True) + "\n")
+    target.write_text(json.dumps(rows, indent=1, sort_keys=True) + "\n")
     for row in rows:
         e = row["errors"]
         print(f"{row['axis']:>12} = {row['point'][row['axis']]:<7g} position MS [mm^2] HMAC "
               f"{1e6 * e['HMAC']['position_ms_m2']:.3f} NF5 {1e6 * e['NF5']['position_ms_m2']:.3f} "
               f"NF {1e6 * e['NF']['position_ms_m2']:.3f}  headroom {row['headroom']:.3f}")
-    print(f"wrote {folder / 'kalman_theory.json'}")
+    print(f"wrote {target}")
     return 0
 
 

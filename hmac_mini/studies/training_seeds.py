@@ -34,7 +34,6 @@ Full mode: 5 training seeds, 6 flight seeds of 60 s (5 s skipped); quick: 2 trai
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import multiprocessing
@@ -45,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.book_data import book_dataset, simulator_fingerprint
 from hmac_mini.studies.book_models import MODEL_NAMES, trained_sets
@@ -220,13 +220,8 @@ def describe(results: dict) -> str:
     return "\n".join(lines)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = _Parser(prog="python -m hmac_mini.studies.training_seeds", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m hmac_mini.studies.training_seeds", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="2 training seeds, 2 flight seeds of 12 s")
     parser.add_argument("--worlds", nargs="+", choices=tuple(WORLDS), default=list(WORLD_NAMES), metavar="NAME",
                         help=f"worlds, of: {', '.join(WORLDS)}")

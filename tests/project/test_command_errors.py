@@ -119,3 +119,18 @@ def test_training_seeds_out_that_is_a_file(tmp_path, a_file):
     proc = refused_before_any_work(tmp_path, "--out", str(a_file))
     assert_refused(proc, "is a file, not a folder", str(a_file))
     assert a_file.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("module", ["hmac_mini.studies.headroom", "hmac_mini.studies.regime",
+                                    "hmac_mini.studies.kalman_theory"])
+def test_study_commands_name_the_valid_flags(tmp_path, module):
+    assert_refused(run(module, "--bogus", env_out=tmp_path), "unrecognized arguments: --bogus", "valid flags:", "--out")
+
+
+def test_kalman_theory_refuses_to_replace_results_or_write_into_a_file(tmp_path, a_file):
+    folder = tmp_path / "regime"
+    folder.mkdir()
+    (folder / "kalman_theory.json").write_text("{}")
+    assert_refused(run("hmac_mini.studies.kalman_theory", "--out", str(folder), env_out=tmp_path), "--overwrite")
+    assert (folder / "kalman_theory.json").read_text() == "{}"
+    assert_refused(run("hmac_mini.studies.kalman_theory", "--out", str(a_file), env_out=tmp_path), "--out")
