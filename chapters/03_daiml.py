@@ -279,7 +279,7 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 training = book_data.book_dataset("training", QUICK, OUT)
 heldout = book_data.book_dataset("heldout", QUICK, OUT)
 fit_flights, validation_flights = bm.validation_split(training)  # what book_models trains on
-models = bm.book_models(QUICK, OUT, progress=not QUICK)
+models = bm.book_models(QUICK, OUT, jobs=2)  # trains the three side by side, in two processes
 nf = models["NF"]
 daiml_history = nf.history["daiml"]
 print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples: {len(fit_flights)} train, "
