@@ -244,8 +244,9 @@ def figure(recording: str | Path, view: str, caption: str, alt: str) -> None:
     if _unavailable is None:
         try:
             png_path = render_still(recording, view)
-        except StillsUnavailable as why:
-            _unavailable = str(why)
+        except (StillsUnavailable, ConnectionError) as why:  # ConnectionError: the viewer died
+            _unavailable = str(why) if isinstance(why, StillsUnavailable) else f"rerun's viewer stopped answering ({why})"
+            _stop_viewer()
             print(f"Figures are not rendered here: {why}. The book keeps the viewer links.")
     if png_path is None:
         note = f"(Figure not rendered in this build: {_unavailable}.)"
