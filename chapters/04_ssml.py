@@ -43,6 +43,9 @@ from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, r
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.learning.ssml import train_ssml
 from hmac_mini.studies import blueprints
+from hmac_mini.studies.ideal_features import ideal_features
+from hmac_mini.studies.representation import WINDOWS as R2_WINDOWS, Joined, representation_table
+from hmac_mini.world.worlds import world
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
@@ -59,6 +62,9 @@ heldout = book_data.book_dataset("heldout", QUICK, OUT)
 models = bm.book_models(QUICK, OUT, progress=not QUICK)  # the very models chapters 5-7 fly
 nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
 print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
+# The same three models trained in the book's second world, crooked-plate (hmac_mini/world/worlds.py:
+# a plate re-fitted at its own angle every flight), for the representation check near the end.
+crooked_models = bm.book_models(QUICK, OUT, world="crooked-plate", progress=not QUICK, jobs=2)
 # chapter 2's label noise: the labels minus the true force on the training flights [N per axis]
 label_noise = float(np.sqrt(np.mean(np.concatenate([d.y - d.truth_m - d.truth_r for d in training]) ** 2)))
 print(f"label noise of the training flights (labels minus the true force): {1000 * label_noise:.1f} mN per axis")
@@ -387,12 +393,156 @@ for group, windows in z_axis.items():
 # block in closed loop is chapter 7's question; this chapter says what to expect: a gain on
 # z, where the latent force lives, and a loss on x unless $a_m$ stays free to follow the wind.
 #
+# ## Do the features hold the true forces? A representation check
+#
+# Prediction errors mix two things: whether the features *can* represent the force, and how
+# well the coefficients are found from noisy labels. A simulator can separate them, because it
+# knows the true manageable and latent forces (`truth_m`, `truth_r`). So ask the first
+# question alone: if an adaptation law knew the true force and could choose the coefficients
+# freely, once per window, how much of the force would the features rebuild?
+#
+# The window decides what the question means. Over **2 s**, anything slower than 2 s looks
+# constant, and any feature set that holds a constant (every $\phi_m$ does: Neural-Fly's 1)
+# already captures it: a high score there says as much about the force being slow as about
+# the features. Over the **whole flight**, one coefficient matrix for the whole flight, the
+# constant takes only the flight's mean, and what the features rebuild beyond it is the
+# force's *shape*: its dependence on the state along the path, which is what a learned
+# representation is for. The row "constant 1" measures the difference: its 2 s score is the
+# share of the force that is slower than 2 s, and at the flight window it scores 0 by
+# construction.
+#
+# For features $\phi$ and a true force $f$ on a flight cut into windows $w$ (the last one
+# shorter), the best fit per window and the score, pooled over the held-out flights and both
+# axes, are (`hmac_mini/studies/representation.py`)
+#
+# $$ a_w = \arg\min_a \sum_{k \in w} \lVert f_k - \phi(x_k)\, a \rVert^2, \qquad
+#    R^2 = 1 - \frac{\sum_k \lVert f_k - \phi(x_k)\, a_{w(k)} \rVert^2}
+#                    {\sum_k \lVert f_k - \bar f_{\text{flight}} \rVert^2}, $$
+#
+# one coefficient column per axis, exact least squares (not the book's ridge: the module says
+# why). $R^2 = 1$: the span holds all of the
+# force's variation about the flight's mean; 0: no more than that mean. Two properties follow
+# from the definition and hold for every feature set: a 2 s window lies inside its flight, so
+# the 2 s score is at least the flight's; and joining two feature sets never lowers the score
+# (the span only grows). A set without a constant can score below 0 over a flight (it may
+# not even hold the mean): HMAC's $\phi_r$ has none by design (above), and $\phi_r^*$'s
+# $\tau\cos\theta$ is only nearly constant.
+#
+# The rows: the world's **ideal features** (`hmac_mini/studies/ideal_features.py`, derived
+# from the simulator's force laws: $\phi_m^*$, eight shapes of the rotor and body drag in the
+# wind; $\phi_r^*$, the thrust error's $\tau(\sin\theta, \cos\theta)$ and the air plate's
+# drag shapes, with the tilted plate's two extra shapes in the crooked-plate world), then the
+# book's trained models: NF's and NF5's $\phi_m$ (DAIML alone, 3 and 5 features), HMAC's
+# $\phi_m$ and $\phi_r$ and the two together. Both worlds, benign and crooked-plate, each with
+# its own models (training seed 0; chapter 7 repeats the check over five training seeds) and
+# its own held-out flights (all four conditions, the random path, the figure-8 and the wave).
+
+# %%
+class Constant:
+    """The feature 1 alone: the yardstick of the windows."""
+
+    def __call__(self, x):
+        return np.ones(1)
+
+    def batch(self, x):
+        return np.ones((len(x), 1))
+
+
+def feature_sets(world_name, trained):
+    """The table's rows: the world's ideal features, then the book's models trained in it."""
+    ideal = ideal_features(world(world_name))
+    nf_f, nf5_f, hmac_f = (trained[name].features() for name in ("NF", "NF5", "HMAC"))
+    return {"constant 1": Constant(), "phi_m*": ideal["phi_m"], "phi_r*": ideal["phi_r"],
+            "[phi_m*, phi_r*]": Joined(ideal["phi_m"], ideal["phi_r"]),
+            "NF phi_m": nf_f["phi_m"], "NF5 phi_m": nf5_f["phi_m"], "HMAC phi_m": hmac_f["phi_m"],
+            "HMAC phi_r": hmac_f["phi_r"], "HMAC [phi_m, phi_r]": Joined(hmac_f["phi_m"], hmac_f["phi_r"])}
+
+
+R2_WORLDS = {"benign": models, "crooked-plate": crooked_models}
+representation = {}
+for world_name, trained in R2_WORLDS.items():
+    flights = book_data.book_dataset("heldout", QUICK, OUT, world=world_name)  # benign: `heldout`
+    representation[world_name] = representation_table(flights, feature_sets(world_name, trained))
+R2_SETS = list(representation["benign"])
+
+
+def r2(world_name, name, window, target):
+    """One entry of the representation tables."""
+    return representation[world_name][name][window][target]
+
+
+for target, force in (("latent", "truth_r"), ("manageable", "truth_m")):
+    views.show_table(
+        [[name] + [f"{r2(w, name, window, target):.3f}".replace("-0.000", "0.000")
+                   for w in R2_WORLDS for window in R2_WINDOWS] for name in R2_SETS],
+        ["features"] + [f"{w}, {window}" for w in R2_WORLDS for window in R2_WINDOWS],
+        caption=f"R² of the true {target} force ({force}) by each feature set, per world and window")
+
+# %%
+for world_name in R2_WORLDS:
+    for window in R2_WINDOWS:
+        latent = ", ".join(f"{name} {r2(world_name, name, window, 'latent'):.3f}"
+                           for name in ("HMAC phi_r", "HMAC phi_m", "phi_r*"))
+        manageable = ", ".join(f"{name} {r2(world_name, name, window, 'manageable'):.3f}"
+                               for name in ("HMAC phi_m", "NF phi_m", "phi_m*"))
+        print(f"{world_name}, {window}: latent by {latent}; manageable by {manageable}")
+
+# %% [markdown]
+# What the numbers say, in the book's full-mode run (40 s held-out flights; quick mode's
+# 10-second flights and models trained on 12-second flights give other numbers, printed above,
+# and where an order differs we say so):
+#
+# * **The latent force is slow, the manageable one is not.** Over 2 s the constant alone
+#   holds 0.77 (benign) and 0.69 (crooked-plate) of the latent force's variation, but only
+#   0.33 of the manageable force's, which changes within seconds as the vehicle crosses the
+#   fans' jets. So at 2 s every feature set scores above 0.8 on the latent force and the
+#   scores say little; the flight window is the one that separates the features.
+# * **Even the ideal features hold less than half of the latent force over a flight**: 0.43
+#   (benign) and 0.49 (crooked-plate) for $[\phi_m^*, \phi_r^*]$, against 0.64 and 0.65 of the
+#   manageable force. The rest is not shape but drift: the latent coefficients (battery,
+#   draft, the plate's drag in a changing wind) change within a 40 s flight, and no fixed
+#   coefficient follows that. And **$\phi_m^*$ alone holds more of the latent force than
+#   $\phi_r^*$** (0.405 against 0.323 benign, 0.466 against 0.404 crooked-plate, the world
+#   designed to have a latent shape outside $\phi_m^*$'s span): much of the latent force's
+#   shape lies in the manageable features' span. The draft's drag is the same law as the
+#   wind's, and at the small tilts of the book's paths the thrust error's
+#   $\tau(\sin\theta, \cos\theta)$ is close to $\phi_m^*$'s $\tau$-shapes.
+# * **Does SSML find the latent structure?** Partly, and the learned $\phi_r$ holds less of the
+#   latent force than $\phi_r^*$ in every world and window: over a flight 0.21 against 0.32
+#   (benign) and 0.18 against 0.40 (crooked-plate). Against HMAC's own $\phi_m$ the order is
+#   not stable: over a flight $\phi_r$ holds more of the latent force than $\phi_m$ in the
+#   benign world (0.21 against 0.14) and much less in the crooked-plate world (0.18 against
+#   0.36); quick mode's models give both orders the other way round. One training run decides it, which is why
+#   chapter 7 trains five. Together, HMAC's two networks hold 0.35 and 0.41 of the latent
+#   force, about four fifths of the ideal pair's 0.43 and 0.49, and more than NF5's five
+#   DAIML features (0.29 and 0.35; quick mode's benign models not).
+# * **Does hierarchical learning make $\phi_m$ cleaner?** Not in what it spans: over a flight
+#   HMAC's $\phi_m$ holds no more of the manageable force than NF's (0.35 against 0.38 benign,
+#   0.39 against 0.40 crooked-plate; at 2 s the same, 0.83, in the benign world and a little
+#   more, 0.87 against 0.83, in the crooked-plate world), and both hold far less than
+#   $\phi_m^*$ (0.618 and 0.635). What changes is what it leaves out: HMAC's $\phi_m$ holds less
+#   of the latent force than NF's in the benign world (0.14 against 0.19 over a flight) and
+#   about as much in the crooked-plate world (0.36 and 0.36).
+# * **The ideal features beat the learned ones everywhere**: on both forces, in both worlds
+#   and at both windows, $[\phi_m^*, \phi_r^*]$ scores above every learned set, and each learned
+#   set below its ideal counterpart (HMAC's $\phi_r$ below $\phi_r^*$, every $\phi_m$ below
+#   $\phi_m^*$, HMAC's pair below the ideal pair). Over a flight, on the force it is meant for, a
+#   learned set holds 44 % (HMAC's $\phi_r$, crooked-plate) to 84 % (HMAC's pair on the latent
+#   force, crooked-plate) of what its ideal counterpart holds.
+#
+# So the crooked-plate world does not, by itself, make the learned $\phi_r$ find the latent
+# shape the ideal $\phi_r^*$ has: with the book's one training seed its $\phi_r$ holds less of
+# the latent force there than in the benign world. Whether that is the method or the draw of
+# one training run is chapter 7's question.
+#
 # ## The picture
 #
 # The recording shows the residual histograms before and after $\phi_r$ per axis
 # (log counts, the paper's Fig. 5), the SSML step loss with $W = 0$ and with the schedule
 # (timeline `ssml_step`), the windowed loss per flight segment after training, and the
-# held-out errors at SSML's window for the training conditions and wind3.
+# held-out errors at SSML's window for the training conditions and wind3, and the
+# representation check's whole-flight R² per feature set, the benign world (orange) beside
+# the crooked-plate world (green), for the latent and for the manageable force.
 
 # %%
 with views.open_recording("04_ssml", OUT) as rec:
@@ -416,6 +566,15 @@ with views.open_recording("04_ssml", OUT) as rec:
     bars = ["NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
     for group in ("train", "wind3"):
         views.log_bars(rec, f"errors/{group}", [1000 * final[m][group][at_b]["total"] for m in bars], labels=bars)
+    R2_BARS = R2_SETS[1:]  # the constant scores 0 over a flight by construction
+    for target in ("latent", "manageable"):
+        for side, (world_name, color) in enumerate((("benign", (230, 85, 13)),
+                                                    ("crooked-plate", (27, 158, 119)))):
+            views.log_bars(rec, f"representation/{target}/{world_name.replace('-', '_')}",
+                           [r2(world_name, name, "flight", target) for name in R2_BARS],
+                           abscissa=np.arange(len(R2_BARS)) - 0.4 + 0.4 * side,
+                           widths=np.full(len(R2_BARS), 0.4), color=color,
+                           labels=[f"{world_name}: {name}" for name in R2_BARS], value_format="{:.3f}")
     rec.blueprint(blueprints.chapter4())
 print("error bars:", "; ".join(bars))
 print(f"Recording saved: {rec.path}")
@@ -425,6 +584,10 @@ views.figure(rec.path, view="SSML data loss per step: W = 0 vs schedule",
              caption="SSML's data loss per step without the movement cost (W = 0) and with the "
                      "schedule: the two training curves nearly coincide, as the text finds.",
              alt="Two training-loss curves over SSML steps.")
+views.figure(rec.path, view=blueprints.CHAPTER4_LATENT_R2,
+             caption="Whole-flight R² of the true latent force by each feature set, benign world "
+                     "(orange) and crooked-plate world (green), as in the table above.",
+             alt="Paired bars of R² per feature set in the two worlds.")
 
 # %% [markdown]
 # ## Summary
@@ -442,6 +605,12 @@ views.figure(rec.path, view="SSML data loss per step: W = 0 vs schedule",
 # * On held-out flights, HMAC's representation loses to DAIML's in total at their best windows
 #   (full mode: 9.2 against 5.1 mN), all of it on x; at a 2 s window five DAIML features beat
 #   three, HMAC's two networks do not; HMAC's gain is on the latent-dominated z axis.
+# * Representation (the true forces by exact least squares, in the book's full-mode run): over
+#   a whole flight even the ideal features hold under half of the latent force (its
+#   coefficients drift), and more of it lies in $\phi_m^*$'s span than in $\phi_r^*$'s. HMAC's
+#   learned $\phi_r$ holds less of it than $\phi_r^*$, more than HMAC's $\phi_m$ in the benign
+#   world and less in the crooked-plate world (one training seed's draw); hierarchical learning
+#   does not make $\phi_m$ span the manageable force better than DAIML alone.
 #
 # ## Exercises
 #
@@ -476,4 +645,9 @@ RESULTS = {
     "bar_methods": bars,
     "model_paths": {k: str(m.path) for k, m in models.items()},
     "recording": str(rec.path),
+    "representation": representation,
+    "representation_sets": R2_SETS,
+    "representation_windows": dict(R2_WINDOWS),
+    "representation_bars": R2_BARS,
+    "crooked_model_paths": {k: str(m.path) for k, m in crooked_models.items()},
 }

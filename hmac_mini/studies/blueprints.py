@@ -237,6 +237,10 @@ def chapter3() -> rrb.Container:
     )
 
 
+CHAPTER4_LATENT_R2 = "whole-flight R² of the true latent force: benign (orange) / crooked-plate (green)"
+"""The name of chapter 4's representation view of the latent force (the chapter's figure shows it)."""
+
+
 def chapter4() -> rrb.Container:
     # Time series here run on the "ssml_step" timeline (SSML training); bar charts are static.
     # Paired bars (before/after, W = 0/schedule) stand side by side: orange first, green second.
@@ -258,7 +262,16 @@ def chapter4() -> rrb.Container:
             labelled_bars("/plots/errors/train", "held-out RMSE vs true force, train conditions [mN]"),
             labelled_bars("/plots/errors/wind3", "held-out RMSE vs true force, wind3 [mN]"),
         ),
-        row_shares=[2, 3, 3],
+        rrb.Horizontal(
+            labelled_bars("/plots/representation/latent", CHAPTER4_LATENT_R2,
+                          ["/plots/representation/latent/benign/labels",
+                           "/plots/representation/latent/crooked_plate/labels"], legend=True),
+            labelled_bars("/plots/representation/manageable",
+                          "whole-flight R² of the true manageable force: benign (orange) / crooked-plate (green)",
+                          ["/plots/representation/manageable/benign/labels",
+                           "/plots/representation/manageable/crooked_plate/labels"], legend=True),
+        ),
+        row_shares=[2, 3, 3, 3],
     )
 
 

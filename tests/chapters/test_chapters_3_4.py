@@ -219,8 +219,89 @@ def test_chapter4_recording(chapter4):
                    "/plots/forgetting/W0", "/plots/forgetting/schedule", "/plots/errors/train",
                    "/plots/errors/wind3"):
         assert needed in entities, needed
+    for target in ("latent", "manageable"):
+        for world in ("benign", "crooked_plate"):
+            assert f"/plots/representation/{target}/{world}" in entities
+            assert f"/plots/representation/{target}/{world}/labels" in entities
     steps, loss = read_scalars(r["recording"], "/plots/ssml/schedule", timeline="ssml_step")
     assert len(loss) == r["movement"]["schedule"]["n_steps"]
+
+
+REPRESENTATION_SETS = ["constant 1", "phi_m*", "phi_r*", "[phi_m*, phi_r*]", "NF phi_m", "NF5 phi_m",
+                       "HMAC phi_m", "HMAC phi_r", "HMAC [phi_m, phi_r]"]
+WITHOUT_CONSTANT = {"phi_r*", "HMAC phi_r"}  # every other set holds Neural-Fly's constant 1
+
+
+def test_chapter4_representation_is_what_the_definition_makes_it(chapter4):
+    r = chapter4["RESULTS"]
+    rep = r["representation"]
+    assert list(rep) == ["benign", "crooked-plate"]
+    assert r["representation_sets"] == REPRESENTATION_SETS
+    assert r["representation_windows"] == {"2 s": 200, "flight": None}
+    assert r["representation_bars"] == REPRESENTATION_SETS[1:]
+    # the crooked-plate models are their own files, not the benign ones
+    assert all("crooked-plate" in path for path in r["crooked_model_paths"].values())
+    tol = 1e-9
+    for world, table in rep.items():
+        assert list(table) == REPRESENTATION_SETS
+        for name, row in table.items():
+            for target in ("latent", "manageable"):
+                two_s, flight = row["2 s"][target], row["flight"][target]
+                assert two_s <= 1.0 and flight <= 1.0, (world, name, target)
+                # "a 2 s window lies inside its flight, so the 2 s score is at least the flight's"
+                assert flight <= two_s + tol, (world, name, target)
+                # "0: no more than the flight's mean" -- a set with a constant never scores below it
+                if name not in WITHOUT_CONSTANT:
+                    assert flight >= -tol, (world, name, target)
+        for target in ("latent", "manageable"):
+            for window in ("2 s", "flight"):
+                score = {name: table[name][window][target] for name in table}
+                # "joining two feature sets never lowers the score"
+                assert score["[phi_m*, phi_r*]"] >= max(score["phi_m*"], score["phi_r*"]) - tol
+                assert score["HMAC [phi_m, phi_r]"] >= max(score["HMAC phi_m"], score["HMAC phi_r"]) - tol
+            # "the constant scores 0 at the flight window by construction", and over 2 s it
+            # takes the share of the force slower than 2 s: some, far from all
+            assert table["constant 1"]["flight"][target] == pytest.approx(0.0, abs=tol)
+            assert 0.1 < table["constant 1"]["2 s"][target] < 0.8
+
+
+def test_chapter4_representation_claims(chapter4):
+    rep = chapter4["RESULTS"]["representation"]
+    learned = ["NF phi_m", "NF5 phi_m", "HMAC phi_m", "HMAC phi_r", "HMAC [phi_m, phi_r]"]
+    counterpart = {"NF phi_m": "phi_m*", "NF5 phi_m": "phi_m*", "HMAC phi_m": "phi_m*",
+                   "HMAC phi_r": "phi_r*", "HMAC [phi_m, phi_r]": "[phi_m*, phi_r*]"}
+    for world, table in rep.items():
+        def score(name, window, target):
+            return table[name][window][target]
+
+        # "the latent force is slow, the manageable one is not": the constant holds more of it
+        assert score("constant 1", "2 s", "latent") > score("constant 1", "2 s", "manageable"), world
+        # "even the ideal features hold less of the latent force over a flight than of the
+        # manageable one" (full mode: under half; quick mode's 10 s flights drift less)
+        ideal_latent = score("[phi_m*, phi_r*]", "flight", "latent")
+        assert ideal_latent < score("[phi_m*, phi_r*]", "flight", "manageable") and ideal_latent < 0.8, world
+        for window in ("2 s", "flight"):
+            # "phi_m* alone holds more of the latent force than phi_r*"
+            assert score("phi_m*", window, "latent") > score("phi_r*", window, "latent"), (world, window)
+            for target in ("latent", "manageable"):
+                # "the ideal pair scores above every learned set, and each learned set below its
+                # ideal counterpart", on both forces, in both worlds, at both windows
+                for name in learned:
+                    assert score(name, window, target) < score("[phi_m*, phi_r*]", window, target)
+                    assert score(name, window, target) < score(counterpart[name], window, target), \
+                        (world, window, target, name)
+        # "over a flight HMAC's phi_m holds no more of the manageable force than NF's" and
+        # "less of the latent force, or about as much" (to within 0.01)
+        for target in ("manageable", "latent"):
+            assert score("HMAC phi_m", "flight", target) < score("NF phi_m", "flight", target) + 0.01, \
+                (world, target)
+    # Quick mode's own orders, which the text says differ from full mode's: over a flight the
+    # learned phi_r holds less of the latent force than HMAC's phi_m in the benign world and more
+    # in the crooked-plate world; the benign HMAC pair holds less than NF5's five features.
+    latent = {w: {name: rep[w][name]["flight"]["latent"] for name in rep[w]} for w in rep}
+    assert latent["benign"]["HMAC phi_r"] < latent["benign"]["HMAC phi_m"]
+    assert latent["crooked-plate"]["HMAC phi_r"] > latent["crooked-plate"]["HMAC phi_m"]
+    assert latent["benign"]["HMAC [phi_m, phi_r]"] < latent["benign"]["NF5 phi_m"]
 
 
 # --- book_models: determinism, cache, names ----------------------------------------------------

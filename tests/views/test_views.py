@@ -90,8 +90,13 @@ def test_chapter_layouts_show_what_the_chapters_now_write():
     # Chapter 4: both tables of the paired forgetting bars, and of the labelled error bars.
     ch4 = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter4())}
     for table in ("/plots/forgetting/W0/labels", "/plots/forgetting/schedule/labels",
-                  "/plots/errors/train/labels", "/plots/errors/wind3/labels"):
+                  "/plots/errors/train/labels", "/plots/errors/wind3/labels",
+                  "/plots/representation/latent/benign/labels",
+                  "/plots/representation/latent/crooked_plate/labels",
+                  "/plots/representation/manageable/benign/labels",
+                  "/plots/representation/manageable/crooked_plate/labels"):
         assert ("TextDocument", table) in ch4
+    assert ("BarChart", "/plots/representation/latent") in ch4
     # Chapter 5: the force in two views over the same entities (x, then z).
     ch5 = [v for v in _views_of(blueprints.chapter5()) if v.origin == "/plots/force"]
     assert len(ch5) == 2
