@@ -26,7 +26,8 @@
 # run one SSML step by hand, measure what the movement cost of eqs. (4)-(5) does, follow
 # the hierarchical rounds, and compare the final $\phi_m + \phi_r$ with DAIML alone on
 # held-out flights: with all coefficients refitted, with $a_m$ held, and against a DAIML
-# with as many features.
+# with as many features; then ask the simulator's true forces how much of them each
+# representation can hold at all, in the benign world and in the crooked-plate world.
 
 # %%
 from dataclasses import replace
@@ -62,8 +63,8 @@ heldout = book_data.book_dataset("heldout", QUICK, OUT)
 models = bm.book_models(QUICK, OUT, progress=not QUICK)  # the very models chapters 5-7 fly
 nf, hmac, nf5 = models["NF"], models["HMAC"], models["NF5"]
 print(f"models: {', '.join(f'{k} ({m.path.name})' for k, m in models.items())}")
-# The same three models trained in the book's second world, crooked-plate (hmac_mini/world/worlds.py:
-# a plate re-fitted at its own angle every flight), for the representation check near the end.
+# The same three models trained in the book's second world, crooked-plate (a plate re-fitted
+# at its own angle every flight, hmac_mini/world/worlds.py), for the representation check.
 crooked_models = bm.book_models(QUICK, OUT, world="crooked-plate", progress=not QUICK, jobs=2)
 # chapter 2's label noise: the labels minus the true force on the training flights [N per axis]
 label_noise = float(np.sqrt(np.mean(np.concatenate([d.y - d.truth_m - d.truth_r for d in training]) ** 2)))
@@ -455,7 +456,8 @@ def feature_sets(world_name, trained):
     return {"constant 1": Constant(), "phi_m*": ideal["phi_m"], "phi_r*": ideal["phi_r"],
             "[phi_m*, phi_r*]": Joined(ideal["phi_m"], ideal["phi_r"]),
             "NF phi_m": nf_f["phi_m"], "NF5 phi_m": nf5_f["phi_m"], "HMAC phi_m": hmac_f["phi_m"],
-            "HMAC phi_r": hmac_f["phi_r"], "HMAC [phi_m, phi_r]": Joined(hmac_f["phi_m"], hmac_f["phi_r"])}
+            "HMAC phi_r": hmac_f["phi_r"],
+            "HMAC [phi_m, phi_r]": Joined(hmac_f["phi_m"], hmac_f["phi_r"])}
 
 
 R2_WORLDS = {"benign": models, "crooked-plate": crooked_models}
@@ -476,7 +478,7 @@ for target, force in (("latent", "truth_r"), ("manageable", "truth_m")):
         [[name] + [f"{r2(w, name, window, target):.3f}".replace("-0.000", "0.000")
                    for w in R2_WORLDS for window in R2_WINDOWS] for name in R2_SETS],
         ["features"] + [f"{w}, {window}" for w in R2_WORLDS for window in R2_WINDOWS],
-        caption=f"R² of the true {target} force ({force}) by each feature set, per world and window")
+        caption=f"R² of the true {target} force ({force}) by each feature set, per world, window")
 
 # %%
 for world_name in R2_WORLDS:
@@ -512,10 +514,11 @@ for world_name in R2_WORLDS:
 #   (benign) and 0.18 against 0.40 (crooked-plate). Against HMAC's own $\phi_m$ the order is
 #   not stable: over a flight $\phi_r$ holds more of the latent force than $\phi_m$ in the
 #   benign world (0.21 against 0.14) and much less in the crooked-plate world (0.18 against
-#   0.36); quick mode's models give both orders the other way round. One training run decides it, which is why
-#   chapter 7 trains five. Together, HMAC's two networks hold 0.35 and 0.41 of the latent
-#   force, about four fifths of the ideal pair's 0.43 and 0.49, and more than NF5's five
-#   DAIML features (0.29 and 0.35; quick mode's benign models not).
+#   0.36); quick mode's models give both orders the other way round. With one training run
+#   per model the order may be that run's draw; chapter 7's five training seeds say.
+#   Together, HMAC's two networks hold 0.35 and 0.41 of the latent force, about four fifths
+#   of the ideal pair's 0.43 and 0.49, and more than NF5's five DAIML features (0.29 and
+#   0.35; quick mode's benign models not).
 # * **Does hierarchical learning make $\phi_m$ cleaner?** Not in what it spans: over a flight
 #   HMAC's $\phi_m$ holds no more of the manageable force than NF's (0.35 against 0.38 benign,
 #   0.39 against 0.40 crooked-plate; at 2 s the same, 0.83, in the benign world and a little
@@ -574,7 +577,8 @@ with views.open_recording("04_ssml", OUT) as rec:
                            [r2(world_name, name, "flight", target) for name in R2_BARS],
                            abscissa=np.arange(len(R2_BARS)) - 0.4 + 0.4 * side,
                            widths=np.full(len(R2_BARS), 0.4), color=color,
-                           labels=[f"{world_name}: {name}" for name in R2_BARS], value_format="{:.3f}")
+                           labels=[f"{world_name}: {name}" for name in R2_BARS],
+                           value_format="{:.3f}")
     rec.blueprint(blueprints.chapter4())
 print("error bars:", "; ".join(bars))
 print(f"Recording saved: {rec.path}")
