@@ -167,6 +167,30 @@ def chapter7(mse_range: tuple[float, float] | None = None,
     )
 
 
+def regime_view_name(axis: str, values: list[float]) -> str:
+    """The name of the regime map's plot of one axis (a still picks its view by name)."""
+    return f"{axis} = {', '.join(f'{v:g}' for v in values)} (x: index): MSE ratio"
+
+
+def regime_map(axis_values: dict[str, list[float]], y_range: tuple[float, float] | None = None,
+               learned: bool = False) -> rrb.Container:
+    """Chapter 7's regime map (:mod:`hmac_mini.studies.regime_views`): one plot per axis, the
+    headroom on both paths with its interval and the theory's ratios against the point's index
+    (the axis's values are in the plot's name), on a common y range; with ``learned`` the
+    learned controllers' bars beside them."""
+    def axis_view(axis: str, values: list[float], legend: bool) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=f"/plots/regime/{axis}", name=regime_view_name(axis, values),
+                                  axis_y=rrb.ScalarAxis(range=y_range),
+                                  plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend))
+
+    grid = rrb.Grid(*(axis_view(axis, values, i == 0) for i, (axis, values) in enumerate(axis_values.items())))
+    if not learned:
+        return grid
+    bars = labelled_bars("/plots/regime/learned", "learned points: per-cent change, ideal (blue) vs learned (green)",
+                         ["/plots/regime/learned/ideal/labels", "/plots/regime/learned/learned/labels"])
+    return rrb.Horizontal(grid, bars, column_shares=[3, 2])
+
+
 def chapter6() -> rrb.Container:
     """The stability argument: V and its envelopes per plate, rates, bad gains, Kalman, linear part.
 

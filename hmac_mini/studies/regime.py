@@ -16,7 +16,9 @@ Around one base point, one axis at a time:
 At every point the latent block's gains are recomputed from the synthetic force's physics
 (:func:`latent_gains`), as for any world: its level is the coefficient's size, its change
 what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom`.
-Writes ``regime.json`` in ``--out`` (default ``<output>/regime``).
+Writes ``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
+:mod:`hmac_mini.studies.regime_theory`, its picture :mod:`hmac_mini.studies.regime_views`, and
+:func:`frozen_headroom` and :func:`learned_headroom` give the two worlds' points on it.
 """
 
 from __future__ import annotations
@@ -104,6 +106,43 @@ def regime_map(config: HeadroomConfig, quick: bool, jobs: int = 1) -> dict:
                         "records": chunk, "summary": summarise(chunk)})
     return {"format": "hmac_mini.regime", "base": BASE, "condition": config.condition, "seeds": list(config.seeds),
             "duration_s": config.duration, "transient_s": config.transient, "points": results}
+
+
+def axes_of(results: dict) -> dict[str, list[int]]:
+    """Per axis, the indices into ``results["points"]`` of the points on it (every other axis at
+    the base point), in the axis's order; the base point lies on every axis."""
+    entries, base = results["points"], results["base"]
+    out = {}
+    for axis in base:
+        on = [i for i, e in enumerate(entries) if all(e["point"][k] == base[k] for k in base if k != axis)]
+        out[axis] = sorted(on, key=lambda i: entries[i]["point"][axis])
+    return out
+
+
+FROZEN = Path(__file__).resolve().parent / "frozen_headroom"
+"""The worlds' frozen headroom files (:mod:`hmac_mini.studies.headroom`, README.md there)."""
+
+
+def frozen_headroom(world_name: str) -> dict:
+    """Per path, a world's frozen ideal-feature headroom: the ratio with its interval and the
+    better one-block structure."""
+    summary = json.loads((FROZEN / f"headroom_{world_name}.json").read_text())["summary"]
+    return {path: {**summary[path]["headroom"], "better": summary[path]["better_one_block"]} for path in PATHS}
+
+
+def learned_headroom(world_summary: dict) -> dict:
+    """Per path, the learned HMAC over the better of the learned NF and NF5, over training seeds,
+    from one world's ``summary`` of :func:`hmac_mini.studies.training_seeds.training_seed_study`:
+    the better is NF5 where NF5/NF is below 1 (then HMAC/NF5, else HMAC/NF); with HMAC/HMAC-ideal."""
+    out = {}
+    for path in PATHS:
+        entry = world_summary[path]
+        better = "NF5" if entry["NF5/NF"]["training_seeds"]["geometric_mean"] < 1.0 else "NF"
+        ratio = entry[f"HMAC/{better}"]["training_seeds"]
+        ideal = entry["HMAC/HMAC-ideal"]["training_seeds"]
+        out[path] = {**{k: ratio[k] for k in ("geometric_mean", "low", "high", "n")}, "better": better,
+                     "hmac_over_ideal": {k: ideal[k] for k in ("geometric_mean", "low", "high")}}
+    return out
 
 
 def describe(results: dict) -> str:

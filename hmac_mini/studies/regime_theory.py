@@ -1,0 +1,81 @@
+"""The regime map's points as points of the linear-Gaussian theory (issue 10, step 3; chapter 7).
+
+:mod:`hmac_mini.studies.regime` flies a planar vehicle with phi_m* and the synthetic latent
+force a(t) psi_beta(v) of :mod:`hmac_mini.world.shaped_force`; :mod:`hmac_mini.studies.kalman_theory`
+is one axis with phi_m = 1 and a latent shape of unit RMS. One regime point maps onto one
+:class:`~hmac_mini.studies.kalman_theory.TheoryPoint`, axis by axis:
+
+* ``size`` -> ``sigma_r``: the RMS latent force per axis, size (1 + spread^2)^(1/2) (the level
+  :func:`hmac_mini.studies.regime.latent_gains` gives the coefficient) times the RMS of
+  psi_beta along the figure-8 and the wave, both axes pooled (:func:`shape_rms`).
+  *Approximate*: the theory's coefficient is a zero-mean Ornstein-Uhlenbeck process of that RMS;
+  the regime's is a per-flight offset plus a wander of half its size.
+* ``beta`` -> ``beta``: the same meaning (0 in the manageable span, 1 outside it), *approximate*
+  in kind: the theory's span is one constant feature, phi_m*'s a few state features, and its
+  outside shape a sinusoid, the regime's v_x v_z.
+* ``time_scale`` -> ``time_scale_r``: the wander's time constant; *approximate*, since the
+  regime's per-flight offset does not wander at all.
+* ``noise`` -> ``noise``: exact: the label noise's standard deviation on z is proportional to
+  the velocity noise (:func:`hmac_mini.control.gains.label_noise_std`).
+* ``omega`` stays at the theory's 2.4 rad/s (the wave's vertical frequency): v_x v_z varies at
+  1.0 and 3.1 rad/s on the figure-8, 1.6 and 3.1 rad/s on the wave.
+
+The theory's ratios are the regime's headroom in its terms: HMAC's mean-square error over that
+of the better one-block filter (NF or NF5), of the position (what the flights measure) and of
+the force estimate (what the Kalman filter minimises).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from dataclasses import asdict
+
+import numpy as np
+
+from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.studies.kalman_theory import TheoryPoint, filter_errors
+from hmac_mini.studies.headroom import PATHS
+from hmac_mini.world.shaped_force import ShapedForce, shape
+
+
+def shape_rms(beta: float, paths=PATHS, samples: int = 2400) -> float:
+    """RMS of psi_beta(v) along the reference paths over one common period (24 s), both axes
+    and both paths pooled [m^2/s^2 or m/s, per unit coefficient]."""
+    t = np.linspace(0.0, 24.0, samples, endpoint=False)  # 4 figure-8 periods, 3 wave periods
+    squares = []
+    for path in paths:
+        states = make_trajectory(path, ramp=0.0).sample(t)  # no start-up ramp: the steady path
+        fx, fz = shape(beta, states[:, 2], states[:, 3])
+        squares += [np.mean(np.square(fx)), np.mean(np.square(fz))]
+    return float(math.sqrt(np.mean(squares)))
+
+
+def theory_point(point: dict, spread: float = ShapedForce(0.0).spread) -> TheoryPoint:
+    """The theory's point for one regime point (module docstring)."""
+    sigma_r = point["size"] * math.sqrt(1.0 + spread**2) * shape_rms(point["beta"])
+    return TheoryPoint(sigma_r=sigma_r, time_scale_r=point["time_scale"], beta=point["beta"], noise=point["noise"])
+
+
+def ratios(errors: dict) -> dict:
+    """HMAC over the better one-block filter: position and force mean-square errors."""
+    position = {k: errors[k]["position_ms_m2"] for k in ("HMAC", "NF", "NF5")}
+    force = {k: errors[k]["force_rms_N"] ** 2 for k in ("HMAC", "NF", "NF5")}
+    return {"position": position["HMAC"] / min(position["NF"], position["NF5"]),
+            "force": force["HMAC"] / min(force["NF"], force["NF5"]),
+            "better_position": min(("NF", "NF5"), key=position.get),
+            "better_force": min(("NF", "NF5"), key=force.get)}
+
+
+def _row(point: dict) -> dict:
+    theory = theory_point(point)
+    errors = filter_errors(theory)
+    return {"point": point, "theory_point": asdict(theory), "errors": errors, **ratios(errors)}
+
+
+def theory_beside(points: list[dict], jobs: int = 1) -> list[dict]:
+    """Per regime point (same order): its theory point, the filters' errors and the ratios."""
+    if jobs > 1 and len(points) > 1:
+        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
+            return pool.map(_row, points)
+    return [_row(p) for p in points]

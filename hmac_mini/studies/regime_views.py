@@ -1,0 +1,83 @@
+"""The regime map as a picture: the headroom along each axis, the theory beside it (chapter 7).
+
+Per axis of :mod:`hmac_mini.studies.regime` (size, beta, time_scale, noise) one plot on the
+sequence timeline :data:`TIMELINE`, whose step is the point's index along that axis (a
+sequence timeline counts in integers; the axis's values are in the plot's name,
+:func:`hmac_mini.studies.blueprints.regime_map`):
+
+* ``/plots/regime/<axis>/<path>``: the headroom on the path (HMAC-ideal over the better of
+  NF-ideal and NF5-ideal, MSE) and its 95 % interval's ends, three lines;
+* ``/plots/regime/<axis>/theory``: the linear-Gaussian theory's ratio at the same point
+  (:mod:`hmac_mini.studies.regime_theory`), of the position and of the force-estimate error;
+* ``/plots/regime/<axis>/one``: the line at 1, where the hierarchy neither pays nor costs.
+
+With ``learned`` also the learned controllers at the two worlds' points, as bars of the
+per-cent change 100 (ratio - 1) at ``/plots/regime/learned/ideal`` (the world's frozen
+ideal headroom) and ``/plots/regime/learned/learned`` (learned HMAC over the better learned
+one-block network), each with its labels table.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hmac_mini import views
+from hmac_mini.studies.headroom import PATHS
+from hmac_mini.studies.regime import axes_of
+
+TIMELINE = "axis_point"
+"""The sequence timeline of the map's plots: a point's index along its axis."""
+THEORY_COLORS = [(120, 120, 120), (190, 190, 190)]  # position, force
+IDEAL_COLOR, LEARNED_COLOR = (55, 126, 184), (77, 175, 74)
+
+
+def _number(value) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _lighter(color, amount: float = 0.5) -> tuple[int, int, int]:
+    return tuple(int(round(c + (255 - c) * amount)) for c in color)
+
+
+def axis_values(results: dict) -> dict[str, list[float]]:
+    """Per axis, the values of its points, in the order they are drawn."""
+    return {axis: [results["points"][i]["point"][axis] for i in idx] for axis, idx in axes_of(results).items()}
+
+
+def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None = None) -> dict[str, np.ndarray]:
+    """Log the map (module docstring) from :func:`hmac_mini.studies.regime.regime_map`'s
+    ``results`` and :func:`hmac_mini.studies.regime_theory.theory_beside`'s rows for the same
+    points (same order). ``learned``: {world: {"ideal": frozen_headroom(world),
+    "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime`. Returns every
+    value drawn per axis (for the plots' ranges)."""
+    if len(theory) != len(results["points"]):
+        raise ValueError(f"{len(theory)} theory rows for {len(results['points'])} map points; "
+                         "compute the theory at every point of the map")
+    drawn = {}
+    for axis, idx in axes_of(results).items():
+        steps = np.arange(len(idx))
+        values = []
+        for j, path in enumerate(PATHS):
+            heads = [results["points"][i]["summary"][path]["headroom"] or {} for i in idx]
+            columns = np.array([[_number(h.get(k)) for k in ("geometric_mean", "low", "high")] for h in heads])
+            color = views.flight_colors(path, j)
+            views.log_sequence(rec, f"regime/{axis}/{path}", columns, TIMELINE, steps=steps,
+                               names=[f"{path} headroom", f"{path} 95 % low", f"{path} 95 % high"],
+                               colors=[color, _lighter(color), _lighter(color)])
+            values.append(columns)
+        ratios = np.array([[theory[i]["position"], theory[i]["force"]] for i in idx])
+        views.log_sequence(rec, f"regime/{axis}/theory", ratios, TIMELINE, steps=steps,
+                           names=["theory: position MS ratio", "theory: force MS ratio"], colors=THEORY_COLORS)
+        views.log_sequence(rec, f"regime/{axis}/one", np.ones(len(idx)), TIMELINE, steps=steps,
+                           names=["1: no headroom"], colors=[(90, 90, 90)])
+        drawn[axis] = np.concatenate([np.ravel(v) for v in values] + [np.ravel(ratios), [1.0]])
+    if learned:
+        labels = [f"{world}, {path}" for world in learned for path in PATHS]
+        for kind, offset, color in (("ideal", -0.4, IDEAL_COLOR), ("learned", 0.0, LEARNED_COLOR)):
+            change = [100.0 * (_number(learned[w][kind][p]["geometric_mean"]) - 1.0) for w in learned for p in PATHS]
+            views.log_bars(rec, f"regime/learned/{kind}", change, abscissa=np.arange(len(change)) + offset,
+                           widths=np.full(len(change), 0.4), color=color,
+                           labels=[f"{label}: {kind}" for label in labels], value_format="{:+.1f} %")
+    return drawn
