@@ -51,7 +51,7 @@ def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None 
     ``results`` and :func:`hmac_mini.studies.regime_theory.theory_beside`'s rows for the same
     points (same order). ``learned``: {world: {"ideal": frozen_headroom(world),
     "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime`. Returns every
-    value drawn per axis (for the plots' ranges)."""
+    finite value drawn per axis (for the plots' ranges); a crashed point is a gap."""
     if len(theory) != len(results["points"]):
         raise ValueError(f"{len(theory)} theory rows for {len(results['points'])} map points; "
                          "compute the theory at every point of the map")
@@ -72,7 +72,8 @@ def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None 
                            names=["theory: position MS ratio", "theory: force MS ratio"], colors=THEORY_COLORS)
         views.log_sequence(rec, f"regime/{axis}/one", np.ones(len(idx)), TIMELINE, steps=steps,
                            names=["1: no headroom"], colors=[(90, 90, 90)])
-        drawn[axis] = np.concatenate([np.ravel(v) for v in values] + [np.ravel(ratios), [1.0]])
+        every = np.concatenate([np.ravel(v) for v in values] + [np.ravel(ratios), [1.0]])
+        drawn[axis] = every[np.isfinite(every)]
     if learned:
         labels = [f"{world}, {path}" for world in learned for path in PATHS]
         for kind, offset, color in (("ideal", -0.4, IDEAL_COLOR), ("learned", 0.0, LEARNED_COLOR)):

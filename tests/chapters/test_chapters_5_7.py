@@ -216,3 +216,77 @@ def test_chapter7_recordings(chapter7):
     pid = [r["mse_m2"] for r in saved["records"] if r["controller"] == "PID" and r["scenario"] == "figure8"]
     assert 10 ** mse[:, 0] == pytest.approx(1e6 * np.array(pid), rel=1e-9)
     assert not math.isnan(chapter7["wall_s"])
+
+
+def test_chapter7_regime_map_is_its_flights(chapter7):
+    from hmac_mini.studies import regime
+
+    r = chapter7["regime"]
+    saved = json.loads(Path(r["json"]).read_text())
+    assert [e["point"] for e in saved["points"]] == [p["point"] for p in r["points"]] == regime.points(True)
+    assert r["seeds"] == 2 and r["duration_s"] == 12.0  # quick mode: 2 seeds x 12 s
+    for entry, shown in zip(saved["points"], r["points"]):
+        for path in ("figure8", "wave"):
+            # the headroom is HMAC-ideal over the better (smaller geometric-mean MSE) of the two
+            mse = {s: [x["mse_m2"] for x in entry["records"] if x["controller"] == s and x["scenario"] == path]
+                   for s in ("NF-ideal", "NF5-ideal", "HMAC-ideal")}
+            gm = {s: float(np.exp(np.mean(np.log(v)))) for s, v in mse.items()}
+            better = min(("NF-ideal", "NF5-ideal"), key=gm.get)
+            assert shown["better"][path] == better
+            head = float(np.exp(np.mean(np.log(np.divide(mse["HMAC-ideal"], mse[better])))))
+            assert shown["headroom"][path]["geometric_mean"] == pytest.approx(head, rel=1e-12)
+            assert shown["headroom"][path]["low"] < head < shown["headroom"][path]["high"]
+    # "It falls as the force grows" and "more label noise makes the hierarchy cost"
+    on = {axis: [r["points"][i] for i in idx] for axis, idx in r["axes"].items()}
+    for path in ("figure8", "wave"):
+        size = [p["headroom"][path]["geometric_mean"] for p in on["size"]]
+        noise = [p["headroom"][path]["geometric_mean"] for p in on["noise"]]
+        assert size[-1] < size[0] and noise[-1] > noise[0], path
+
+
+def test_chapter7_regime_theory_claims(chapter7):
+    points = chapter7["regime"]["points"]
+    for p in points:
+        t = p["theory"]
+        assert all(math.isfinite(v) for e in t["errors"].values() for v in e.values())
+        # "At every point the two-block filter has the smallest force-estimate error ... and at
+        # no point the smallest position error"
+        assert t["force"] <= 1.0 + 1e-9 and t["position"] > 1.0, p["point"]
+        assert 0.94 <= t["force"] and t["position"] < 1.3
+    by = {tuple(sorted(p["point"].items())): p["theory"] for p in points}
+    base = by[tuple(sorted({"size": 0.05, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}.items()))]
+    rms = {k: 1e3 * v["force_rms_N"] for k, v in base["errors"].items()}
+    assert rms["HMAC"] == pytest.approx(3.72, abs=0.006) and rms["NF"] == pytest.approx(3.73, abs=0.006)
+    assert rms["NF5"] == pytest.approx(3.88, abs=0.006)  # "3.72 mN RMS against NF's 3.73 and NF5's 3.88"
+    big = by[tuple(sorted({"size": 0.1, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}.items()))]
+    assert 1e3 * big["theory_point"]["sigma_r"] == pytest.approx(16.0, abs=0.05)  # "an RMS force of 16 mN"
+    same = by[tuple(sorted({"size": 0.05, "beta": 0.0, "time_scale": 1000.0, "noise": 1.0}.items()))]
+    assert same["position"] == pytest.approx(1.28, abs=0.005)  # "1.28 at beta = 0"
+    none = by[tuple(sorted({"size": 0.0, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}.items()))]
+    assert none["position"] == pytest.approx(1.05, abs=0.005)  # "with no latent force (theory 1.05)"
+
+
+def test_chapter7_regime_learned_points_and_picture(chapter7):
+    from hmac_mini.studies import regime
+
+    r = chapter7["regime"]
+    assert set(r["learned"]) == {"benign", "crooked-plate"}
+    for world, point in r["learned"].items():
+        assert point["ideal"] == regime.frozen_headroom(world)
+        for path in ("figure8", "wave"):
+            learned = point["learned"][path]
+            assert learned["better"] in ("NF", "NF5") and learned["n"] == 2
+            assert math.isfinite(learned["geometric_mean"]) and learned["low"] < learned["high"]
+            assert math.isfinite(learned["hmac_over_ideal"]["geometric_mean"])
+    # "in the frozen full-mode run their ideal headroom is 1.01 and 1.04 (benign) and 1.01 and 0.99"
+    ideal = [round(r["learned"][w]["ideal"][p]["geometric_mean"], 2) for w in ("benign", "crooked-plate")
+             for p in ("figure8", "wave")]
+    assert ideal == [1.01, 1.04, 1.01, 0.99]
+    entities = entity_paths(r["recording"])
+    for axis in r["axes"]:
+        assert {f"/plots/regime/{axis}/{e}" for e in ("figure8", "wave", "theory", "one")} <= entities
+    assert {"/plots/regime/learned/ideal", "/plots/regime/learned/learned"} <= entities
+    steps, size = read_scalars(r["recording"], "/plots/regime/size/wave", timeline="axis_point")
+    assert size[:, 0] == pytest.approx([r["points"][i]["headroom"]["wave"]["geometric_mean"]
+                                        for i in r["axes"]["size"]], rel=1e-12)
+    assert r["size_view"].startswith("size = 0, 0.05, 0.1")

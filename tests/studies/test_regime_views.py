@@ -79,10 +79,11 @@ def test_a_crashed_point_is_a_gap_not_an_error(tmp_path):
     results, theory = _made_up_map()
     results["points"][0]["summary"]["figure8"]["headroom"] = None
     with views.open_recording("gap", tmp_path) as rec:
-        regime_views.log_regime_map(rec, results, theory)
+        drawn = regime_views.log_regime_map(rec, results, theory)
     axis = next(a for a, idx in regime.axes_of(results).items() if 0 in idx)
     _, values = views.read_scalars(rec.path, f"/plots/regime/{axis}/figure8", timeline=regime_views.TIMELINE)
     assert np.isnan(values).any()
+    assert all(np.isfinite(v).all() for v in drawn.values())
 
 
 def test_the_learned_point_is_hmac_over_the_better_learned_one_block_network():
