@@ -451,6 +451,11 @@ started = time.perf_counter()
 regime_results = regime.regime_map(regime_config, QUICK, jobs=JOBS)
 map_points = [e["point"] for e in regime_results["points"]]
 regime_theory_rows = regime_theory.theory_beside(map_points, jobs=JOBS)
+# The theory alone also varies how fast the latent shape varies (the paths fix it in flight).
+base_index = map_points.index(regime.BASE)
+omega_rows = regime_theory.omega_sweep(regime.BASE, jobs=JOBS)
+omega_rows = sorted(omega_rows + [regime_theory_rows[base_index]],
+                    key=lambda row: row["theory_point"]["omega"])
 regime_wall_s = time.perf_counter() - started
 regime_json = output_dir("07_regime") / "regime.json"
 regime_json.write_text(json.dumps({**regime_results, "theory": regime_theory_rows}, indent=1))
@@ -472,6 +477,10 @@ for axis, idx in regime_axes.items():
                             *(interval(entry["summary"][p]["headroom"]) for p in PATHS),
                             f"{1e3 * theory['theory_point']['sigma_r']:.1f}",
                             f"{theory['position']:.3f}", f"{theory['force']:.3f}"])
+for row in omega_rows:
+    regime_rows.append(["omega (theory)", f"{row['theory_point']['omega']:g} rad/s", "-", "-",
+                        f"{1e3 * row['theory_point']['sigma_r']:.1f}",
+                        f"{row['position']:.3f}", f"{row['force']:.3f}"])
 views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory σ_r [mN]",
                                "theory: position", "theory: force"],
                  caption="The regime map: headroom H [95 % interval] per axis (the others at the "
@@ -500,10 +509,10 @@ views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory 
 # 0.99 throughout on the wave. (Quick mode's two short seeds per point give the table above
 # different numbers and far wider intervals; they are not the book's.)
 #
-# The theory says something simpler. At every point the two-block filter has the smallest
-# force-estimate error, as a correctly specified Kalman filter must (its mean-square ratio is
-# 0.94 to 1.00; 3.72 mN RMS against NF's 3.73 and NF5's 3.88 at the base point), and at no
-# point the smallest *position* error: 1.05 to 1.09 along size and time scale, 1.11 and 1.17
+# The theory says something simpler. At every point of the map the two-block filter has the
+# smallest force-estimate error, as a correctly specified Kalman filter must (its mean-square
+# ratio is 0.94 to 1.00; 3.72 mN RMS against NF's 3.73 and NF5's 3.88 at the base point), and
+# at none the smallest *position* error: 1.05 to 1.09 along size and time scale, 1.11 and 1.17
 # with more noise, 1.28 at $\beta = 0$. NF5's second fast coefficient leaves more error sample
 # by sample, but less in the slow part that the closed loop passes to the position (the
 # effect the experiment's force-estimate table showed above). The flights follow the theory
@@ -518,6 +527,12 @@ views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory 
 # Kalman argument, and it is all the headroom the map finds. The theory's 1.28 at $\beta = 0$,
 # where its two shapes are the same constant and NF5 becomes one block adapted twice as fast,
 # does not appear in flight (1.02 and 0.99).
+#
+# The theory has one more axis, the one the paths fix in flight: how fast the latent shape
+# varies ($v_x v_z$ varies at 1.0 to 3.1 rad/s on the book's paths). Along it the theory *does*
+# predict headroom: its position ratio is 1.17 at 1 rad/s, 1.06 at 2.4, 0.96 at 7 and 0.92 at
+# 15 rad/s. In the linear-Gaussian model a slow block pays when its shape changes faster than
+# the path; no point of the map reaches that, so the map cannot test this prediction.
 #
 # **Learned controllers on the map.** The two worlds are points on it too: their ideal
 # headroom is frozen (`hmac_mini/studies/frozen_headroom/`, 10 seeds of 60 s in full mode),
@@ -552,18 +567,21 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
 # book's numbers.)
 #
 # The picture: one plot per axis, the headroom on both paths with the ends of its interval,
-# the theory's two ratios and the line at 1; beside them the learned points as per-cent
+# the theory's two ratios and the line at 1 (the fifth plot, omega, holds the theory alone);
+# beside them the learned points as per-cent
 # changes, the worlds' ideal headroom (blue) and the learned HMAC over the better learned
 # one-block network (green).
 
 # %%
 with views.open_recording("07_regime", OUT) as regime_rec:
     drawn = regime_views.log_regime_map(regime_rec, regime_results, regime_theory_rows,
-                                        learned_points)
+                                        learned_points, theory_only={"omega": omega_rows})
     # y from everything drawn, clipped to [0.5, 1.5] (quick mode's intervals are far wider);
     # 9 legend rows: both paths' three lines, the theory's two, the line at 1
     y_range = blueprints.legend_room([np.clip(v, 0.5, 1.5) for v in drawn.values()], 9)
-    layout = blueprints.regime_map(regime_views.axis_values(regime_results), y_range, learned=True)
+    omegas = [row["theory_point"]["omega"] for row in omega_rows]
+    layout = blueprints.regime_map({**regime_views.axis_values(regime_results), "omega": omegas},
+                                   y_range, learned=True)
     regime_rec.blueprint(layout,
                          timeline=regime_views.TIMELINE)
 print(f"Recording saved: {regime_rec.path}")
@@ -598,9 +616,11 @@ views.figure(regime_rec.path, view=blueprints.regime_view_name("size", regime_va
 #   latent force is large or its coefficient wanders fast, by 15 % at most in the book's run
 #   (0.85 at the largest force, intervals reaching 1; 0.94 and 0.97 on a 3 s time scale), and
 #   costs where the label is noisy (up to 1.12). The linear-Gaussian theory gives the
-#   correctly specified two-block filter the smallest force error everywhere and the smallest
-#   position error nowhere; where the flights show headroom, the theory's one-axis model does
-#   not hold. Both of the book's worlds sit where the map says about 1.
+#   correctly specified two-block filter the smallest force error at every point of the map
+#   and the smallest position error at none (it predicts position headroom only where the
+#   latent shape varies faster than the book's paths); where the flights show headroom, the
+#   theory's one-axis model does not hold. Both of the book's worlds sit where the map says
+#   about 1.
 #
 # ## Exercises
 #
@@ -659,6 +679,8 @@ RESULTS = {
                     "better": {p: e["summary"][p]["better_one_block"] for p in PATHS},
                     "theory": {k: t[k] for k in ("theory_point", "errors", "position", "force")}}
                    for e, t in zip(regime_results["points"], regime_theory_rows)],
+        "omega": [{"omega": row["theory_point"]["omega"], "position": row["position"],
+                   "force": row["force"]} for row in omega_rows],
         "learned": learned_points,
         "recording": str(regime_rec.path),
         "size_view": blueprints.regime_view_name("size", regime_values["size"]),

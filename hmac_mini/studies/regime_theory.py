@@ -18,7 +18,8 @@ is one axis with phi_m = 1 and a latent shape of unit RMS. One regime point maps
 * ``noise`` -> ``noise``: exact: the label noise's standard deviation on z is proportional to
   the velocity noise (:func:`hmac_mini.control.gains.label_noise_std`).
 * ``omega`` stays at the theory's 2.4 rad/s (the wave's vertical frequency): v_x v_z varies at
-  1.0 and 3.1 rad/s on the figure-8, 1.6 and 3.1 rad/s on the wave.
+  1.0 and 3.1 rad/s on the figure-8, 1.6 and 3.1 rad/s on the wave. The map has no axis for
+  it (the paths set it); :func:`omega_sweep` varies it in the theory alone.
 
 The theory's ratios are the regime's headroom in its terms: HMAC's mean-square error over that
 of the better one-block filter (NF or NF5), of the position (what the flights measure) and of
@@ -29,7 +30,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import numpy as np
 
@@ -67,10 +68,20 @@ def ratios(errors: dict) -> dict:
             "better_force": min(("NF", "NF5"), key=force.get)}
 
 
-def _row(point: dict) -> dict:
+OMEGAS = (1.0, 7.0, 15.0)
+"""The shape's frequencies [rad/s] of :func:`omega_sweep`, besides the theory's 2.4."""
+
+
+def _row(point: dict, omega: float | None = None) -> dict:
     theory = theory_point(point)
+    if omega is not None:
+        theory = replace(theory, omega=float(omega))
     errors = filter_errors(theory)
     return {"point": point, "theory_point": asdict(theory), "errors": errors, **ratios(errors)}
+
+
+def _omega_row(args) -> dict:
+    return _row(*args)
 
 
 def theory_beside(points: list[dict], jobs: int = 1) -> list[dict]:
@@ -79,3 +90,13 @@ def theory_beside(points: list[dict], jobs: int = 1) -> list[dict]:
         with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
             return pool.map(_row, points)
     return [_row(p) for p in points]
+
+
+def omega_sweep(point: dict, omegas=OMEGAS, jobs: int = 1) -> list[dict]:
+    """The theory at one regime point with the latent shape's frequency omega [rad/s] varied
+    (how fast the shape varies along the path, which the map's paths fix), one row per omega."""
+    tasks = [(point, omega) for omega in omegas]
+    if jobs > 1 and len(tasks) > 1:
+        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
+            return pool.map(_omega_row, tasks)
+    return [_omega_row(t) for t in tasks]

@@ -11,6 +11,8 @@ sequence timeline counts in integers; the axis's values are in the plot's name,
   (:mod:`hmac_mini.studies.regime_theory`), of the position and of the force-estimate error;
 * ``/plots/regime/<axis>/one``: the line at 1, where the hierarchy neither pays nor costs.
 
+An axis of the theory alone (the shape's frequency omega) gets the last two only.
+
 With ``learned`` also the learned controllers at the two worlds' points, as bars of the
 per-cent change 100 (ratio - 1) at ``/plots/regime/learned/ideal`` (the world's frozen
 ideal headroom) and ``/plots/regime/learned/learned`` (learned HMAC over the better learned
@@ -46,11 +48,24 @@ def axis_values(results: dict) -> dict[str, list[float]]:
     return {axis: [results["points"][i]["point"][axis] for i in idx] for axis, idx in axes_of(results).items()}
 
 
-def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None = None) -> dict[str, np.ndarray]:
+def _log_theory(rec, axis: str, rows: list[dict]) -> np.ndarray:
+    steps = np.arange(len(rows))
+    ratios = np.array([[row["position"], row["force"]] for row in rows])
+    views.log_sequence(rec, f"regime/{axis}/theory", ratios, TIMELINE, steps=steps,
+                       names=["theory: position MS ratio", "theory: force MS ratio"], colors=THEORY_COLORS)
+    views.log_sequence(rec, f"regime/{axis}/one", np.ones(len(rows)), TIMELINE, steps=steps,
+                       names=["1: no headroom"], colors=[(90, 90, 90)])
+    return ratios
+
+
+def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None = None,
+                   theory_only: dict[str, list[dict]] | None = None) -> dict[str, np.ndarray]:
     """Log the map (module docstring) from :func:`hmac_mini.studies.regime.regime_map`'s
     ``results`` and :func:`hmac_mini.studies.regime_theory.theory_beside`'s rows for the same
     points (same order). ``learned``: {world: {"ideal": frozen_headroom(world),
-    "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime`. Returns every
+    "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime`. ``theory_only``:
+    {axis: theory rows in its order} for an axis the theory has and the map not (e.g. omega,
+    :func:`hmac_mini.studies.regime_theory.omega_sweep`): its theory and the line at 1. Returns every
     finite value drawn per axis (for the plots' ranges); a crashed point is a gap."""
     if len(theory) != len(results["points"]):
         raise ValueError(f"{len(theory)} theory rows for {len(results['points'])} map points; "
@@ -67,13 +82,11 @@ def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None 
                                names=[f"{path} headroom", f"{path} 95 % low", f"{path} 95 % high"],
                                colors=[color, _lighter(color), _lighter(color)])
             values.append(columns)
-        ratios = np.array([[theory[i]["position"], theory[i]["force"]] for i in idx])
-        views.log_sequence(rec, f"regime/{axis}/theory", ratios, TIMELINE, steps=steps,
-                           names=["theory: position MS ratio", "theory: force MS ratio"], colors=THEORY_COLORS)
-        views.log_sequence(rec, f"regime/{axis}/one", np.ones(len(idx)), TIMELINE, steps=steps,
-                           names=["1: no headroom"], colors=[(90, 90, 90)])
+        ratios = _log_theory(rec, axis, [theory[i] for i in idx])
         every = np.concatenate([np.ravel(v) for v in values] + [np.ravel(ratios), [1.0]])
         drawn[axis] = every[np.isfinite(every)]
+    for axis, rows in (theory_only or {}).items():
+        drawn[axis] = np.append(np.ravel(_log_theory(rec, axis, rows)), 1.0)
     if learned:
         labels = [f"{world}, {path}" for world in learned for path in PATHS]
         for kind, offset, color in (("ideal", -0.4, IDEAL_COLOR), ("learned", 0.0, LEARNED_COLOR)):

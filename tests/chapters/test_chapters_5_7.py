@@ -264,6 +264,10 @@ def test_chapter7_regime_theory_claims(chapter7):
     assert same["position"] == pytest.approx(1.28, abs=0.005)  # "1.28 at beta = 0"
     none = by[tuple(sorted({"size": 0.0, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}.items()))]
     assert none["position"] == pytest.approx(1.05, abs=0.005)  # "with no latent force (theory 1.05)"
+    # along omega: "1.17 at 1 rad/s, 1.06 at 2.4, 0.96 at 7 and 0.92 at 15 rad/s"
+    omega = chapter7["regime"]["omega"]
+    assert [o["omega"] for o in omega] == [1.0, 2.4, 7.0, 15.0]
+    assert [round(o["position"], 2) for o in omega] == [1.17, 1.06, 0.96, 0.92]
 
 
 def test_chapter7_regime_learned_points_and_picture(chapter7):

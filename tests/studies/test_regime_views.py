@@ -125,3 +125,23 @@ def test_the_theory_ratios_pick_the_better_one_block_filter():
     r = regime_theory.ratios(errors)
     assert r["position"] == 2.0 and r["better_position"] == "NF5"
     assert r["force"] == 1.0 and r["better_force"] == "NF"
+
+
+def test_a_theory_only_axis_gets_the_theory_and_the_line_at_one(tmp_path):
+    results, theory = _made_up_map()
+    omega = [{"position": 1.1, "force": 0.99}, {"position": 0.95, "force": 0.9}]
+    with views.open_recording("omega", tmp_path) as rec:
+        drawn = regime_views.log_regime_map(rec, results, theory, theory_only={"omega": omega})
+    paths = views.entity_paths(rec.path)
+    assert {"/plots/regime/omega/theory", "/plots/regime/omega/one"} <= paths
+    assert "/plots/regime/omega/wave" not in paths
+    steps, ratios = views.read_scalars(rec.path, "/plots/regime/omega/theory", timeline=regime_views.TIMELINE)
+    assert steps.tolist() == [0, 1] and ratios.tolist() == [[1.1, 0.99], [0.95, 0.9]]
+    assert sorted(drawn["omega"]) == [0.9, 0.95, 0.99, 1.0, 1.1]
+
+
+def test_the_omega_sweep_varies_only_omega():
+    rows = regime_theory.omega_sweep(regime.BASE, omegas=(7.0,))
+    base = regime_theory.theory_point(regime.BASE)
+    assert rows[0]["theory_point"] == {**base.__dict__, "omega": 7.0}
+    assert rows[0]["point"] == regime.BASE and math.isfinite(rows[0]["position"])
