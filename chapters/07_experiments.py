@@ -561,16 +561,16 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
 # headroom is 1.01 and 1.04 (benign) and 1.01 and 0.99 (crooked-plate), against NF5-ideal
 # every time. Neither world is at a point where the structure of the adaptation alone could
 # pay, so a learned HMAC cannot be expected to beat the better learned one-block network
-# there by its hierarchy; what the learned ratio adds above the ideal headroom is what
-# learning loses, and HMAC/HMAC-ideal says how much of that is HMAC's own. (In quick mode
-# the networks are trained in seconds on short flights and the learned columns are not the
-# book's numbers.)
+# there by its hierarchy. Where the learned ratio departs from the ideal headroom, learning
+# made the difference, not the structure; HMAC/HMAC-ideal says how far the learned HMAC is
+# from its ideal. (The frozen headroom flew 10 seeds of 60 s, the learned controllers the
+# training-seed study's flights. In quick mode the networks are trained in seconds on short
+# flights and the learned columns are not the book's numbers.)
 #
 # The picture: one plot per axis, the headroom on both paths with the ends of its interval,
 # the theory's two ratios and the line at 1 (the fifth plot, omega, holds the theory alone);
-# beside them the learned points as per-cent
-# changes, the worlds' ideal headroom (blue) and the learned HMAC over the better learned
-# one-block network (green).
+# beside them the learned points as per-cent changes, the worlds' ideal headroom (blue) and
+# the learned HMAC over the better learned one-block network (green).
 
 # %%
 with views.open_recording("07_regime", OUT) as regime_rec:
@@ -582,8 +582,7 @@ with views.open_recording("07_regime", OUT) as regime_rec:
     omegas = [row["theory_point"]["omega"] for row in omega_rows]
     layout = blueprints.regime_map({**regime_views.axis_values(regime_results), "omega": omegas},
                                    y_range, learned=True)
-    regime_rec.blueprint(layout,
-                         timeline=regime_views.TIMELINE)
+    regime_rec.blueprint(layout, timeline=regime_views.TIMELINE)
 print(f"Recording saved: {regime_rec.path}")
 
 # %% tags=["remove-input"]
