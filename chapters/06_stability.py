@@ -512,9 +512,9 @@ for name, sm in summaries.items():
 #   included.
 # * **The realized rate is never slower than the rate from the gains.** For NF-C the loop
 #   forgets its initial state at about $K/m$ (the feedback is the slowest part: the
-#   constant feature is excited all the time, so the estimate is fast); for HMAC it is a
-#   few times faster than $\lambda_r$ (the table prints it), set by the directions the
-#   flights hardly excite.
+#   constant feature is excited all the time, so the estimate is fast); for HMAC it is
+#   faster than $\lambda_r$, by a factor of about 1.6 in the book's full-mode run (the
+#   table prints it), set by the directions the flights hardly excite.
 # * **The envelope is tight for NF-C and very loose for HMAC.** NF-C's largest $V$ is
 #   within about ten per cent of its envelope's largest value. HMAC's envelope is four to five
 #   orders of magnitude above $V$: the noise of every label enters the $\tilde a$-rows, and a
@@ -546,7 +546,8 @@ for name, sm in summaries.items():
 #   within a few per cent of $\lVert s\rVert$, after the ramp within a factor of 1.3 to 2 of
 #   the largest $\lVert s\rVert$. The $V$-based bound on $s$ is useless here, for a reason of
 #   units: $s^\top Ms$ is in joules (about $10^{-5}$ after the ramp),
-#   $\tilde a^\top P^{-1}\tilde a$ a pure number (about the number of parameters), so $V$ is
+#   $\tilde a^\top P^{-1}\tilde a$ a pure number (of the order of the number of parameters, ten
+#   for HMAC; its mean is 19 to 38 over HMAC's flights in the book's full-mode run), so $V$ is
 #   nearly all estimation error and $\sqrt{V/m}$ says nothing useful about $s$.
 #
 # ## Reaching the ball from far away
@@ -590,18 +591,21 @@ for name in ("HMAC", "NF-C"):
 # %% [markdown]
 # $V$ starts tens (HMAC) to hundreds (NF-C) of times above the normal flight's level, and
 # within half a second it has dropped by more than an order of magnitude in the book's
-# full-mode run (HMAC's about 25-fold, NF-C's by a factor of hundreds): the labels correct
+# full-mode run (HMAC's about 15-fold, NF-C's by a factor of hundreds): the labels correct
 # the part of the error that the flight excites, fast, and the confident $P$ lets them.
 # How much of HMAC's wrong estimate lies in the excited directions depends on the
 # features: with quick mode's models, trained in seconds, its $V$ falls only a few-fold in
 # that half second.
 # After that the two controllers differ. NF-C (two parameters, both excited all the time)
-# is back at the normal flight's level. HMAC keeps an excess that fades only slowly (over tens of seconds in the 30 s
-# flights of full mode): the part of the wrong estimate that lies in the directions the
-# flight hardly excites is forgotten at the slow rate. **Here the slow rate of the theorem
-# is not only a bound: one can watch it.** The vehicle hardly notices (its largest position
-# error is no larger than the start-up transient of the flights that begin at zero), because
-# those directions are exactly the ones that change the force little along the flight.
+# is back at the normal flight's level. HMAC keeps an excess that has not faded by the end
+# of the flight (in the book's full-mode run its median $V$ is 2.6 times the normal
+# flight's from 1 to 2 s, and still 2.6 times over the last second of the 30 s flight):
+# the part of the wrong estimate that lies in the directions the flight hardly excites is
+# forgotten at the slow rate, with a time constant of 320 s. **Here the slow rate of the
+# theorem is not only a bound: one can watch it.** The vehicle hardly notices (its largest
+# position error is no larger than the start-up transient of the flights that begin at
+# zero), because those directions are exactly the ones that change the force little along
+# the flight.
 #
 # The envelopes say the same, more pessimistically: NF-C's comes down with $V$ and sits just
 # above it; HMAC's does not come down at all, it *rises*, because it accumulates the label
@@ -651,8 +655,8 @@ print(f"the two bad flights differ by at most {same_flight_mm:.3f} mm in positio
 # * with $K < 0$, $s^\top Ms$ grows like $e^{2|K|t/m}$, as 6.8 says, and the realized rate is
 #   negative (about $-|K|/m$): when $\lVert\tilde q\rVert$ passes 10 cm, $s^\top Ms$ is about a
 #   hundred times its largest value in the flight with the book's gains. **$V$ sees the
-#   failure**, in its $s$-part (in the sum the $\tilde a$-part, a pure number of order ten,
-#   dominates to the end: another face of the units remark above);
+#   failure**, in its $s$-part (in the sum the $\tilde a$-part, a pure number of tens to a
+#   hundred, dominates to the end: another face of the units remark above);
 # * with the printed $\dot q_r$, $s = \dot{\tilde q} - \Lambda\tilde q$, and the unstable mode
 #   $\tilde q \propto e^{\Lambda t}$ has $s = 0$: when $\lVert\tilde q\rVert$ passes 10 cm,
 #   $s^\top Ms$ is still *below* its largest value in the good flight. **$V$ is blind to it**:

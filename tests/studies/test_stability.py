@@ -264,9 +264,10 @@ def test_chapter6_flight_claims(chapter6):
     nfc, hmac = r["summaries"]["NF-C"], r["summaries"]["HMAC"]
     assert nfc["V_max_over_envelope_max"][0] > 0.85  # tight for NF-C: "within about ten per cent"
     assert hmac["V_max_over_envelope_max"][1] < 3e-4  # "four to five orders of magnitude" for HMAC
-    # "for HMAC [the realized rate] is a few times faster than lambda_r"
+    # "for HMAC [the realized rate] is faster than lambda_r, by a factor of about 1.6 in the
+    # book's full-mode run" (quick mode's models give about 2.2)
     hmac_rates = [f["realized_rate"] for f in r["flights"] if f["controller"] == "HMAC"]
-    assert 1.5 * hmac["alpha"] < min(hmac_rates) and max(hmac_rates) < 6.0 * hmac["alpha"]
+    assert 1.5 * hmac["alpha"] < min(hmac_rates) and max(hmac_rates) < 3.0 * hmac["alpha"]
     assert nfc["P_min_eig_min"] < nfc["p_min_continuous"]  # the continuous p_min fails for the code
     for name, s in r["start"].items():  # the confident wrong start
         assert not s["crashed"] and s["envelope_holds"]
@@ -276,12 +277,15 @@ def test_chapter6_flight_claims(chapter6):
     assert nfc["V0_over_normal_median"] > 100
     assert nfc["V_half_s"] < 0.01 * nfc["V0"]  # "NF-C's by a factor of hundreds"
     # "within half a second [HMAC's V] has dropped by more than an order of magnitude in the
-    # book's full-mode run (about 25-fold) ... with quick mode's models, trained in seconds,
-    # its V falls only a few-fold": the drop depends on the features, not on the flight's
-    # length (quick models give about four-fold with 6 s and with 30 s flights, the full
-    # models about 25-fold with either), so in quick mode the test can check only "a few-fold".
+    # book's full-mode run (about 15-fold) ... with quick mode's models, trained in seconds,
+    # its V falls only a few-fold": the drop depends on the features (quick models give about
+    # four-fold with 6 s and with 30 s flights, the full models about 15-fold with the book's
+    # 30 s flights), so in quick mode the test can check only "a few-fold".
     assert hmac["V_half_s"] < (0.1 if not r["quick"] else 0.35) * hmac["V0"]
-    assert nfc["excess_1_2s"] < 2.0 < 3.0 < hmac["excess_1_2s"]  # NF-C back at the normal level, HMAC not
+    assert nfc["excess_1_2s"] < 2.0 < hmac["excess_1_2s"]  # NF-C back at normal, HMAC not
+    # "HMAC keeps an excess that has not faded by the end of the flight" (2.6 and 2.6 in the
+    # book's full-mode run, about 6 and 7 in quick mode)
+    assert nfc["excess_last_s"] < 2.0 < hmac["excess_last_s"]
     assert nfc["envelope_half_s"] < 0.01 * nfc["V0"]  # NF-C's envelope comes down with V
     assert hmac["envelope_half_s"] > hmac["V0"]  # HMAC's rises
 
