@@ -474,8 +474,8 @@ views.show_table(
     caption="RMSE against the true force [mN], train conditions / wind3, per streaming window")
 
 # %% [markdown]
-# What the tables say (the numbers quoted are full mode's; quick mode's flights are a
-# quarter as long and its numbers noisier):
+# What the tables say (the numbers quoted are from the book's full-mode run; quick mode's
+# flights are a quarter as long and its numbers noisier):
 #
 # * Against the labels, every method from a constant to the network sits within a few mN of
 #   the noise floor (the label noise printed above); against the true force the differences
@@ -484,18 +484,18 @@ views.show_table(
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
 # * **Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
-#   inputs**: in full mode it loses, 13.3 against 12.4 mN on the training conditions and 12.4
+#   inputs**: in full mode it loses, 13.1 against 12.4 mN on the training conditions and 12.1
 #   against 10.8 mN on wind3 (in quick mode the two are within 5 % either way).
-# * **At the 2 s window it loses streaming too**: 8.6 against 5.7 mN (training conditions)
-#   and 10.7 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
+# * **At the 2 s window it loses streaming too**: 8.0 against 5.7 mN (training conditions)
+#   and 10.1 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
 # * Only at a short window does $\phi_m$ win: refitted over 0.5 s it predicts the force to
-#   5.1 mN on the training conditions and 6.0 mN on wind3, below the best a streaming
+#   4.8 mN on the training conditions and 5.7 mN on wind3, below the best a streaming
 #   constant (6.0 / 7.7 mN) or the streaming raw inputs (5.7 / 6.6 mN, at 1-2 s) reach at
-#   any window. The margin is about 10 %, and it needs the window tuned for it; the wind met
+#   any window. The margin is about 15 %, and it needs the window tuned for it; the wind met
 #   by the vehicle changes within a second (chapter 2), and three coefficients refitted over
 #   2 s lag behind it, where eleven raw inputs can follow more of it.
 # * The pooled network predicts about as well as DAIML's on our flights (5.2 / 6.0 mN at its
-#   best window, against 5.1 / 6.0 mN; in quick mode up to a fifth worse): the per-condition
+#   best window, against 4.8 / 5.7 mN; in quick mode up to a fifth worse): the per-condition
 #   fits of meta-learning buy little here, unlike on the synthetic problem, where the
 #   conditions differ much more in their coefficients.
 # * The noise leak, measured. If a method's errors had nothing to do with the label noise,

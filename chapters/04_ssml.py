@@ -125,17 +125,18 @@ for i, axis in enumerate("xz"):
           f"{1000 * f['before_p99']:5.1f} -> {1000 * f['after_p99']:5.1f} mN")
 
 # %% [markdown]
-# Read the two axes separately (full-mode numbers; quick mode's shorter flights drift less).
-# On **z**, $\phi_m$ with $a_m$ held leaves about 13 mN RMS and a 32 mN tail; with $\phi_r a_r$
-# it is about 5.5 mN and half the tail: the vertical residual is mostly latent (chapter 2:
-# 86 % of the force's variance) and slow, and a windowed $a_r$ follows it. Be careful with the
-# credit, though: a plain constant refitted on the same window gets 7.2 mN. Most of the gain
-# is the window; $\phi_r$'s shape adds the last 1.7 mN. On **x**, much of what $\phi_m$
-# misses is the wind the vehicle flies through, which changes within a second and is not
-# latent at all: the fans' jets are not uniform and a held $a_m$ cannot follow them. There
-# $\phi_r$ trims the tail (99th percentile 45 to 34 mN) but not the RMS: 12.6 mN, where a
-# windowed constant gets 12.0. The fix for x is fast adaptation of $a_m$, which we come back
-# to at the end.
+# Read the two axes separately (in the book's full-mode run; quick mode's shorter flights
+# drift less and its numbers are others, printed above). On **z**, $\phi_m$ with $a_m$ held
+# leaves 13.5 mN RMS and a 33 mN tail (99th percentile); with $\phi_r a_r$ it is 7.9 mN and a
+# 23 mN tail: the vertical residual is mostly latent (chapter 2: 86 % of the force's
+# variance) and slow, and a windowed $a_r$ follows it. Be careful with the credit, though: a
+# plain constant refitted on the same window gets 8.4 mN. Most of the gain on z is the
+# window; $\phi_r$'s shape adds the last 0.5 mN. On **x**, much of what $\phi_m$ misses is
+# the wind the vehicle flies through, which changes within a second and is not latent at
+# all: the fans' jets are not uniform and a held $a_m$ cannot follow them. There $\phi_r a_r$
+# helps too, and its shape more than on z: the RMS falls from 12.2 to 9.0 mN (a windowed
+# constant: 10.9) and the tail from 39 to 31 mN. What is left on x is still large; fast
+# adaptation of $a_m$ is the other fix, which we come back to at the end.
 #
 # ## SSML, one step by hand
 #
@@ -260,8 +261,8 @@ for label, record in movement_runs.items():
 # What the measurement shows:
 #
 # * On the **parameters** the cost does what it is built for: from the second pass on, the
-#   network moves about a quarter to a tenth as far per pass as without it in full mode (a
-#   sixth to a seventh in quick mode's short runs).
+#   network moves a thirteenth to a twenty-seventh as far per pass as without it in the
+#   book's full-mode run (a third to three fifths in quick mode's short runs).
 # * On the **training curve** it changes nothing visible: the step loss jumps from window to
 #   window because the windows hold different data, not because the parameters jump, and
 #   that jitter is the same with and without the cost.
@@ -295,12 +296,11 @@ print(f"above the noise (sqrt(RMS^2 - label noise^2)): y_r {1000 * excess[0]:.1f
       f"{1000 * excess[-2]:.1f} -> {1000 * excess[-1]:.1f} mN in the last")
 
 # %% [markdown]
-# The first round does nearly all the work: $\phi_r$ with a windowed $a_r$ explains what
-# $\phi_m$ with per-condition coefficients leaves above the noise (all of it, in full mode:
-# centred windows fitted on the very samples they explain take a little of the noise too),
-# and later rounds
-# change little (the movement cost keeps $\phi_r$ close, and DAIML's loss on $y_m$ barely
-# moves). Three rounds are more than this data needs; they do no harm.
+# The first round does nearly all the work: $\phi_r$ with a windowed $a_r$ explains most of
+# what $\phi_m$ with per-condition coefficients leaves above the noise (in the book's
+# full-mode run, 11.9 mN above the noise before, 5.0 mN after, in round 1), and later rounds
+# change little (4.7 mN after the last; the movement cost keeps $\phi_r$ close, and DAIML's
+# loss on $y_m$ barely moves). Three rounds are more than this data needs; they do no harm.
 #
 # ## DAIML alone against $\phi_m + \phi_r$, on held-out flights
 #
@@ -361,38 +361,40 @@ for group, windows in z_axis.items():
           f"of {[w / bm.SAMPLE_RATE_HZ for w in WINDOWS]}")
 
 # %% [markdown]
-# The book's data gives an answer against HMAC in total, worth reading slowly (full-mode
-# numbers):
+# The book's data gives an answer against HMAC in total, worth reading slowly (numbers from
+# the book's full-mode run):
 #
 # * **At each model's best window, DAIML alone beats HMAC in total.** NF refitted over 0.5 s
-#   predicts the held-out force to 5.1 mN on the training conditions and 6.0 mN on wind3;
-#   HMAC with all five coefficients refitted reaches only 9.2 and 9.7 mN at its best window
-#   (1 s). HMAC's representation loses to DAIML's here, and the loss is all on **x**
-#   (12.1 against 6.4 mN at 1 s on the training conditions).
+#   predicts the held-out force to 4.8 mN on the training conditions and 5.7 mN on wind3;
+#   HMAC with all five coefficients refitted reaches 5.6 and 6.5 mN at its best window, also
+#   0.5 s. HMAC's representation loses to DAIML's here, and the loss is mostly on **x**
+#   (6.2 against 4.9 mN at 0.5 s on the training conditions; on z 4.9 against 4.7).
 # * **At SSML's own window, 2 s, five DAIML features beat three** (training conditions: NF
-#   8.6, NF5 5.9 mN; wind3: 10.7 and 6.8 mN): a longer window averages the noise of more
+#   8.0, NF5 6.2 mN; wind3: 10.1 and 6.8 mN): a longer window averages the noise of more
 #   coefficients, and with three coefficients NF can no longer follow the wind. HMAC's two
-#   networks with five coefficients do not (9.4 and 10.6 mN): what helps at 2 s is five
-#   features, not HMAC's structure.
-# * **On the z axis HMAC's features are better than NF's** at every window from 1 s on
-#   (training conditions) and at every window on wind3 (at 1 s: 4.7 against 6.5 mN and 5.2
-#   against 7.0 mN), the paper's Fig. 5 claim, "particularly along the z-axis", in numbers.
-#   The vertical residual is latent and slow and $\phi_r$ has its shape. (Quick mode's models,
-#   trained on one 12-second flight per condition, show it less: the line printed above says
-#   which windows it holds for in the mode you ran.)
-# * Why does HMAC lose x? One reading, not tested here: step (c) subtracts $\phi_r a_r$
+#   networks with five coefficients beat NF there too, but not NF5 (6.6 and 7.6 mN): what
+#   helps at 2 s is five features; HMAC's structure adds nothing to it.
+# * **On the z axis HMAC's features are better than NF's** at every window from 1 s on, on
+#   the training conditions and on wind3 (at 1 s: 5.0 against 6.0 mN and 5.8 against 6.6 mN;
+#   at 0.5 s NF is a little ahead), the paper's Fig. 5 claim, "particularly along the
+#   z-axis", in numbers. The vertical residual is latent and slow and $\phi_r$ has its shape.
+#   (Quick mode's models, trained on one 12-second flight per condition, show it less: the
+#   line printed above says which windows it holds for in the mode you ran.)
+# * Why does HMAC lose on x? One reading, not tested here: step (c) subtracts $\phi_r a_r$
 #   fitted on *centred* windows, which also soaks up the fast wind on x; DAIML's $\phi_m$ in
 #   the rounds is then trained on a $y_m$ that no longer holds it, and at test time nothing
 #   else follows it.
-# * **Holding $a_m$ and refitting only $a_r$** is no better: 9.4 mN at its best window on the
-#   training conditions, worse than NF's 5.1.
+# * **Holding $a_m$ and refitting only $a_r$** is no better: 5.6 mN at its best window (0.5 s)
+#   on the training conditions, as with all five refitted, and worse than NF's 4.8; at longer
+#   windows it falls behind both (8.8 mN at 2 s, against 6.6 with all refitted).
 # * On wind3, the unseen condition, the picture is the same as on the training conditions.
 #
 # The variants bracket what the adaptive controller does: eqs. (7)-(8) adapt $a_m$ and $a_r$
 # *both*, at different speeds (`hmac_mini/control/gains.py`: $a_m$ forgets within seconds, $a_r$
 # over minutes; chapter 5 prints each block's $\lambda$). Whether that beats NF's single
 # block in closed loop is chapter 7's question; this chapter says what to expect: a gain on
-# z, where the latent force lives, and a loss on x unless $a_m$ stays free to follow the wind.
+# z, where the latent force lives, and a loss on x, small where $a_m$ stays free to follow the
+# wind and large where it is held.
 #
 # ## Do the features hold the true forces? A representation check
 #
@@ -497,8 +499,8 @@ for world_name in R2_WORLDS:
 # * **The latent force is slow, the manageable one is not.** Over 2 s the constant alone
 #   holds 0.77 (benign) and 0.69 (crooked-plate) of the latent force's variation, but only
 #   0.33 of the manageable force's, which changes within seconds as the vehicle crosses the
-#   fans' jets. So at 2 s every feature set scores above 0.8 on the latent force and the
-#   scores say little; the flight window is the one that separates the features.
+#   fans' jets. So at 2 s every ideal or learned feature set scores above 0.8 on the latent
+#   force and the scores say little; the flight window is the one that separates the features.
 # * **Even the ideal features hold less than half of the latent force over a flight**: 0.43
 #   (benign) and 0.49 (crooked-plate) for $[\phi_m^*, \phi_r^*]$, against 0.64 and 0.65 of the
 #   manageable force. The rest is not shape but drift: the latent coefficients (battery,
@@ -549,30 +551,36 @@ for world_name in R2_WORLDS:
 
 # %%
 with views.open_recording("04_ssml", OUT) as rec:
+    ORANGE, GREEN = (230, 85, 13), (27, 158, 119)
     for i, axis in enumerate("xz"):
         limit = float(np.percentile(np.abs(before[:, i]), 99.9))
         edges = np.linspace(-limit, limit, 61)
-        # Before and after side by side in each bin: each bar half the bin wide (abscissa: a bar's left
-        # edge), "before" in the bin's left half.
-        for side, (part, values, color) in enumerate((("before", before, (230, 85, 13)), ("after", after, (27, 158, 119)))):
+        # Before and after side by side in each bin: each bar half the bin wide (abscissa: a
+        # bar's left edge), "before" in the bin's left half.
+        for side, (part, values, color) in enumerate((("before", before, ORANGE),
+                                                      ("after", after, GREEN))):
             counts, _ = np.histogram(values[:, i], bins=edges)  # log10(1 + count) per bin
             views.log_bars(rec, f"residual/{axis}/{part}", np.log10(1 + counts),
-                           abscissa=edges[:-1] + side * np.diff(edges) / 2, widths=np.diff(edges) / 2, color=color)
-    for side, (label, key, color) in enumerate((("W = 0", "W0", (230, 85, 13)), ("schedule", "schedule", (27, 158, 119)))):
+                           abscissa=edges[:-1] + side * np.diff(edges) / 2,
+                           widths=np.diff(edges) / 2, color=color)
+    for side, (label, key, color) in enumerate((("W = 0", "W0", ORANGE),
+                                                ("schedule", "schedule", GREEN))):
         steps = np.asarray(movement_runs[label]["step_loss"])
-        views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"], colors=[color])
+        views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"],
+                           colors=[color])
         # One bar per flight segment (early, middle, late), the two runs side by side at each.
-        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1], abscissa=np.arange(3) - 0.4 + 0.4 * side,
-                       widths=np.full(3, 0.4), color=color,
-                       labels=[f"{label}, {segment} third" for segment in ("early", "middle", "late")])
+        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1],
+                       abscissa=np.arange(3) - 0.4 + 0.4 * side, widths=np.full(3, 0.4),
+                       color=color, labels=[f"{label}, {segment} third"
+                                            for segment in ("early", "middle", "late")])
     at_b = WINDOWS.index(B)
     bars = ["NF, streaming", "NF5, streaming", "HMAC, streaming a_m+a_r", "HMAC, streaming"]
     for group in ("train", "wind3"):
-        views.log_bars(rec, f"errors/{group}", [1000 * final[m][group][at_b]["total"] for m in bars], labels=bars)
+        views.log_bars(rec, f"errors/{group}",
+                       [1000 * final[m][group][at_b]["total"] for m in bars], labels=bars)
     R2_BARS = R2_SETS[1:]  # the constant scores 0 over a flight by construction
     for target in ("latent", "manageable"):
-        for side, (world_name, color) in enumerate((("benign", (230, 85, 13)),
-                                                    ("crooked-plate", (27, 158, 119)))):
+        for side, (world_name, color) in enumerate((("benign", ORANGE), ("crooked-plate", GREEN))):
             views.log_bars(rec, f"representation/{target}/{world_name.replace('-', '_')}",
                            [r2(world_name, name, "flight", target) for name in R2_BARS],
                            abscissa=np.arange(len(R2_BARS)) - 0.4 + 0.4 * side,
@@ -598,8 +606,8 @@ views.figure(rec.path, view=blueprints.CHAPTER4_LATENT_R2,
 #
 # * DAIML's $\phi_m$ with coefficients held for a flight leaves a residual that is wide on
 #   z (latent: battery, plate, draft) and on x (the wind met, which changes fast); $\phi_r$
-#   with a windowed $a_r$ removes most of it on z (a windowed constant removes a little less),
-#   and does no better than a windowed constant on x.
+#   with a windowed $a_r$ narrows it on both axes, in the book's full-mode run from 13.5 to
+#   7.9 mN RMS on z (a windowed constant: 8.4) and from 12.2 to 9.0 mN on x (constant: 10.9).
 # * SSML learns $\phi_r$ from windows of all flights at once: a clipped least squares on $c$
 #   random points of each window, a loss on the others, a movement cost against the previous
 #   pass. The cost shrinks how far each pass moves $\phi_r$; on our data it changes neither
@@ -607,8 +615,9 @@ views.figure(rec.path, view=blueprints.CHAPTER4_LATENT_R2,
 # * Hierarchical learning converges in one round here: $\phi_r$ explains most of what $\phi_m$
 #   leaves above the noise.
 # * On held-out flights, HMAC's representation loses to DAIML's in total at their best windows
-#   (full mode: 9.2 against 5.1 mN), all of it on x; at a 2 s window five DAIML features beat
-#   three, HMAC's two networks do not; HMAC's gain is on the latent-dominated z axis.
+#   (in the book's full-mode run 5.6 against 4.8 mN, both at 0.5 s), mostly on x; at a 2 s
+#   window five DAIML features beat three and HMAC's two networks sit between them; HMAC's
+#   gain is on the latent-dominated z axis, at windows from 1 s on.
 # * Representation (the true forces by exact least squares, in the book's full-mode run): over
 #   a whole flight even the ideal features hold under half of the latent force (its
 #   coefficients drift), and more of it lies in $\phi_m^*$'s span than in $\phi_r^*$'s. HMAC's

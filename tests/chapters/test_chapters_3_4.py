@@ -160,6 +160,9 @@ def test_chapter4_residual_claims(chapter4):
         assert f[axis]["after_rms"] < 0.85 * f[axis]["before_rms"], (axis, f[axis])
         assert f[axis]["after_p99"] < f[axis]["before_p99"]
         assert f[axis]["after_rms"] < f[axis]["constant_rms"], (axis, f[axis])
+    # "on x ... phi_r a_r helps too, and its shape more than on z"
+    gain = {axis: f[axis]["constant_rms"] - f[axis]["after_rms"] for axis in "xz"}
+    assert gain["x"] > gain["z"], gain
 
 
 def test_chapter4_movement_cost_claims(chapter4):
@@ -168,7 +171,7 @@ def test_chapter4_movement_cost_claims(chapter4):
     assert held["pass_weight"][0] == 0.0 and held["pass_weight"][1] > 0
     # pass 1 is the same run in both (w = 0): the yardstick agrees exactly
     assert free["segments"][0] == held["segments"][0]
-    # "from the second pass on the network moves ... about half as far (quick mode)"
+    # "from the second pass on the network moves ... a third to three fifths as far (quick mode)"
     for p in range(1, len(free["pass_movement"])):
         assert held["pass_movement"][p] < 0.75 * free["pass_movement"][p]
     assert sum(held["pass_movement"][1:]) < 0.6 * sum(free["pass_movement"][1:])
@@ -191,9 +194,19 @@ def test_chapter4_heldout_claims(chapter4):
         # "at SSML's own window, 2 s, five DAIML features beat three"
         nf_b = final["NF, streaming"][group][at_b]["total"]
         assert final["NF5, streaming"][group][at_b]["total"] < nf_b
+        # "HMAC's two networks with five coefficients beat NF there too, but not NF5"
+        hmac_b = final["HMAC, streaming a_m+a_r"][group][at_b]["total"]
+        assert final["NF5, streaming"][group][at_b]["total"] < hmac_b < nf_b
         # "holding a_m ... its total is worse than NF's" (at NF's best window)
         j = int(np.argmin([e["total"] for e in final["NF, streaming"][group]]))
         assert final["HMAC, streaming"][group][j]["total"] > final["NF, streaming"][group][j]["total"]
+        # "at longer windows it falls behind both" (from 1 s on; the prose says it of the
+        # training conditions: on wind3 the full-mode run has it level with NF at 1 s)
+        for k, window in enumerate(windows):
+            if group == "train" and window >= 100:
+                held = final["HMAC, streaming"][group][k]["total"]
+                assert held > final["HMAC, streaming a_m+a_r"][group][k]["total"], window
+                assert held > final["NF, streaming"][group][k]["total"], window
         # streaming beats fixed
         for model in ("NF", "HMAC"):
             assert best(f"{model}, streaming", group) < final[f"{model}, fixed"][group][0]["total"]
@@ -207,6 +220,10 @@ def test_chapter4_rounds_and_models(chapter4, chapter3):
     assert 0.5 < (r["label_noise"] / r["y_r_rms"]) ** 2 < 1.0
     for round_ in r["rounds"]:
         assert round_["residual_rms_after"] < round_["residual_rms_before"]
+    # "phi_r ... explains most of what phi_m leaves above the noise" (in round 1)
+    above = [r["rounds"][0][k] ** 2 - r["label_noise"] ** 2
+             for k in ("residual_rms_before", "residual_rms_after")]
+    assert above[1] < 0.5 * above[0], above
     # chapter 4 used the very files chapter 3 trained (book_models' cache)
     assert r["model_paths"]["NF"] == str(chapter3["nf"].path)
 
