@@ -207,19 +207,20 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 # %% [markdown]
 # Read the table by columns.
 #
-# * The **pooled** network carries nearly as much of the condition as its input does (the
-#   probe), and its force predictions are poor even on the training conditions: one $a$ for
-#   three conditions whose coefficients really differ. Adapting $a$ on a new flight cannot
+# * The **pooled** network carries most of the condition that its input does (the probe: 0.75
+#   against 0.89 in the book's full-mode run), more than any meta-learned network, and its
+#   force predictions are poor even on the training conditions: one $a$ for three conditions
+#   whose coefficients really differ. Adapting $a$ on a new flight cannot
 #   repair a representation that baked three conditions' forces into its weights.
 # * **Meta-learning** alone ($\alpha = 0$) is what fixes the errors, on the seen conditions
 #   and on the unseen condition 3: the per-condition $a$ gives the condition a place to go.
 #   Its features still hold some of the condition (probe well above chance): nothing forbids it.
 # * The **discriminator** ($\alpha = 0.1$) does what eq. (3) asks: the accuracy of $h$ during
-#   training falls to chance (in quick mode below it: $\phi$ learns to mislead $h$), and the
-#   probe finds less of the condition. But here it does
-#   *not* lower the error on the unseen condition; it raises it a little. Invariance is a
-#   means, not the goal: a feature that happens to correlate with the condition can still be
-#   a useful feature.
+#   training is held down towards chance (0.40 over the last 50 epochs in the book's full-mode
+#   run, against 0.54 without the adversary; in quick mode 0.34 against 0.46), and the probe
+#   finds less of the condition. But here it does *not* lower the error on the unseen
+#   condition; it raises it (0.39 against 0.32 in full mode). Invariance is a means, not the
+#   goal: a feature that happens to correlate with the condition can still be a useful feature.
 #
 # ## The book's flights
 #
@@ -306,7 +307,7 @@ print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accur
 # floor of 0.16 that label noise sets (three features per axis cannot follow everything:
 # chapter 4 is about what is left), and it was still creeping down when the cap of 550
 # epochs (4,950 steps of $\phi$, four times Neural-Fly's 1,200) ended the run: the best check
-# is epoch 465. The training flights' curve follows the validation curve closely (0.48 to
+# is epoch 505. The training flights' curve follows the validation curve closely (0.48 to
 # 0.22): no sign of overfitting; the recording shows both.
 #
 # The discriminator tells a story the paper does not: **its accuracy stays at 1/3 and its
@@ -314,14 +315,14 @@ print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accur
 # DAIML drove it down to chance; it never got off chance. Is $h$ able to learn at all? Train
 # a fresh $h$ exactly as the loop does (the same batches, Adam at 5e-4 on half of the steps)
 # on NF's *frozen* features with $\alpha = 0$, so that nothing opposes it (below): over 600
-# epochs it gets to 0.375 (0.386 with a ten times faster Adam; quick mode's 200 epochs leave
-# it at 1/3), while a probe with mixed batches reads the condition from the same features
-# at 0.56. The reason is in Neural-Fly's
-# loop: every update of $h$ sees a batch of *one* condition only, so its bias chases the last
-# condition it saw, and the weak differences between our conditions in $\phi(x)$ hardly get
-# learned. And with $\alpha = 0.01$ and a cross-entropy of about 1.1, the adversarial term is
-# twenty times smaller than the force loss. On this data the adversarial term cannot matter;
-# the next cell checks that it does not.
+# epochs it gets to 0.379 (0.383 with a ten times faster Adam; quick mode's 200 epochs leave
+# it at 1/3), and a probe with mixed batches reads the condition from the same features at
+# only 0.40. So $h$ is not the weak link: NF's features hold little of the condition to begin
+# with, far less than the input $x$ does (below), and a fresh $h$ gets nearly all of that
+# little. Neural-Fly's loop makes it harder still: every update of $h$ sees a batch of *one*
+# condition only, so its bias chases the last condition it saw. And with $\alpha = 0.01$ and
+# a cross-entropy of about 1.1, the adversarial term is twenty times smaller than the force
+# loss. On this data the adversarial term cannot matter; the next cell checks that it does not.
 #
 # So does $\alpha$ matter at all on our data? Train the same DAIML with $\alpha = 0$ and with
 # $\alpha = 0.1$, and a pooled network, and let the validation loss and the probe decide.
@@ -365,11 +366,11 @@ for name, accuracy in frozen_accuracy.items():
 # %% [markdown]
 # On the book's data the condition *is* readable from $x$: the vehicle leans into the wind
 # and its rotors work differently, and the probe on $x$ finds the condition far above chance
-# (0.69 in full mode). Every trained $\phi$ holds much less of it (0.43-0.56), but the
+# (0.69 in full mode). Every trained $\phi$ holds much less of it (0.40-0.52), but the
 # differences *between* the trained networks are not systematic: in full mode the pooled
 # network's probe (0.50) lies between those of the three DAIML runs, in quick mode above
 # them. The discriminator's weight moves neither the probe in one direction nor the
-# validation loss at all (0.2457, 0.2457 and 0.2459 for $\alpha$ = 0, 0.01 and 0.1 in full
+# validation loss at all (0.2456, 0.2453 and 0.2454 for $\alpha$ = 0, 0.01 and 0.1 in full
 # mode; the pooled network's is 0.2468): with a discriminator stuck at chance, the
 # adversarial gradient carries no information. Unlike on the synthetic problem, on our flights the domain shift is not
 # visible in the representation beyond the probe's own noise, and the adversary of eq. (3)
@@ -484,18 +485,18 @@ views.show_table(
 #   a flight (the wind the vehicle meets, the latent drift of chapter 2), so a fit from the
 #   start of the flight goes stale. Adapting once is not enough; adaptation must go on.
 # * **Adapted once (fixed), the learned $\phi_m$ is no better than least squares on the raw
-#   inputs**: in full mode it loses, 13.3 against 12.4 mN on the training conditions and 12.4
+#   inputs**: in full mode it loses, 13.1 against 12.4 mN on the training conditions and 12.1
 #   against 10.8 mN on wind3 (in quick mode the two are within 5 % either way).
-# * **At the 2 s window it loses streaming too**: 8.6 against 5.7 mN (training conditions)
-#   and 10.7 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
+# * **At the 2 s window it loses streaming too**: 8.0 against 5.7 mN (training conditions)
+#   and 10.1 against 6.8 mN (wind3). The streaming raw inputs are the method to beat.
 # * Only at a short window does $\phi_m$ win: refitted over 0.5 s it predicts the force to
-#   5.1 mN on the training conditions and 6.0 mN on wind3, below the best a streaming
+#   4.8 mN on the training conditions and 5.7 mN on wind3, below the best a streaming
 #   constant (6.0 / 7.7 mN) or the streaming raw inputs (5.7 / 6.6 mN, at 1-2 s) reach at
-#   any window. The margin is about 10 %, and it needs the window tuned for it; the wind met
+#   any window. The margin is about 15 %, and it needs the window tuned for it; the wind met
 #   by the vehicle changes within a second (chapter 2), and three coefficients refitted over
-#   2 s lag behind it, where eleven raw inputs can follow more of it.
-# * The pooled network predicts about as well as DAIML's on our flights (5.2 / 6.0 mN at its
-#   best window, against 5.1 / 6.0 mN; in quick mode up to a fifth worse): the per-condition
+#   2 s lag behind it, where six raw inputs and a constant can follow more of it.
+# * The pooled network predicts nearly as well as DAIML's on our flights (5.2 / 6.0 mN at its
+#   best window, against 4.8 / 5.7 mN; in quick mode up to a fifth worse): the per-condition
 #   fits of meta-learning buy little here, unlike on the synthetic problem, where the
 #   conditions differ much more in their coefficients.
 # * The noise leak, measured. If a method's errors had nothing to do with the label noise,
@@ -563,11 +564,11 @@ views.figure(rec.path, view="book data: DAIML loss and discriminator",
 #   further where it can learn, without lowering the error on a new condition there.
 # * On the book's flights, with Neural-Fly's loop (one condition per batch), the
 #   discriminator never leaves chance, a fresh one on frozen features barely leaves it, and
-#   $\alpha$ makes no measurable difference; the pooled network does as well as DAIML's.
+#   $\alpha$ makes no measurable difference; the pooled network does nearly as well as DAIML's.
 # * Scored honestly (adapt on the past, predict the future, against the true force),
 #   adapting online beats adapting once for every representation. **Least squares on the
 #   raw inputs beats the learned $\phi_m$** adapted once, and streaming at 2 s; only
-#   refitted over half a second does $\phi_m$ predict the force about 10 % better than the
+#   refitted over half a second does $\phi_m$ predict the force about 15 % better than the
 #   best streaming raw inputs, on the training conditions and on the unseen wind3.
 # * Against the noisy labels all of this is nearly invisible, and partly inverted: a
 #   simulator's true force is worth using while we have it.
@@ -638,10 +639,10 @@ real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progres
 # **Which method wins.** On the synthetic files, plainly, **least squares on the raw inputs,
 # streaming**: 0.063 N held out (full mode, mean of three seeds), ahead of HMAC with $a_m$
 # and $a_r$ both streaming (0.068 ± 0.003 N), HMAC with $a_m$ held (0.086 N) and DAIML
-# streaming (0.17 N); every fixed row is worse than every streaming one. These files are made
-# of drag in the relative wind plus a drifting offset, which a linear model refitted on a
-# 1.28 s window follows nearly exactly, so this is a fair test of the machinery and not of
-# the learning. On Neural-Fly's own figure-8 flights, the runs reported in this book's issue
+# streaming (0.17 N); every fixed row is worse than every streaming one but the constant's.
+# These files are made of drag in the relative wind plus a drifting offset, which a linear
+# model refitted on a 1.28 s window follows nearly exactly, so this is a fair test of the
+# machinery and not of the learning. On Neural-Fly's own figure-8 flights, the runs reported in this book's issue
 # tracker (issue 9, with the earlier version of this code and a fixed linear baseline only)
 # found least squares on the raw inputs ahead of DAIML and HMAC too. This version, with the
 # streaming baseline beside it, has not been run on the real flights for this book (their

@@ -42,17 +42,19 @@ def chapter4(book_out, chapter3):  # after chapter 3: same folder, cached data a
 def test_chapter3_synthetic_claims(chapter3):
     r = chapter3["RESULTS"]
     s = r["synthetic"]
-    # "the pooled network carries nearly as much of the condition as its input does"
-    assert s["pooled"]["probe_accuracy"] > s["alpha=0"]["probe_accuracy"]
+    # "the pooled network carries most of the condition that its input does, more than any
+    #  meta-learned network"
+    meta_probe = max(s["alpha=0"]["probe_accuracy"], s["alpha=0.1"]["probe_accuracy"])
+    assert s["pooled"]["probe_accuracy"] > meta_probe
     assert s["pooled"]["probe_accuracy"] > 0.6
     # "meta-learning alone is what fixes the errors, on the seen conditions and on condition 3"
     assert s["alpha=0"]["rmse_seen"] < 0.8 * s["pooled"]["rmse_seen"]
     assert s["alpha=0"]["rmse_unseen"] < 0.8 * s["pooled"]["rmse_unseen"]
-    # "the accuracy of h falls to chance, and the probe finds less of the condition"
+    # "the accuracy of h is held down towards chance, and the probe finds less of the condition"
     assert s["alpha=0"]["discriminator_accuracy"] > 1 / 3 + 0.1
     assert s["alpha=0.1"]["discriminator_accuracy"] < 1 / 3 + 0.05
     assert s["alpha=0.1"]["probe_accuracy"] < s["alpha=0"]["probe_accuracy"]
-    # "it does not lower the error on the unseen condition; it raises it a little"
+    # "it does not lower the error on the unseen condition; it raises it"
     assert s["alpha=0.1"]["rmse_unseen"] > s["alpha=0"]["rmse_unseen"]
 
 
@@ -115,11 +117,14 @@ def test_chapter3_validation_and_discriminator_claims(chapter3):
     assert r["nf_epochs"] <= bm.QUICK.daiml_epochs and v["epochs"][-1] == r["nf_epochs"]
     # "training lowers the validation loss" (the curve is not flat)
     assert min(v["validation"]) < 0.9 * v["validation"][0]
-    # "a fresh h on NF's frozen features, with nothing opposing it, barely leaves chance, where
-    #  a probe with mixed batches reads the condition from the same features"
+    # "a fresh h on NF's frozen features, with nothing opposing it, barely leaves chance; a probe
+    #  with mixed batches reads little more from the same features: they hold far less of the
+    #  condition than x does, and h gets at most that little"
+    nf_probe = r["probe"]["NF (alpha=0.01)"]
+    assert nf_probe < r["probe"]["input x"] - 0.1
     for accuracy in r["frozen_discriminator"].values():
         assert 1 / 3 - 0.01 < accuracy < 1 / 3 + 0.06
-        assert accuracy < r["probe"]["NF (alpha=0.01)"] - 0.03
+        assert accuracy < nf_probe + 0.02
 
 
 def test_chapter3_appendix_compares_like_with_like(chapter3):
