@@ -355,11 +355,12 @@ print(f"eigenvalues of P at the end [N^2]: {np.array2string(P_eigenvalues, preci
 # (the largest correlation between an $a_m$ and an $a_r$ coefficient, printed above, is
 # of the order of 0.3). Its ten eigenvalues come in pairs, one per axis: the two axes see
 # the same features and nearly the same label noise. The smallest pair, the direction of
-# the force the flight keeps measuring, lies hundreds of times below the prior and
-# several times below any other pair. Along the directions the flight hardly excites $P$
-# stays within an order of magnitude of its prior, so there the gain stays high and the
-# coefficients move freely with little effect on $\phi\hat a$. For learned features,
-# "$P$ tunes the gain" happens direction by direction.
+# the force the flight keeps measuring, lies hundreds of times below the prior and tens of
+# times below any other pair (about 70 times in the book's full-mode run, 25 in quick mode).
+# Along the directions the flight hardly excites $P$ stays within an order of magnitude of
+# its prior, so there the gain stays high and the coefficients move freely with little
+# effect on $\phi\hat a$. For learned features, "$P$ tunes the gain" happens direction by
+# direction.
 #
 # ## $\hat a_m$ and $\hat a_r$ in frequency (the paper's Fig. 8)
 #
@@ -437,9 +438,19 @@ _, psd_r_equal = block_spectrum(a_equal[keep, r_part])
 f50_equal = {"a_m": median_frequency(f, psd_m_equal), "a_r": median_frequency(f, psd_r_equal)}
 print(f"equal gains: a_m median frequency {f50_equal['a_m']:.3f} Hz, a_r {f50_equal['a_r']:.3f} Hz")
 print(f"book gains:  a_m median frequency {f50['a_m']:.3f} Hz, a_r {f50['a_r']:.3f} Hz")
-slow_because_of_gains = f50_equal["a_r"] >= 0.8 * f50_equal["a_m"]
-print("verdict: a_r's slowness " + ("disappears with equal gains: Fig. 8 shows the gains, not the data"
-                                    if slow_because_of_gains else "survives equal gains: it comes from the data"))
+pace_equal = f50_equal["a_r"] / f50_equal["a_m"]  # a_r's median frequency over a_m's, equal gains
+speedup_equal = f50_equal["a_r"] / f50["a_r"]  # how much faster a_r is with a_m's gains
+slow_because_of_gains = pace_equal >= 0.8
+print(f"with equal gains a_r is {speedup_equal:.1f} times faster than with the book's gains, "
+      f"at {pace_equal:.2f} of a_m's median frequency (book gains: {f50['a_r'] / f50['a_m']:.2f})")
+if slow_because_of_gains:
+    verdict = "disappears with equal gains: Fig. 8 shows the gains, not the data"
+elif speedup_equal >= 2.0:
+    verdict = ("mostly goes with equal gains: most of Fig. 8's gap is the gains', "
+               "the rest may be the data's")
+else:
+    verdict = "survives equal gains: it comes from the data"
+print("verdict: a_r's slowness " + verdict)
 x_equal = network_input(equal_log.v_meas, equal_log.theta_meas, equal_log.thrust_prev)
 _, force_r_equal = equal.adaptation.block_forces([features["phi_m"].batch(x_equal), features["phi_r"].batch(x_equal)],
                                                  a_equal)
@@ -448,11 +459,17 @@ print(f"correlation of the latent part with the simulator's latent force (x, z):
       f"{np.round(split_corr['latent'], 2)}, equal gains {np.round(latent_corr_equal, 2)}")
 
 # %% [markdown]
-# With equal gains $\hat a_r$ moves about as fast as $\hat a_m$, or faster (the median
-# frequencies are printed above). So the slow $\hat a_r$ of Fig. 8 is what the gains were
-# told to produce, and the figure cannot serve as evidence for the SSML assumption; the
-# simulator's ground truth above is the evidence, and no real flight has that. (The figure
-# does show that the filter obeys its gains.)
+# With equal gains $\hat a_r$ speeds up, in both modes, but it does not always catch up. In
+# the book's full-mode run its median frequency triples, from 0.024 to 0.073 Hz, while
+# $\hat a_m$'s falls from 0.171 to 0.122 Hz: $\hat a_r$ goes from a seventh of $\hat a_m$'s
+# pace to 0.6 of it, short of the verdict's 0.8, so a remainder of its slowness
+# survives. In quick mode it doubles and reaches 0.8 of $\hat a_m$'s pace. (The spectra are
+# coarse: the bins are 0.024 Hz wide in full mode, 0.049 Hz in quick mode, and 0.073 Hz is
+# three bins.) So most of the gap between the blocks in Fig. 8 is what the gains were told
+# to produce, and what remains is a close call that the two modes' features decide
+# differently. The figure cannot serve as evidence for the SSML assumption: the gains make
+# most of what it shows. The simulator's ground truth above is the evidence, and no real
+# flight has that. (The figure does show that the filter obeys its gains.)
 #
 # Does the latent block's prior of slowness pay off in tracking, then? Compare the two
 # gain choices on paired seeds: each seed gives both the same wind, latent realisation
@@ -477,11 +494,11 @@ print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s
 # 2 to 5 per cent on this path (in quick and in full mode; the run prints the ratio of
 # every seed). Why is less clear than that. With equal gains both blocks follow the force
 # quickly, and more fast coefficients can help by themselves (chapter 7's NF5, five DAIML
-# features in one fast block, tracks better than NF's three, and than HMAC); but whether
-# the latent block then carries the *latent* force is not consistent: the correlations
-# printed above move differently in quick and in full mode (in the book's full-mode run
-# the equal gains lower both, the horizontal one from about 0.5 to about 0.2; in quick
-# mode the vertical one rises). What is measured is the effect on tracking. The book does
+# features in one fast block, tracks better than NF's three, and than HMAC); and whether
+# the latent block then carries the *latent* force depends on the axis: in both modes the
+# equal gains lower the horizontal correlation printed above and raise the vertical one (in
+# the book's full-mode run from 0.6 to 0.36 and from 0.04 to 0.8; in quick mode the
+# horizontal one falls to about zero). What is measured is the effect on tracking. The book does
 # **not** adopt the equal gains. Its gains were fixed from the physics before any flight;
 # switching after seeing the result would be tuning to the test. Chapter 7 flies the
 # book's gains in Table I and comes back to this.
@@ -537,9 +554,10 @@ views.figure(rec.path, view="a^_r: latent coefficients",
                      "they drift slower than a^_m, as in the paper's Fig. 8.",
              alt="Four coefficient curves of a^_r over time, drifting slowly.")
 views.figure(rec.path, view="a^_r, equal gains",
-             caption="The same flight's a^_r with its gains set equal to a^_m's: now it moves about "
-                     "as fast as a^_m, or faster. The gains, not the data, make a^_r the slow block.",
-             alt="Four coefficient curves of a^_r over time, moving as fast as a^_m's.")
+             caption="The same flight's a^_r with its gains set equal to a^_m's: now it moves two "
+                     "to three times faster, closer to a^_m's pace. The gains make most of "
+                     "a^_r's slowness.",
+             alt="Four coefficient curves of a^_r over time, faster than with the book's gains.")
 views.figure(rec.path, view="P: adaptation gain over time",
              caption="The gain P: large at first, then settled where Q and R balance.",
              alt="Gain curves that start high and settle.")
@@ -783,8 +801,9 @@ views.figure(headroom_rec.path, view="position error of NF-ideal, NF5-ideal, HMA
 #   itself when the sensors get noisier. NF-C's estimate runs at about 8 Hz.
 # * In flight, $\phi\hat a$ tracks the force to a few millinewtons; how it splits between
 #   the blocks is only loosely tied to the simulator's own split.
-# * $\hat a_r$ is slower than $\hat a_m$, as in the paper's Fig. 8, but only because the
-#   gains say so: with equal gains it is as fast or faster. The simulator's hidden states
+# * $\hat a_r$ is slower than $\hat a_m$, as in the paper's Fig. 8, mostly because the
+#   gains say so: with equal gains it runs two to three times faster, at 0.6 (in the book's
+#   full-mode run) to 0.8 (quick mode) of $\hat a_m$'s pace. The simulator's hidden states
 #   confirm the assumption behind the gains; the figure does not.
 # * With ideal features, HMAC-ideal over the better of NF-ideal and NF5-ideal (the headroom)
 #   is about 1 in every world tried, the designed crooked-plate world included (full mode:
@@ -831,6 +850,7 @@ RESULTS = {
                     "P_end_eigenvalues": P_eigenvalues.tolist()},
     "f50": f50, "f50_equal_gains": f50_equal, "coefficient_std": size, "truth_f50": truth_f50,
     "slow_because_of_gains": bool(slow_because_of_gains), "latent_corr_equal_gains": latent_corr_equal,
+    "a_r_pace_equal_gains": float(pace_equal), "a_r_speedup_equal_gains": float(speedup_equal),
     "equal_over_book_mse": equal_over_book, "equal_over_book_per_seed": paired.tolist(),
     "q_ratio": MANAGEABLE.process_noise / LATENT.process_noise,
     "recording": str(rec.path),

@@ -58,19 +58,27 @@ def test_chapter5_flight_and_spectra_claims(chapter5):
     # P couples the blocks though it started block-diagonal: "of the order of 0.3"
     assert 0.2 < f["max_block_coupling"] < 0.5
     # "Its ten eigenvalues come in pairs, one per axis. The smallest pair lies hundreds of
-    # times below the prior and several times below any other pair. Along the directions the
-    # flight hardly excites P stays within an order of magnitude of its prior"
+    # times below the prior and tens of times below any other pair (25 in quick mode). Along
+    # the directions the flight hardly excites P stays within an order of magnitude of its prior"
     eig = np.sort(f["P_end_eigenvalues"])
     assert eig[0::2] == pytest.approx(eig[1::2], rel=0.05)
     assert eig[1] < MANAGEABLE.prior_variance / 100
-    assert eig[2] > 4 * eig[1]
+    assert 15 < eig[2] / eig[1] < 40
     assert eig[-1] > 0.1 * MANAGEABLE.prior_variance
     assert chapter5["q_ratio"] == pytest.approx(360.0)  # "we *set* Q_r 360 times smaller than Q_m"
     # "With the book's gains a^_r is the slower of the two, as in the paper's Fig. 8"
     assert chapter5["f50"]["a_r"] < chapter5["f50"]["a_m"]
-    # "With equal gains a^_r moves about as fast as a^_m, or faster"
+    # "With equal gains a^_r speeds up ... In quick mode it doubles and reaches 0.8 of a^_m's
+    # pace" (in the book's full-mode run it triples and stays at 0.6: the verdict differs)
     eq = chapter5["f50_equal_gains"]
     assert chapter5["slow_because_of_gains"] and eq["a_r"] >= 0.8 * eq["a_m"]
+    assert chapter5["a_r_pace_equal_gains"] == pytest.approx(eq["a_r"] / eq["a_m"])
+    assert chapter5["a_r_speedup_equal_gains"] == pytest.approx(2.0, abs=0.2)
+    # "in both modes the equal gains lower the horizontal correlation and raise the vertical
+    # one ... in quick mode the horizontal one falls to about zero"
+    book, equal = chapter5["hmac_flight"]["split_corr"]["latent"], chapter5["latent_corr_equal_gains"]
+    assert equal[0] < book[0] - 0.2 and abs(equal[0]) < 0.1
+    assert equal[1] > book[1] + 0.3
     # "The simulator's latent states do change more slowly than the wind met"
     t = chapter5["truth_f50"]
     assert t["draft (x)"] < t["wind met (x)"] and t["battery kappa"] < t["wind met (x)"]
