@@ -441,13 +441,12 @@ print(f"book gains:  a_m median frequency {f50['a_m']:.3f} Hz, a_r {f50['a_r']:.
 pace_equal = f50_equal["a_r"] / f50_equal["a_m"]  # a_r's median frequency over a_m's, equal gains
 speedup_equal = f50_equal["a_r"] / f50["a_r"]  # how much faster a_r is with a_m's gains
 slow_because_of_gains = pace_equal >= 0.8
-print(f"with equal gains a_r is {speedup_equal:.1f} times faster than with the book's gains, "
-      f"at {pace_equal:.2f} of a_m's median frequency (book gains: {f50['a_r'] / f50['a_m']:.2f})")
+print(f"with equal gains a_r is {speedup_equal:.1f} times faster, at {pace_equal:.2f} of a_m's "
+      f"median frequency (book gains: {f50['a_r'] / f50['a_m']:.2f})")
 if slow_because_of_gains:
     verdict = "disappears with equal gains: Fig. 8 shows the gains, not the data"
 elif speedup_equal >= 2.0:
-    verdict = ("mostly goes with equal gains: most of Fig. 8's gap is the gains', "
-               "the rest may be the data's")
+    verdict = "mostly goes with equal gains: most of Fig. 8's gap is the gains'"
 else:
     verdict = "survives equal gains: it comes from the data"
 print("verdict: a_r's slowness " + verdict)
