@@ -128,7 +128,18 @@ main_pid_worst = all(main_mse["PID"][s] == max(main_mse[c][s] for c in CONTROLLE
 print(f"crashes: {main_crashes}; oracle best everywhere: {main_oracle_best}; PID worst everywhere: {main_pid_worst}")
 
 # %% [markdown]
-# MAIN_TABLE_PROSE
+# In the book's full-mode run (20 seeds, 60 s flights) nothing crashes, the oracle is best
+# and PID worst in every scenario, as in the benign world below. With the book's models HMAC
+# beats NF in every scenario: by 10.5 % in MSE on the figure-8 (0.895 [0.877, 0.913]),
+# 11.7 % on the wave, 5.9 % on the figure8-transfer and 8.3 % on the wave-transfer, on 19
+# or 20 of the 20 seeds: the paper's direction, at less than half its size (the paper's
+# ratios are 0.750, 0.712 and 0.787). Three things temper it. NF5, five DAIML features in one
+# fast block, beats HMAC everywhere (NF5/HMAC 0.76 to 0.95, every interval below 1). INDI,
+# with no learning at all, has a lower mean MSE than both NF and HMAC in three scenarios of
+# four (10.35 against HMAC's 11.63 mm² on the figure-8); only on the wave do HMAC and NF beat
+# it. And this world's headroom (chapter 5) is about 1: a hierarchy with perfect features
+# could not gain 10 % here, so HMAC's lead over NF cannot be the hierarchy's structure. What
+# it is, the training seeds below tell: it is the draw of one training run.
 #
 # ## The contrast: the benign world
 #
@@ -204,14 +215,14 @@ for s in scenarios:
 print(f"INDI beats NF-C in every scenario: {indi_beats_nfc}")
 
 # %% [markdown]
-# In the book's full-mode run INDI's MSE is 26 to 33 % below NF-C's and 3 to 10 % below
-# NF's, with intervals clear of 1; HMAC beats it only on the waves (by 2 and 6 %).
+# In the book's full-mode run INDI's MSE is 25 to 33 % below NF-C's, 4 to 8 % below NF's and
+# 7 to 10 % below HMAC's, every interval clear of 1.
 # The simulator has no accelerometer and so no IMU vibration: the acceleration comes from
 # differencing the motion-capture velocity, whose 5 mm/s white noise leaves the filtered
 # label with 6 mN of noise. With so clean a label, cancelling it directly (INDI) is hard to
 # beat, and NF-C is INDI with one more lag: chapter 5 showed that its estimate is a
 # first-order filter of the same label at about 50 rad/s. The learned features win back
-# part of what that lag costs (HMAC's, on the waves, a little more than all of it). The
+# part of what that lag costs, not all of it. The
 # paper's explanation may well be right for its vehicle; this simulator cannot test it,
 # because it does not model the noise that hurts INDI alone. What it *can* vary is the
 # noise that reaches every controller: the velocity noise, which enters both the feedback
@@ -261,21 +272,17 @@ for c, per in axis_rmse.items():
 nf_z_over_hmac_z = {s: axis_rmse["NF"][s][1] / axis_rmse["HMAC"][s][1] for s in scenarios}
 
 # %% [markdown]
-# On the figure-8s every learned controller's vertical error is well under half its error
-# along the wind. On the waves, which cross the jets, every controller's vertical error is
-# relatively larger, and in the book's full-mode run NF's the most of all but PID's: about
-# two thirds of its horizontal error (2.00 against 2.99 mm on the wave, 2.32 against
-# 3.19 mm on the wave-transfer), relatively more than NF-C's, which has no features at
-# all. HMAC's stays near half (1.58 and 1.77 mm), with the same error along the wind as
-# NF's: on the waves HMAC's whole advantage over NF is vertical, as the paper describes.
-#
-# Is DAIML's constant condition the cause? Online the assumption is not binding:
-# $\hat a_m$ is adapted in flight at a bandwidth near 8 Hz for a unit feature (chapter 5),
-# fast enough to follow the wind the vehicle meets as it crosses the jets. And the other
-# DAIML networks do not share NF's weakness: NF5 and HMAC's own $\phi_m$ flown alone
-# (HMAC-phi_m) have vertical errors of 1.72 and 1.74 mm on the wave. It belongs to NF's one
-# trained network of three features, not visibly to DAIML. (Quick mode's models, trained in
-# seconds, do not show it: there NF's and HMAC's vertical errors on the waves are alike.)
+# On the figure-8s every learned controller's vertical error is under half its error along
+# the wind. On the waves, which cross the jets, every controller's vertical error is
+# relatively larger: in the book's full-mode run 0.6 to 0.7 of its horizontal error for
+# every controller but PID, NF's and HMAC's alike (1.98 and 2.02 mm against 2.98 and
+# 3.00 mm on the wave), NF5's a little lower (1.72 against 2.81 mm). The paper's NF that
+# struggles across the fans does not show here: $\hat a_m$ is adapted in flight at a
+# bandwidth near 8 Hz for a unit feature (chapter 5), fast enough to follow the wind the
+# vehicle meets as it crosses the jets, so DAIML's constant condition in training does not
+# bind online. (An earlier build of this book, on another machine, drew an NF network that
+# did struggle vertically on the waves while NF5's and HMAC's did not; the training-seed
+# study below shows how much such a property of one trained network is the draw.)
 #
 # **HMAC against NF.** The paper's headline. The current run:
 
@@ -293,14 +300,16 @@ print(f"HMAC better than NF (interval below 1) in: {hmac_wins or 'none'}; "
 
 # %% [markdown]
 # In the book's full-mode run (20 seeds, 60 s flights, models trained in full) HMAC is
-# **better** than NF on the waves, by 11 % in MSE on the wave and 15 % on the
-# wave-transfer, on every seed. On the figure-8s the two are level: +0.6 % on the figure-8
-# (interval [1.002, 1.010], NF better on 16 of 20 seeds) and -0.8 % on the
-# figure8-transfer (HMAC better on 18 of 20). The paper's -25 % (figure-8), -29 % (wave)
-# and -21 % (transfer) are reproduced in sign on the waves, at less than half the size,
-# and not on the figure-8s. (Quick mode, with models trained in seconds on short flights and
-# 3 short test flights, comes out differently: its ratios are printed above, and they are
-# not the book's numbers.)
+# **worse** than NF in every scenario of the benign world, by 1.5 to 3.2 % in MSE, and on
+# every seed. The paper's -25 % (figure-8), -29 % (wave) and -21 % (transfer) are not
+# reproduced here. A warning before any reading: an earlier build of this book, with the
+# same code on another machine, trained networks with which HMAC beat NF by 11 and 15 % on
+# the waves. Training most likely amplified the last bits in which the two CPUs'
+# floating-point kernels differ into different networks, as another training seed does; so
+# the tight intervals above hold the flights' spread, not the training's. The training-seed
+# study below measures the latter. (Quick mode, with models trained in seconds on short
+# flights and 3 short test flights, comes out differently again: its ratios are printed
+# above, and they are not the book's numbers.)
 #
 # Why? The diagnostic controllers split the ratio HMAC/NF into two factors, seed by seed:
 # HMAC-phi_m/NF (HMAC's manageable network against NF's, both flown alone) and
@@ -322,20 +331,20 @@ for c, per in effect.items():
     print(f"  {c:10s} " + "  ".join(f"{s}: {v:.2f}" for s, v in per.items()))
 
 # %% [markdown]
-# In the book's full-mode run the two factors split the ratio by path. HMAC's $\phi_m$
-# flown alone is 2 to 4 % worse than NF's in every scenario (better on only 2 or 3 of 20
-# seeds). The latent block then gains 2 to 4 % over HMAC's own $\phi_m$ on the figure-8s
-# and 14 to 18 % on the waves: on the figure-8s the two factors about cancel, on the
-# waves the latent block carries HMAC past NF. That is the paper's mechanism, seen where
-# it shows. Caution with the first factor: each method was trained once, from one seed,
-# so a difference between two networks is the method *or* the draw of one training run.
+# In the book's full-mode run HMAC's $\phi_m$ flown alone is 1 to 3 % worse than NF's in
+# every scenario (better on at most 1 of 20 seeds), and adding HMAC's latent block to it
+# costs another 2 % on the figure-8s, nothing on the wave and gains 1.3 % on the
+# wave-transfer. The latent block does more on each wave than on its figure-8, as in the
+# paper, but here it never carries HMAC past NF. Caution with both factors: each method
+# was trained once, from one seed, so a difference between two networks is the method
+# *or* the draw of one training run.
 #
 # The third diagnostic changes the reading. NF5, DAIML alone with five features in one
-# block, is better than NF by 6 to 24 % and better than HMAC in every scenario, by 7 to
-# 11 % and on every seed (NF5/HMAC above). Five DAIML features in one fast block do what
-# HMAC's 3 + 2 do, and more: in this simulator the hierarchy is not what helps, the number
-# of features is, and Table I's comparison of HMAC (five features) with NF (three) mixes
-# the two. (Chapter 4 compares the networks offline, on held-out flights.) The
+# block, is better than NF by 6 to 21 % and better than HMAC in every scenario, by 9 to
+# 22 % and on every seed (NF5/HMAC above). Five DAIML features in one fast block do what
+# HMAC's 3 + 2 could do, and more: in this simulator the hierarchy is not what helps, the
+# number of features is, and Table I's comparison of HMAC (five features) with NF (three)
+# mixes the two. (Chapter 4 compares the networks offline, on held-out flights.) The
 # experiment's table of force estimates shows the mechanism, and one subtlety: the
 # position error that each controller's force-estimate error alone causes through the
 # feedback (`experiment.estimate_error_effect`) orders NF-C, NF, HMAC and NF5 as their
@@ -345,17 +354,17 @@ for c, per in effect.items():
 # noisier sample by sample, but that extra error is fast, where the feedback filters it
 # out; what they gain is in the slow part that moves the vehicle.
 #
-# Why does the latent block help, and why no more than two more DAIML features? One
-# explanation fits the numbers: what $\phi_r$ adds is two more feature shapes, not
+# Why does the latent block not help here, while two more DAIML features do? One
+# explanation fits the numbers: what $\phi_r$ could add is two more feature shapes, not
 # information of another kind. The latent force drifts over tens of seconds, and
-# $\hat a_m$, adapted within about a second, already follows such slow changes; what the
-# extra coefficients buy is a better fit of the force on the waves, and NF5's two extra
-# DAIML features buy the same, without the slow prior. Chapter 5 found that prior to be a
-# handicap rather than the source of the gain: with the latent block given the manageable
-# block's gains, HMAC tracks the figure-8 2 to 5 % better. In the paper's real flights the
-# balance may differ (their latent effects, their noise, their networks); in this
-# simulator, with the book's fixed gains, the second network pays for itself on the
-# waves, a five-feature DAIML network pays more, and the book reports that as it is.
+# $\hat a_m$, adapted within about a second, already follows such slow changes; what extra
+# coefficients buy is a better fit of the force along the path, and NF5's two extra DAIML
+# features buy it without the slow prior. Chapter 5 found that prior to be a handicap
+# rather than the source of any gain: with the latent block given the manageable block's
+# gains, HMAC tracks the figure-8 2 to 5 % better. In the paper's real flights the balance
+# may differ (their latent effects, their noise, their networks); in this simulator, with
+# the book's fixed gains, a five-feature DAIML network pays and the second network does
+# not, and the book reports that as it is.
 #
 # **The transfer.** Air plate type 2 (more download, a tilted mount that pushes sideways)
 # was never seen in training. How much does each controller lose? Per seed, the MSE on the
@@ -403,6 +412,8 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # %%
 seed_settings = training_seeds.study_settings(QUICK)
 seed_results = training_seeds.training_seed_study(seed_settings, OUT, jobs=JOBS)
+seed_json = output_dir("07_training_seeds") / "training_seeds.json"  # the records, for your own analysis
+seed_json.write_text(json.dumps(seed_results, indent=1) + "\n")
 print(f"{len(seed_results['training_seeds'])} training seeds x {len(seed_results['flight_seeds'])} flight seeds "
       f"x {seed_results['duration_s']:g} s per world")
 
@@ -454,7 +465,29 @@ views.show_table(rep_rows, ["world", "features", "R² manageable", "R² latent"]
                          "flights (chapter 4): mean over training seeds (range).")
 
 # %% [markdown]
-# SEEDS_PROSE
+# In the book's full-mode run the one-seed picture does not survive. Over the five training
+# seeds HMAC/NF is 1.12 [0.99, 1.27] on the benign figure-8 and 1.08 [0.95, 1.22] on its
+# wave, and 1.11 [0.92, 1.35] and 1.17 [0.93, 1.47] in the crooked-plate world. In each
+# world and on each path HMAC beats NF with one training seed of five and loses with the
+# other four; on average it is worse, though with five seeds the intervals still reach 1.
+# The book's own networks (seed 0) are that one seed in the crooked-plate world (0.89 and
+# 0.88 on these six flight seeds, as in Table I) and not in the benign world (1.03). The
+# flight-seed intervals are five to thirty times narrower than the training-seed ones: Table I's tight
+# intervals say how well one pair of networks was measured, not what another training run
+# would give.
+#
+# What holds over every seed: **NF5 beats HMAC**, HMAC/NF5 1.13 to 1.24 with every interval
+# above 1, on 5 of 5 training seeds in three cases and 4 of 5 in the fourth. NF5 against NF
+# is 0.90 to 1.02, better on four or five seeds of five on three paths of four, its
+# intervals reaching 1.
+#
+# **Learned against ideal.** Over the training seeds HMAC is 16 to 30 % worse than
+# HMAC-ideal, NF 0 to 13 % worse than NF-ideal and NF5 1 to 8 % worse than NF5-ideal. The
+# two-network hierarchy is the hardest of the three to learn, and learning costs it more
+# than its structure could gain: on these flights HMAC-ideal is 0.94 to 1.00 of NF-ideal
+# and 0.99 to 1.04 of NF5-ideal (chapter 5's headroom).
+#
+# REPRESENTATION_PROSE
 #
 # ## The flights (the paper's Fig. 7)
 #
@@ -714,14 +747,21 @@ views.figure(regime_rec.path, view=blueprints.regime_view_name("size", regime_va
 #   MSE; the oracle shows how much room is left.
 # * Nothing crashes and the errors are millimetres: the simulator is a cleaner world than
 #   a real Crazyflie, so compare orderings and ratios, not values.
-# * INDI does well here, unlike in the paper (better than NF-C and NF everywhere, and than
-#   HMAC on the figure-8s): the simulator has no IMU noise, and more velocity noise hurts
-#   the adaptive controllers more than INDI.
-# * In the book's run HMAC beats NF on the waves (11 and 15 % lower MSE, on every seed),
-#   through its latent block and along the vertical axis, and ties it on the figure-8s
-#   (+0.6 and -0.8 %). The paper's -26 % is reproduced in sign on the waves only, at about
-#   half the size. But NF5, five DAIML features in one block, beats both: Table I's
-#   comparison is as much five features against three as hierarchy against none.
+# * INDI does well here, unlike in the paper (in the benign world better than NF-C, NF and
+#   HMAC everywhere; in the crooked-plate world better than NF and HMAC on three scenarios of
+#   four): the simulator has no IMU noise, and more velocity noise hurts the adaptive
+#   controllers more than INDI.
+# * Table I in the crooked-plate world, with the book's networks: HMAC beats NF by 6 to 12 %,
+#   the paper's direction at less than half its size; in the benign world it loses by 2 to
+#   3 %. Over five training seeds per world neither survives: HMAC beats NF with one seed of
+#   five on each path in each world and is worse on average (1.08 to 1.17). A one-seed
+#   comparison of two trained networks measures the draw as much as the method, and the
+#   flight seeds' intervals do not show it.
+# * What survives every training seed: NF5, five DAIML features in one fast block, beats
+#   HMAC's 3 + 2 (HMAC/NF5 1.13 to 1.24). Learning costs HMAC 16 to 30 % against its ideal
+#   features, more than the hierarchy's structure could gain in either world (headroom
+#   about 1): Table I's comparison is as much five features against three as hierarchy
+#   against none.
 # * The new air plate costs every controller something; the learned ones lose about as
 #   much as INDI, less than NF-C and PID, more than the oracle.
 # * The regime map, with ideal features: the hierarchy's structure alone pays only where the
@@ -769,6 +809,7 @@ RESULTS = {
                            for s, r in main_nf5_hmac.items()},
     "main_results_json": str(main.paths["results"]),
     "seed_records": seed_results["records"],
+    "seed_results_json": str(seed_json),
     "seed_summary": seed_results["summary"],
     "seed_representation": seed_results["representation"],
     "seed_settings": {k: seed_results[k] for k in ("worlds", "training_seeds", "flight_seeds", "duration_s")},

@@ -121,9 +121,8 @@ def test_chapter7_table_claims(chapter7):
         assert cells["INDI"] < min(cells["NF-C"], cells["PID"], cells["NF"]), s
         assert r["indi_over_nf"][s] < 1.0 and r["indi_paired"]["NF"][s]["geometric_mean"] < 1.0, s
         assert r["indi_paired"]["NF-C"][s]["high"] < 1.0, s
-    # "HMAC beats it only on the waves": on the figure-8s INDI is better than HMAC in quick mode
-    # too; on the waves the full-mode run has HMAC ahead by 2 and 6 %, while quick mode's
-    # models (trained in seconds) leave HMAC level with NF and so behind INDI there as well.
+    # "INDI's MSE is ... 7 to 10 % below HMAC's": on the figure-8s in quick mode too; on the
+    # waves quick mode's models (trained in seconds) may differ, so only the figure-8s here.
     for s in ("figure8", "figure8-transfer"):
         assert r["indi_paired"]["HMAC"][s]["geometric_mean"] < 1.0, s
     assert r["transfer_hurts_all"]  # "every controller, the oracle included, does worse"
@@ -146,13 +145,14 @@ def test_chapter7_axis_claims(chapter7):
             assert ratio[c][s] < 0.5, (c, s)
     for c in ratio:
         assert ratio[c]["wave"] > ratio[c]["figure8"] and ratio[c]["wave-transfer"] > ratio[c]["figure8-transfer"], c
-    # "HMAC's stays near half" on the waves
+    # "On the waves ... 0.6 to 0.7 of its horizontal error for every controller but PID, NF's
+    # and HMAC's alike": a band wide enough for quick mode's models, and NF's and HMAC's close
+    for c in ratio:
+        if c != "PID":
+            for s in ("wave", "wave-transfer"):
+                assert 0.45 < ratio[c][s] < 0.75, (c, s)
     for s in ("wave", "wave-transfer"):
-        assert 0.4 < ratio["HMAC"][s] < 0.65, s
-    # "NF's [ratio is] the most of all but PID's ... on the waves HMAC's whole advantage over NF
-    # is vertical": a full-mode finding about NF's one trained network (2.00 against 1.58 mm on
-    # the wave); quick mode's models, trained in seconds, do not show it (the chapter says so),
-    # so here only the mode-independent claims above are checked.
+        assert abs(ratio["NF"][s] - ratio["HMAC"][s]) < 0.05, s
 
 
 def test_chapter7_noise_study_claims(chapter7):
@@ -169,17 +169,17 @@ def test_chapter7_diagnostic_claims(chapter7):
     r = chapter7["ratios"]
     for s in experiment.SCENARIO_NAMES:
         assert r["HMAC-phi_m/NF"][s] > 1.0, s  # "HMAC's phi_m flown alone is worse than NF's in every scenario"
-        assert r["HMAC/HMAC-phi_m"][s] < 1.0, s  # "the latent block then gains ..."
+        # HMAC/HMAC-phi_m's sign is the draw of one training run (full mode: +2 % on the
+        # figure-8s, -1.3 % on the wave-transfer); only its ordering by path is claimed
         assert r["NF5/NF"][s] < 1.0, s  # "NF5 is better than NF"
         assert chapter7["nf5_over_hmac"][s]["geometric_mean"] < 1.0, s  # "... and better than HMAC in every scenario"
-    # "... 2 to 4 % on the figure-8s and 14 to 18 % on the waves": more on each wave than on its figure-8
+    # "The latent block does more on each wave than on its figure-8"
     assert r["HMAC/HMAC-phi_m"]["wave"] < r["HMAC/HMAC-phi_m"]["figure8"]
     assert r["HMAC/HMAC-phi_m"]["wave-transfer"] < r["HMAC/HMAC-phi_m"]["figure8-transfer"]
-    # "On the figure-8s the two are level" (+0.6 and -0.8 % in the full-mode run). HMAC's lead on
-    # the waves (11 and 15 %) is the full-mode models'; quick mode's models, trained in seconds on
-    # short flights, leave the two level there too, so the waves are not checked here.
-    for s in ("figure8", "figure8-transfer"):
-        assert abs(chapter7["hmac_over_nf"][s]["geometric_mean"] - 1.0) < 0.03, s
+    # HMAC within a few per cent of NF in the benign world (full mode: 1.5 to 3.2 % worse; the
+    # sign is the draw, as the training-seed study shows)
+    for s in experiment.SCENARIO_NAMES:
+        assert abs(chapter7["hmac_over_nf"][s]["geometric_mean"] - 1.0) < 0.05, s
     # the force-estimate error's effect on the position orders the extremes as the tracking does
     effect, mse = chapter7["estimate_error_effect_mm"], chapter7["mse_m2"]
     for s in experiment.SCENARIO_NAMES:
