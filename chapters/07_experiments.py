@@ -487,7 +487,15 @@ views.show_table(rep_rows, ["world", "features", "R² manageable", "R² latent"]
 # than its structure could gain: on these flights HMAC-ideal is 0.94 to 1.00 of NF-ideal
 # and 0.99 to 1.04 of NF5-ideal (chapter 5's headroom).
 #
-# REPRESENTATION_PROSE
+# **Representation** (the last table; chapter 4 defines it and shows the book's networks).
+# Over whole flights, in the book's full-mode run and averaged over the training seeds,
+# SSML's $\phi_r$ does not find the latent force's shape in either world: it spans 3 % of
+# the benign world's latent force and 20 % of the crooked plate's, where $\phi_r^*$ spans
+# 32 and 40 % and the manageable networks alone 22 to 37 %. Hierarchical learning does not
+# make $\phi_m$ cleaner either: HMAC's spans 35 and 41 % of the manageable force, NF's 37 and
+# 40 % ($\phi_m^*$: 62 and 63 %). HMAC's two networks together span about what NF5's one
+# does (the latent force: 32 and 39 % against 25 and 37 %; the manageable: 46 and 45 %
+# against 44 and 45 %). The second network adds feature shapes, not the latent force's.
 #
 # ## The flights (the paper's Fig. 7)
 #
