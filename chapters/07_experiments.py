@@ -717,7 +717,12 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
 # pay, so a learned HMAC cannot be expected to beat the better learned one-block network
 # there by its hierarchy. Where the learned ratio departs from the ideal headroom, learning
 # made the difference, not the structure; HMAC/HMAC-ideal says how far the learned HMAC is
-# from its ideal. (The frozen headroom flew 10 seeds of 60 s, the learned controllers the
+# from its ideal. In the book's full-mode run every learned point lies above its world's
+# ideal headroom: the learned HMAC over the better learned one-block network is 1.22 and
+# 1.13 in the benign world (against NF5 on both paths) and 1.24 (against NF5) and 1.17
+# (against NF, interval reaching 1) in the crooked-plate world, with HMAC 16 to 30 % behind
+# HMAC-ideal. On this map learning, not the structure, decides where the learned controllers
+# fall. (The frozen headroom flew 10 seeds of 60 s, the learned controllers the
 # training-seed study's flights. In quick mode the networks are trained in seconds on short
 # flights and the learned columns are not the book's numbers.)
 #
