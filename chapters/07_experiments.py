@@ -96,6 +96,7 @@ print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.
 # controllers are compared *per seed*: the ratio of their MSEs, summarised by its
 # geometric mean with a t-interval on the logarithms.
 
+# %% [markdown]
 # ## Table I in the crooked-plate world
 #
 # The six controllers of Table I and NF5, over the same seeds, in the world designed for the
