@@ -465,6 +465,28 @@ views.show_table(rep_rows, ["world", "features", "R² manageable", "R² latent"]
                  caption="Whole-flight R² of the true forces by each feature set on the world's held-out "
                          "flights (chapter 4): mean over training seeds (range).")
 
+# %%
+with views.open_recording("07_training_seeds", OUT) as seeds_rec:
+    for w in seed_results["worlds"]:
+        for i, other in enumerate(("NF", "NF5")):  # one bar per path and training seed
+            changes, labels = [], []
+            for path in training_seeds.PATHS:
+                per_seed = seed_results["summary"][w][path][f"HMAC/{other}"]["training_seeds"]["per_training_seed"]
+                changes += [100.0 * (r - 1.0) for r in per_seed]
+                labels += [f"{path}, training seed {k}" for k in seed_results["training_seeds"][:len(per_seed)]]
+            views.log_bars(seeds_rec, f"seeds/{w}/HMAC_{other}", changes, labels=labels,
+                           color=views.flight_colors(other, i), value_format="{:+.1f} %")
+    seeds_rec.blueprint(blueprints.training_seeds(seed_results["worlds"]))
+print(f"Recording saved: {seeds_rec.path}")
+
+# %% tags=["remove-input"]
+views.figure(seeds_rec.path, view=blueprints.training_seeds_view("crooked-plate", "NF"),
+             caption="Crooked-plate world: HMAC's MSE against NF's for each training seed, first "
+                     "the figure-8's five, then the wave's (per-cent change; below zero HMAC is "
+                     "better). In the book's full-mode run seed 0, the book's networks, is the "
+                     "one that favours HMAC.",
+             alt="Ten bars of HMAC over NF per training seed, one negative per path, the rest positive.")
+
 # %% [markdown]
 # In the book's full-mode run the one-seed picture does not survive. Over the five training
 # seeds HMAC/NF is 1.12 [0.99, 1.27] on the benign figure-8 and 1.08 [0.95, 1.22] on its
@@ -824,6 +846,7 @@ RESULTS = {
     "main_results_json": str(main.paths["results"]),
     "seed_records": seed_results["records"],
     "seed_results_json": str(seed_json),
+    "seed_recording": str(seeds_rec.path),
     "seed_summary": seed_results["summary"],
     "seed_representation": seed_results["representation"],
     "seed_settings": {k: seed_results[k] for k in ("worlds", "training_seeds", "flight_seeds", "duration_s")},

@@ -211,6 +211,20 @@ def regime_map(axis_values: dict[str, list[float]], y_range: tuple[float, float]
     return rrb.Horizontal(grid, bars, column_shares=[3, 2])
 
 
+def training_seeds_view(world: str, other: str) -> str:
+    """The name of chapter 7's bar chart of HMAC/<other> per training seed in one world."""
+    return f"{world}: HMAC / {other} per training seed, change in MSE [%]"
+
+
+def training_seeds(worlds: list[str]) -> rrb.Container:
+    """Chapter 7's training-seed study: per world, HMAC/NF and HMAC/NF5 of every training seed on
+    both paths as per-cent changes (bars, each with the table naming them)."""
+    return rrb.Horizontal(*(
+        rrb.Vertical(labelled_bars(f"/plots/seeds/{w}/HMAC_NF", training_seeds_view(w, "NF")),
+                     labelled_bars(f"/plots/seeds/{w}/HMAC_NF5", training_seeds_view(w, "NF5")))
+        for w in worlds))
+
+
 def chapter6() -> rrb.Container:
     """The stability argument: V and its envelopes per plate, rates, bad gains, Kalman, linear part.
 

@@ -461,3 +461,11 @@ def test_chapter7_regime_learned_points_and_picture(chapter7):
     assert size[:, 0] == pytest.approx([r["points"][i]["headroom"]["wave"]["geometric_mean"]
                                         for i in r["axes"]["size"]], rel=1e-12)
     assert r["size_view"].startswith("size = 0, 0.05, 0.1")
+
+
+def test_chapter7_training_seed_recording(chapter7):
+    r = chapter7
+    entities = entity_paths(r["seed_recording"])
+    for w in r["seed_settings"]["worlds"]:
+        for other in ("NF", "NF5"):
+            assert f"/plots/seeds/{w}/HMAC_{other}" in entities and f"/plots/seeds/{w}/HMAC_{other}/labels" in entities

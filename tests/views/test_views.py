@@ -119,3 +119,15 @@ def test_second_world_and_headroom_layouts_show_what_chapters_2_and_5_write():
     assert ("BarChart", "/plots/headroom") in head and ("TimeSeries", "/plots/error") in head
     for table in ("/plots/headroom/figure8/labels", "/plots/headroom/wave/labels"):
         assert ("TextDocument", table) in head
+
+
+def test_training_seed_layout_shows_what_chapter_7_writes():
+    from hmac_mini.studies import blueprints
+
+    views = _views_of(blueprints.training_seeds(["benign", "crooked-plate"]))
+    shown = {(v.class_identifier, v.origin) for v in views}
+    for w in ("benign", "crooked-plate"):
+        for other in ("NF", "NF5"):
+            assert ("BarChart", f"/plots/seeds/{w}/HMAC_{other}") in shown
+            assert ("TextDocument", f"/plots/seeds/{w}/HMAC_{other}/labels") in shown
+    assert blueprints.training_seeds_view("crooked-plate", "NF") in {str(v.name) for v in views}
