@@ -143,7 +143,8 @@ def test_two_runs_are_identical_and_do_not_depend_on_jobs(shared_out, cli_run):
     assert len(one.records) == 4 * 2 * 2
     for r in one.records:
         assert r == cli_records[(r["controller"], r["scenario"], r["seed"])]
-    assert one.results["config"]["features"]["fingerprints"] == cli_run[2]["config"]["features"]["fingerprints"]
+    mine, cli = one.results["config"]["features"]["fingerprints"], cli_run[2]["config"]["features"]["fingerprints"]
+    assert set(mine) == {"NF", "HMAC"} and mine == {c: cli[c] for c in mine}  # the CLI flies NF5 as well
 
 
 def test_a_crash_is_reported_as_a_crash(shared_out):
