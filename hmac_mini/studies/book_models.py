@@ -45,10 +45,6 @@ import copy
 import dataclasses
 import hashlib
 import json
-import pickle
-import subprocess
-import sys
-import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -61,7 +57,7 @@ from hmac_mini.learning.evaluation import EvaluationReport, FeatureModel, evalua
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import DEFAULT_RIDGE
 from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
-from hmac_mini.learning.model_io import ModelFileError, load_networks, save_networks
+from hmac_mini.learning.model_io import ModelFileError, load_networks
 from hmac_mini.learning.ssml import SSMLConfig
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
@@ -321,70 +317,6 @@ def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> 
                      meta["history"], saved.config, path)
 
 
-@dataclass(frozen=True)
-class _Request:
-    """One model to train and cache: everything a worker process needs."""
-
-    name: str
-    path: Path
-    config: BookModelsConfig
-    training: tuple[SubDataset, ...]
-    progress: bool
-
-
-def _train_and_save(request: _Request) -> None:
-    """Train one model on one torch thread, normalise it and save it under its cache name."""
-    training = list(request.training)
-    digest = data_digest(training)
-    fit, validation = validation_split(training)
-    x_train = np.concatenate([ds.x for ds in fit])
-    with single_thread():
-        raw, history = _train_one(request.name, fit, validation, request.config, request.progress)
-    networks, rms = {}, {}
-    for key, net in raw.items():
-        networks[key], rms[key] = _normalised(net, x_train)
-    try:
-        save_networks(request.path, networks, config=_stored_config(request.name, request.config),
-                      metadata={"data_digest": digest, "output_rms": rms, "history": history,
-                                "condition_indices": sorted({d.condition_index for d in training})})
-    except FileExistsError:
-        pass  # another process saved it meanwhile: the caller's check decides
-
-
-def _train_missing(requests: Sequence[_Request], jobs: int) -> None:
-    """Train every request whose cache file is missing, in up to ``jobs`` worker processes.
-
-    Each model is trained alone on one thread from its own seed, so its weights do not depend
-    on ``jobs`` or on what else trains beside it. The workers are fresh interpreters
-    (``python -m hmac_mini.studies.book_models``, handed their requests on stdin), not forks:
-    a process forked after torch has run a parallel region inherits OpenMP's thread pool in a
-    state that can deadlock the child's first matrix product. The slowest (HMAC) start first,
-    dealt out in turn so that every worker gets a like share."""
-    todo = sorted((r for r in requests if not r.path.exists()), key=lambda r: r.name != "HMAC")
-    if jobs <= 1 or len(todo) <= 1:
-        for request in todo:
-            _train_and_save(request)
-        return
-    shares = [todo[i::jobs] for i in range(min(jobs, len(todo)))]
-    workers = []
-    for share in shares:
-        log = tempfile.TemporaryFile()
-        worker = subprocess.Popen([sys.executable, "-m", "hmac_mini.studies.book_models"],
-                                  stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
-        worker.stdin.write(pickle.dumps([replace(r, progress=False) for r in share]))
-        worker.stdin.close()
-        workers.append((worker, log))
-    failures = []
-    for worker, log in workers:
-        worker.wait()
-        log.seek(0)
-        if worker.returncode != 0:
-            failures.append(log.read().decode(errors="replace")[-3000:])
-        log.close()
-    if failures:
-        raise RuntimeError(f"training in a worker process failed:\n{failures[0]}")
-
-
 def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
                 config: BookModelsConfig | None = None,
                 training: Sequence[SubDataset] | None = None,
@@ -425,6 +357,7 @@ def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | Non
     side by side in up to ``jobs`` processes (the training-seed study of chapter 7 trains 30).
     """
     from hmac_mini.studies.book_data import book_dataset  # late: book_data imports the simulator
+    from hmac_mini.studies.model_training import TrainingRequest, train_missing  # late: it imports this module
 
     base = (QUICK if quick else FULL) if config is None else config
     requests, plan = [], {}
@@ -439,9 +372,9 @@ def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | Non
             path = model_path(name, chosen, digest, quick, out_dir, world)
             path.parent.mkdir(parents=True, exist_ok=True)
             entries[name] = (path, _stored_config(name, chosen), digest)
-            requests.append(_Request(name, path, chosen, tuple(flights), progress))
+            requests.append(TrainingRequest(name, path, chosen, tuple(flights), progress))
         plan[(world, seed)] = entries
-    _train_missing(requests, jobs)
+    train_missing(requests, jobs)
     return {key: {name: _load_checked(path, name, expected, digest)
                   for name, (path, expected, digest) in entries.items()}
             for key, entries in plan.items()}
@@ -495,7 +428,3 @@ __all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "Boo
            "book_models", "trained_sets", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
            "evaluate_against_truth", "pooled_rmse"]
 
-
-if __name__ == "__main__":  # a training worker of _train_missing: its requests arrive on stdin
-    for _request in pickle.loads(sys.stdin.buffer.read()):
-        _train_and_save(_request)
