@@ -33,7 +33,7 @@ from hmac_mini.control.pid import PID
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.world.wind import FanRowWind, wind_condition
 from hmac_mini import views
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 
 QUICK = quick_mode()
 OUT = output_dir()  # recordings go here

@@ -30,13 +30,13 @@
 import numpy as np
 
 from hmac_mini import views
-from hmac_mini.studies import book_data
+from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import INPUT_NAMES
 from hmac_mini.data.stencil import NOISE_GAIN, five_point_derivative
 from hmac_mini.flight.metrics import rms
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 from hmac_mini.world.wind import TRAINING_CONDITIONS
 
 QUICK = quick_mode()
@@ -52,7 +52,7 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # and *wind 2*, three random smooth paths and one figure-8, a minute each. Each flight
 # is one sub-dataset $D_{w_k}$ with its condition label $k$. Every flight draws its own
 # latent realisation: its own battery, its own draft, its own plate flutter. (The
-# definition lives in `hmac_mini/studies/book_data.py`; later chapters load the same files.)
+# definition lives in `hmac_mini/studies/book/datasets.py`; later chapters load the same files.)
 
 # %%
 training = book_data.book_dataset("training", QUICK, OUT, progress=not QUICK)
@@ -360,8 +360,8 @@ views.figure(rec.path, view="per-condition fit residual [N]",
 # from flight to flight. Every number, with its source as `hmac_mini/world/latent.py` gives it:
 
 # %%
-from hmac_mini.studies.ideal_features import ManageableFeatures
-from hmac_mini.studies.representation import windowed_r2
+from hmac_mini.studies.headroom.ideal_features import ManageableFeatures
+from hmac_mini.studies.headroom.representation import windowed_r2
 from hmac_mini.world.latent import LatentDisturbance, LatentParams, air_plate
 from hmac_mini.world.params import AIR_DENSITY
 from hmac_mini.world.worlds import world
@@ -429,9 +429,9 @@ print("mounting angle of each training flight [deg]: "
 # on each world's training set: how much of $f_r$'s mean square is horizontal; how much of
 # its variation about each flight's mean a **constant per 2 s window** misses (a slowly
 # drifting offset scores near zero); and how much a fit of the ideal manageable features
-# $\phi_m^*$ per 2 s window misses (`hmac_mini/studies/ideal_features.py`: the eight shapes
+# $\phi_m^*$ per 2 s window misses (`hmac_mini/studies/headroom/ideal_features.py`: the eight shapes
 # of the rotor and body drag, which the fast block adapts; the windowed $R^2$ is
-# `hmac_mini/studies/representation.py`'s).
+# `hmac_mini/studies/headroom/representation.py`'s).
 
 # %%
 def constant_feature(x):

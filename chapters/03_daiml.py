@@ -34,21 +34,21 @@ import numpy as np
 import torch
 
 from hmac_mini import views
-from hmac_mini.studies import book_data
-from hmac_mini.studies import book_models as bm
+from hmac_mini.studies.book import datasets as book_data
+from hmac_mini.studies.book import models as bm
 from hmac_mini.learning.daiml import DAIMLConfig, discriminator_on_frozen_features, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
-from hmac_mini.studies import blueprints
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.views import blueprints
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
-BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book_models.py)
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book/models.py)
 # The networks are tiny: one torch thread is faster than several (`python -m hmac_mini.bench`
 # measures it), and a fixed thread count keeps runs bit-identical.
 torch.set_num_threads(1)
@@ -80,7 +80,7 @@ print(f"{'quick' if QUICK else 'full'} mode")
 # is lost on a new one: the paper's "domain shift" (Sec. III-B). Whether that can happen
 # depends on the data: the condition must be readable from $x$.
 #
-# A synthetic problem makes that obvious (`hmac_mini/studies/synthetic.py`): a true
+# A synthetic problem makes that obvious (`hmac_mini/data/synthetic.py`): a true
 # $\phi^*_m(x)$, a coefficient matrix $a_m(k)$ drawn per condition, label noise, and inputs
 # shifted by a condition-specific offset, so that $x$ alone tells the conditions apart. We
 # train on conditions 0-2 and keep condition 3 for testing.
@@ -225,7 +225,7 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   (chance 0.33; l
 # ## The book's flights
 #
 # Now the real thing: the 12 training flights of chapter 2 (nowind, wind1, wind2; quick mode
-# has 6). The book's $\phi_m$ is trained once, in `hmac_mini/studies/book_models.py`, and
+# has 6). The book's $\phi_m$ is trained once, in `hmac_mini/studies/book/models.py`, and
 # chapters 5-7 fly this very model (the "NF" controller).
 #
 # ### Neural-Fly's loop, and where we differ on purpose
@@ -621,7 +621,8 @@ views.figure(rec.path, view="book data: DAIML loss and discriminator",
 import os
 from pathlib import Path
 
-from hmac_mini.studies import neuralfly, neuralfly_command
+from hmac_mini.studies.neuralfly import logs as neuralfly
+from hmac_mini.studies.neuralfly import command as neuralfly_command
 
 real_data = os.environ.get(neuralfly.ENV_VAR, "")
 if real_data and Path(real_data).is_dir():

@@ -36,22 +36,22 @@ import numpy as np
 import torch
 
 from hmac_mini import views
-from hmac_mini.studies import book_data
-from hmac_mini.studies import book_models as bm
+from hmac_mini.studies.book import datasets as book_data
+from hmac_mini.studies.book import models as bm
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import manageable_coefficients
 from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.learning.ssml import train_ssml
-from hmac_mini.studies import blueprints
-from hmac_mini.studies.ideal_features import ideal_features
-from hmac_mini.studies.representation import WINDOWS as R2_WINDOWS, Joined, representation_table
+from hmac_mini.views import blueprints
+from hmac_mini.studies.headroom.ideal_features import ideal_features
+from hmac_mini.studies.headroom.representation import WINDOWS as R2_WINDOWS, Joined, representation_table
 from hmac_mini.world.worlds import world
 from hmac_mini.world.wind import TEST_CONDITION, TRAINING_CONDITIONS
 
 QUICK = quick_mode()
 OUT = output_dir()  # the book's output folder: datasets, model cache, recordings
-BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book_models.py)
+BOOK = bm.QUICK if QUICK else bm.FULL  # the book's training configuration (hmac_mini/studies/book/models.py)
 SSML = BOOK.hierarchical.ssml
 B, C = SSML.window, SSML.adapt_points  # Alg. 1's b and c
 torch.set_num_threads(1)  # tiny networks: one thread is faster (book_models.single_thread)
@@ -416,7 +416,7 @@ for group, windows in z_axis.items():
 #
 # For features $\phi$ and a true force $f$ on a flight cut into windows $w$ (the last one
 # shorter), the best fit per window and the score, pooled over the held-out flights and both
-# axes, are (`hmac_mini/studies/representation.py`)
+# axes, are (`hmac_mini/studies/headroom/representation.py`)
 #
 # $$ a_w = \arg\min_a \sum_{k \in w} \lVert f_k - \phi(x_k)\, a \rVert^2, \qquad
 #    R^2 = 1 - \frac{\sum_k \lVert f_k - \phi(x_k)\, a_{w(k)} \rVert^2}
@@ -431,7 +431,7 @@ for group, windows in z_axis.items():
 # not even hold the mean): HMAC's $\phi_r$ has none by design (above), and $\phi_r^*$'s
 # $\tau\cos\theta$ is only nearly constant.
 #
-# The rows: the world's **ideal features** (`hmac_mini/studies/ideal_features.py`, derived
+# The rows: the world's **ideal features** (`hmac_mini/studies/headroom/ideal_features.py`, derived
 # from the simulator's force laws: $\phi_m^*$, eight shapes of the rotor and body drag in the
 # wind; $\phi_r^*$, the thrust error's $\tau(\sin\theta, \cos\theta)$ and the air plate's
 # drag shapes, with the tilted plate's two extra shapes in the crooked-plate world), then the

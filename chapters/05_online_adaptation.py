@@ -37,7 +37,7 @@ import numpy as np
 from scipy import signal
 
 from hmac_mini import views
-from hmac_mini.studies.book_models import book_features
+from hmac_mini.studies.book.models import book_features
 from hmac_mini.control.adaptive_controller import RecordCovariance
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
@@ -49,7 +49,7 @@ from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import network_input
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 
 QUICK = quick_mode()
 OUT = output_dir()  # recordings and cached data go here
@@ -567,7 +567,7 @@ views.figure(rec.path, view="P: adaptation gain over time",
 # Every flight so far used *learned* features, so every difference between Neural-Fly and
 # HMAC mixes two questions: does the hierarchy's structure pay in this world at all, and did
 # learning find the right shapes? A simulator can pull them apart.
-# `hmac_mini/studies/ideal_features.py` writes features down from the simulator's own force
+# `hmac_mini/studies/headroom/ideal_features.py` writes features down from the simulator's own force
 # laws, as functions of the network input $x$ alone (never of the hidden wind, draft, battery
 # or plate): $\phi_m^*$, the eight shapes of the rotor and body drag in the fans' wind, and
 # $\phi_r^*$, the thrust error $\tau(\sin\theta, \cos\theta)$, the plate's normal drag and each
@@ -588,7 +588,7 @@ views.figure(rec.path, view="P: adaptation gain over time",
 #        \frac{\mathrm{MSE}_i(\text{HMAC-ideal})}{\mathrm{MSE}_i(B)}\Big), $$
 #
 # $B$ the one of NF-ideal and NF5-ideal with the smaller geometric-mean MSE, with the
-# t-interval of the log-ratios (`hmac_mini/studies/headroom.py`). Below 1 the structure alone
+# t-interval of the log-ratios (`hmac_mini/studies/headroom/headroom.py`). Below 1 the structure alone
 # pays; about 1, no learning of $\phi_r$ could make HMAC beat Neural-Fly in that world. The
 # comparison includes NF5-ideal on purpose: a slow block must beat the same shapes adapted
 # fast, or what pays is the extra shapes, not the hierarchy.
@@ -606,8 +606,8 @@ import json
 from pathlib import Path
 
 from hmac_mini.control.gains import adaptive_gains
-from hmac_mini.studies import headroom as headroom_study
-from hmac_mini.studies.ideal_features import ideal_features
+from hmac_mini.studies.headroom import headroom as headroom_study
+from hmac_mini.studies.headroom.ideal_features import ideal_features
 from hmac_mini.world.latent import LatentParams, air_plate
 from hmac_mini.world.worlds import world, world_names
 
@@ -647,7 +647,7 @@ assert all(adaptive_gains(n).manageable == MANAGEABLE for n in world_names()), "
 # paper reports (HMAC 26 % better than Neural-Fly), i.e. $H \le 0.75$ on the figure-8 and the
 # wave with the intervals clear of it. Each candidate was flown with 10 paired seeds of 60 s
 # and frozen, with a fingerprint of its world and gains, before any learned controller flew
-# in it (commit 32b85d5, `hmac_mini/studies/frozen_headroom/`). The chapter reads those files:
+# in it (commit 32b85d5, `hmac_mini/studies/headroom/frozen_headroom/`). The chapter reads those files:
 
 # %%
 FROZEN = Path(headroom_study.__file__).parent / "frozen_headroom"

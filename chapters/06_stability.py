@@ -42,11 +42,11 @@ import numpy as np
 import sympy as sp
 from filterpy.kalman import KalmanFilter
 
-from hmac_mini.studies import stability as st
-from hmac_mini.studies import stability_bounds as bounds
+from hmac_mini.studies.stability import lyapunov as st
+from hmac_mini.studies.stability import bounds
 from hmac_mini import views
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, StartedAt
-from hmac_mini.studies.book_models import book_features
+from hmac_mini.studies.book.models import book_features
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.metrics import rms
@@ -55,7 +55,7 @@ from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
 from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 
 QUICK = quick_mode()
 OUT = output_dir()  # recordings and cached data go here

@@ -30,7 +30,7 @@
 # Each learned model is then trained from five seeds in each world, so that a difference
 # between two networks can be told from the draw of one training run.
 #
-# **You will:** run the protocol (`hmac_mini/studies/experiment.py`), read our Table I beside the
+# **You will:** run the protocol (`hmac_mini/studies/experiment/protocol.py`), read our Table I beside the
 # paper's in both worlds, look at the flights (the paper's Fig. 7) in rerun, take apart the
 # result (the absolute scale, INDI, NF-C, the learned features, HMAC against NF, the
 # transfer), put intervals over training seeds on it, measure how much of the headroom
@@ -46,11 +46,12 @@ import time
 import numpy as np
 
 from hmac_mini import views
-from hmac_mini.studies import experiment, training_seeds
+from hmac_mini.studies.experiment import protocol as experiment
+from hmac_mini.studies.experiment import training_seeds
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 from hmac_mini.studies.seed_statistics import geometric_mean
 
 QUICK = quick_mode()
@@ -397,7 +398,7 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # Every number so far flew one trained network per method, each from one training seed. A
 # network is a draw: another seed gives other weights, and a difference between NF and HMAC of
 # a few per cent may be the method or the draw. So each world's three models are trained from
-# five seeds (seed 0 is the book's; `hmac_mini/studies/training_seeds.py`), and each set flies the
+# five seeds (seed 0 is the book's; `hmac_mini/studies/experiment/training_seeds.py`), and each set flies the
 # figure-8 and the wave over the same paired flight seeds. For a ratio such as HMAC/NF there
 # are then two intervals:
 #
@@ -571,7 +572,7 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 # The book's two worlds, the benign one and the crooked plate, leave the hierarchy almost
 # nothing to win even with *ideal* features, whose spans hold the true forces exactly: their
 # *headroom* (`python -m hmac_mini.studies.headroom`, frozen in
-# `hmac_mini/studies/frozen_headroom/`) is about 1. Is that the
+# `hmac_mini/studies/headroom/frozen_headroom/`) is about 1. Is that the
 # hierarchy, or these worlds? A world is a point among many: the latent force can be small
 # or large, its shape inside the fast block's span or outside it, its coefficient nearly
 # constant or wandering, the label noisy or clean. The slow-fast argument says where a slow
@@ -602,13 +603,13 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 # paired by flight seed, with a 95 % interval. Below 1 the hierarchy's structure alone pays.
 #
 # **The theory beside it.** For a linear-Gaussian model the question has an exact answer:
-# `hmac_mini/studies/kalman_theory.py` runs the Riccati recursion of a one-axis version of
+# `hmac_mini/studies/regime/kalman_theory.py` runs the Riccati recursion of a one-axis version of
 # eqs. 7-8, with a manageable coefficient of the book's gains and a latent one of size
 # $\sigma_r$ and time scale $T_r$ on a shape $(1-\beta) + \beta\sqrt 2 \sin \omega t$, for three
 # filters on the same data: the correctly specified two-block filter (HMAC), one block of
 # both shapes adapted fast (NF5) and the manageable shape alone (NF). It propagates each
 # filter's exact error covariance, and through eq. 6's closed loop the position error that
-# error causes. `hmac_mini/studies/regime_theory.py` maps each point of the map onto the
+# error causes. `hmac_mini/studies/regime/theory.py` maps each point of the map onto the
 # theory's parameters: $\beta$, $T$ and the noise directly, the size as the RMS force the
 # shape gives along the two paths ($\sigma_r = s\sqrt{1.25}\ \text{RMS}(\psi_\beta)$). The
 # mapping is approximate in three places, which is where to look when the two disagree:
@@ -620,8 +621,10 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 # minimises).
 
 # %%
-from hmac_mini.studies import regime, regime_theory, regime_views
-from hmac_mini.studies.headroom import HeadroomConfig
+from hmac_mini.studies.regime import regime_map as regime
+from hmac_mini.studies.regime import theory as regime_theory
+from hmac_mini.studies.regime import picture as regime_views
+from hmac_mini.studies.headroom.headroom import HeadroomConfig
 
 # The book's setting: regime's full axes with 6 seeds of 30 s (the command's own default is
 # 10 seeds of 60 s, five times the flying); quick mode: its few points, 2 seeds of 12 s.
@@ -712,7 +715,7 @@ views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory 
 # the path; no point of the map reaches that, so the map cannot test this prediction.
 #
 # **Learned controllers on the map.** The two worlds are points on it too: their ideal
-# headroom is frozen (`hmac_mini/studies/frozen_headroom/`, 10 seeds of 60 s in full mode),
+# headroom is frozen (`hmac_mini/studies/headroom/frozen_headroom/`, 10 seeds of 60 s in full mode),
 # and the training-seed study above flew the learned controllers in both. Learned HMAC over
 # the better of the learned NF and NF5, with its interval over training seeds, beside the
 # world's ideal headroom and HMAC over HMAC-ideal:

@@ -31,9 +31,9 @@ FORBIDDEN: dict[str, tuple[tuple[str, str], ...]] = {
                             ("hmac_mini.learning.features", "spectral_norms")),
     "composite_step": (("hmac_mini.control.composite", "CompositeAdaptation"),),
     "control_law": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),),
-    "lyapunov": (("hmac_mini.studies.stability", "lyapunov_parts"),
-                 ("hmac_mini.studies.stability", "UltimateBound")),
-    "table_mse": (("hmac_mini.studies.experiment", "flight_record"),),
+    "lyapunov": (("hmac_mini.studies.stability.lyapunov", "lyapunov_parts"),
+                 ("hmac_mini.studies.stability.lyapunov", "UltimateBound")),
+    "table_mse": (("hmac_mini.studies.experiment.protocol", "flight_record"),),
     "open_adaptive_flight": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),
                              ("hmac_mini.control.composite", "CompositeAdaptation"),
                              ("hmac_mini.control.factory", "make_controller"),
@@ -153,7 +153,7 @@ def control_force(p, v, p_d, v_d, a_d, cancel, Lambda=None):
 
 # --- chapter 6 -----------------------------------------------------------------------------------
 def lyapunov_value(s, a_tilde, P, mass) -> np.ndarray:
-    from hmac_mini.studies.stability import lyapunov_parts
+    from hmac_mini.studies.stability.lyapunov import lyapunov_parts
     v_s, v_a = lyapunov_parts(s, a_tilde, P, mass)
     return v_s + v_a
 
@@ -163,7 +163,7 @@ def logged_flight_errors(duration: float = 3.0, window: float = 1.0) -> dict:
 
     a^ and P come from replaying the controller's adaptation on the flight's own log, a from
     chapter 6's prior-weighted smoother of the true force (eq. 6.2)."""
-    from hmac_mini.studies.stability import replay_adaptation, tracking_errors, true_coefficients
+    from hmac_mini.studies.stability.lyapunov import replay_adaptation, tracking_errors, true_coefficients
     controller = baseline_controller("NF-C")
     log = table_one_flight(controller, "figure8", 0, duration)
     replay = replay_adaptation(controller, log)
@@ -175,7 +175,7 @@ def logged_flight_errors(duration: float = 3.0, window: float = 1.0) -> dict:
 
 
 def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
-    from hmac_mini.studies.stability import UltimateBound
+    from hmac_mini.studies.stability.lyapunov import UltimateBound
     nan = float("nan")
     bound = UltimateBound(alpha, nan, nan, nan, nan, nan, nan, sqrt_v_ball, nan, nan)
     return bound.envelope(t, v0)
@@ -186,7 +186,7 @@ def table_one_flight(controller, scenario: str, seed: int, duration: float):
     """Fly ``controller`` (a PositionController) through a Table I scenario; return the log."""
     from hmac_mini.flight.simulator import Simulator
     from hmac_mini.flight.trajectories import make_trajectory
-    from hmac_mini.studies.experiment import SCENARIOS
+    from hmac_mini.studies.experiment.protocol import SCENARIOS
     spec = SCENARIOS[scenario]
     return Simulator(spec.scenario(), sensors=spec.sensors).fly(
         controller, make_trajectory(spec.trajectory), duration, seed)
@@ -199,7 +199,7 @@ def baseline_controller(name: str):
 
 def flight_mse(log, transient: float) -> float | None:
     """Table I's mean-square position error after the transient (None for a crash)."""
-    from hmac_mini.studies.experiment import flight_record
+    from hmac_mini.studies.experiment.protocol import flight_record
     return flight_record(log, "", "", 0, transient)["mse_m2"]
 
 

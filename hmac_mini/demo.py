@@ -5,7 +5,7 @@ rerun: the live viewer where a display exists, else a saved recording and how to
 ``python -m hmac_mini.demo`` alone lists the demos.
 
 The learned controllers (NF, HMAC) use the book's quick-mode models
-(:func:`hmac_mini.studies.book_models.book_models` with ``quick=True``): cached in the output
+(:func:`hmac_mini.studies.book.models.book_models` with ``quick=True``): cached in the output
 folder after their first training, which takes a short while once, said on screen.
 """
 
@@ -27,7 +27,7 @@ from hmac_mini.control.factory import make_controller
 from hmac_mini.flight.simulator import FlightLog, Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import output_dir
-from hmac_mini.studies import blueprints
+from hmac_mini.views import blueprints
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.wind import FanRowWind, SteppingWindCondition, WindCondition, wind_condition
@@ -82,7 +82,7 @@ def load_features(controllers) -> dict[str, dict]:
     """The quick-mode book features of the learned controllers among ``controllers``."""
     if not any(c in LEARNED for c in controllers):
         return {}
-    from hmac_mini.studies.book_models import book_models  # late: it imports torch
+    from hmac_mini.studies.book.models import book_models  # late: it imports torch
 
     print("Loading the book's quick-mode models (NF, HMAC): from the cache in "
           f"{display_path(output_dir('models'))} if there, else trained now (a short while, once)...",

@@ -1,7 +1,7 @@
 """``python -m hmac_mini.experiment``: the command line of the Table I experiment
-(:mod:`hmac_mini.studies.experiment_cli`, protocol in :mod:`hmac_mini.studies.experiment`)."""
+(:mod:`hmac_mini.studies.experiment.command`, protocol in :mod:`hmac_mini.studies.experiment.protocol`)."""
 
-from hmac_mini.studies.experiment_cli import main
+from hmac_mini.studies.experiment.command import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -1,6 +1,6 @@
-"""``python -m hmac_mini.neuralfly``: the command line of Neural-Fly's real flights (:mod:`hmac_mini.studies.neuralfly_command`)."""
+"""``python -m hmac_mini.neuralfly``: the command line of Neural-Fly's real flights (:mod:`hmac_mini.studies.neuralfly.command`)."""
 
-from hmac_mini.studies.neuralfly_command import main
+from hmac_mini.studies.neuralfly.command import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

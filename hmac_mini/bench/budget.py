@@ -3,18 +3,18 @@
 The work is *counted* from the code's own settings, never typed in here, so the count follows
 the code when a setting changes:
 
-* **datasets** (:mod:`hmac_mini.studies.book_data`): per world of the training-seed study, the
+* **datasets** (:mod:`hmac_mini.studies.book.datasets`): per world of the training-seed study, the
   training and the held-out PID flights (their conditions x paths x duration);
-* **trainings** (:mod:`hmac_mini.studies.book_models`, :mod:`hmac_mini.studies.training_seeds`):
+* **trainings** (:mod:`hmac_mini.studies.book.models`, :mod:`hmac_mini.studies.experiment.training_seeds`):
   worlds x training seeds x the three models (NF, NF5, HMAC); seed 0 of each world is the
   book's model set, which Table I flies too;
-* **Table I** (:mod:`hmac_mini.studies.experiment`): per world of :data:`TABLE_I_PLAN`, its
+* **Table I** (:mod:`hmac_mini.studies.experiment.protocol`): per world of :data:`TABLE_I_PLAN`, its
   controllers x the four scenarios x the full-mode seeds, each flight of the full-mode length;
 * **training seeds**: the study's own tasks, worlds x (training seeds + the ideal features) x
   NF, NF5, HMAC x its two paths x its flight seeds;
-* **headroom** (:mod:`hmac_mini.studies.headroom`; its results are frozen, so this is the cost
+* **headroom** (:mod:`hmac_mini.studies.headroom.headroom`; its results are frozen, so this is the cost
   of flying them again): per world, the three ideal structures x two paths x its seeds;
-* **regime map** (:mod:`hmac_mini.studies.regime`): the full map's points x structures x paths x
+* **regime map** (:mod:`hmac_mini.studies.regime.regime_map`): the full map's points x structures x paths x
   seeds.
 
 Not counted: the chapters' own smaller flights (e.g. chapter 7's velocity-noise study), the
@@ -30,8 +30,8 @@ same features.
 
 A training costs what its epochs and passes cost. Both are measured on short runs (the best of two)
 (:func:`training_unit_costs`) with the book's full-mode learner settings
-(:data:`hmac_mini.studies.book_models.FULL`), one torch thread as the book trains, on
-synthetic flights (:mod:`hmac_mini.studies.synthetic`) of the full training set's shape: as
+(:data:`hmac_mini.studies.book.models.FULL`), one torch thread as the book trains, on
+synthetic flights (:mod:`hmac_mini.data.synthetic`) of the full training set's shape: as
 many flights, split by the same validation rule, at the book's 100 Hz:
 
 * a DAIML epoch is one step per training flight on fixed-size batches, plus a validation check
@@ -49,7 +49,7 @@ config=QUICK)``) can be held against a real quick-mode training of one set, whic
 
 **Wall time** spreads a study over the machine's worker processes (at most 2: every study's
 pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share,
-trainings as the longest-first greedy schedule that :func:`hmac_mini.studies.book_models.trained_sets`
+trainings as the longest-first greedy schedule that :func:`hmac_mini.studies.book.models.trained_sets`
 follows (HMAC first). Everything here is an estimate from this run's unit costs on this
 machine: a busy machine inflates every figure, the ratios between studies less so.
 """
@@ -63,13 +63,15 @@ from dataclasses import replace
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.learning.daiml import train_daiml
 from hmac_mini.learning.ssml import train_ssml
-from hmac_mini.studies import book_data, regime, training_seeds
-from hmac_mini.studies.book_models import (FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ, BookModelsConfig, single_thread,
+from hmac_mini.studies.book import datasets as book_data
+from hmac_mini.studies.regime import regime_map as regime
+from hmac_mini.studies.experiment import training_seeds
+from hmac_mini.studies.book.models import (FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ, BookModelsConfig, single_thread,
                                            validation_split)
-from hmac_mini.studies.experiment import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
-from hmac_mini.studies.headroom import PATHS as HEADROOM_PATHS
-from hmac_mini.studies.headroom import STRUCTURES, HeadroomConfig
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.studies.experiment.protocol import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
+from hmac_mini.studies.headroom.headroom import PATHS as HEADROOM_PATHS
+from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 TABLE_I_PLAN = {"benign": ALL_CONTROLLERS, TABLE_I_WORLD: CONTROLLER_NAMES + ("NF5",)}
 """Chapter 7's Table I runs (issue 10): every controller with both diagnostics in the benign

@@ -17,7 +17,7 @@ import tempfile
 import time
 
 from hmac_mini.paths import output_dir
-from hmac_mini.studies.experiment import BookFeatures, default_config, run_experiment
+from hmac_mini.studies.experiment.protocol import BookFeatures, default_config, run_experiment
 
 
 def run(quick: bool = False) -> dict:

@@ -5,14 +5,14 @@ regime map), so the simulator's speed with each controller is the book's speed. 
 controller flies the same flight: the crooked-plate world's figure-8 in wind3 (the world's
 test plate, Table I's "figure8" scenario in the world of chapter 7's main table), the same
 duration and seed, through the very functions the studies call:
-:func:`hmac_mini.studies.experiment.fly` for PID, INDI, NF-C, NF, HMAC, NF5 and the oracle,
-:func:`hmac_mini.studies.headroom.fly_ideal` for NF-ideal, NF5-ideal and HMAC-ideal (the
-ideal features of :func:`hmac_mini.studies.ideal_features.ideal_features`, which the
+:func:`hmac_mini.studies.experiment.protocol.fly` for PID, INDI, NF-C, NF, HMAC, NF5 and the oracle,
+:func:`hmac_mini.studies.headroom.headroom.fly_ideal` for NF-ideal, NF5-ideal and HMAC-ideal (the
+ideal features of :func:`hmac_mini.studies.headroom.ideal_features.ideal_features`, which the
 headroom and the regime map fly). So a figure includes building the simulator and the
 controller and the flight's record, as a study's flight does.
 
 The learned controllers fly networks of the book's sizes (paper Sec. IV-C; NF5's phi_m has
-:attr:`hmac_mini.studies.book_models.BookModelsConfig.wide_dim` outputs, as DAIML builds it)
+:attr:`hmac_mini.studies.book.models.BookModelsConfig.wide_dim` outputs, as DAIML builds it)
 with their initial weights from a fixed seed, untrained: the cost of a forward pass does not
 depend on the weights' values, and nothing is trained or loaded. A flight that crashes ends
 early and would look fast, so every record says whether its flight completed.
@@ -30,17 +30,17 @@ import time
 from hmac_mini.data.residual import D_IN
 from hmac_mini.learning.features import (PHI_M_CONSTANT, PHI_M_HIDDEN, FeatureNet, NumpyFeatures,
                                          make_phi_m, make_phi_r)
-from hmac_mini.studies.book_models import FULL as BOOK_MODELS
-from hmac_mini.studies.experiment import SCENARIOS, ExperimentConfig, fly
-from hmac_mini.studies.headroom import STRUCTURES, HeadroomConfig, fly_ideal
+from hmac_mini.studies.book.models import FULL as BOOK_MODELS
+from hmac_mini.studies.experiment.protocol import SCENARIOS, ExperimentConfig, fly
+from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig, fly_ideal
 from hmac_mini.world.worlds import world
 
 WORLD = "crooked-plate"
 SCENARIO = "figure8"
 EXPERIMENT_CONTROLLERS = ("PID", "INDI", "NF-C", "NF", "HMAC", "NF5", "oracle")
-"""Flown by the experiment's :func:`~hmac_mini.studies.experiment.fly`."""
+"""Flown by the experiment's :func:`~hmac_mini.studies.experiment.protocol.fly`."""
 IDEAL_CONTROLLERS = STRUCTURES
-"""Flown by the headroom's :func:`~hmac_mini.studies.headroom.fly_ideal`."""
+"""Flown by the headroom's :func:`~hmac_mini.studies.headroom.headroom.fly_ideal`."""
 CONTROLLERS = EXPERIMENT_CONTROLLERS + IDEAL_CONTROLLERS
 
 

@@ -1,11 +1,11 @@
 """Timings of the learning side, for ``python -m hmac_mini.bench`` (which prints them).
 
 Each function runs its measurement once, on synthetic data of the planar simulator's size
-(d_in = 6, two axes, 50 Hz flights from :mod:`hmac_mini.studies.synthetic`), and returns a flat dict
+(d_in = 6, two axes, 50 Hz flights from :mod:`hmac_mini.data.synthetic`), and returns a flat dict
 of numbers whose keys carry their units. Wall-clock times depend on the machine and on
 ``torch.get_num_threads()`` (the caller's choice; on 2 cores, 1 thread is usually fastest for
 networks this small), which is returned with the figures. :func:`run` measures on one thread,
-as the book trains (:func:`hmac_mini.studies.book_models.single_thread`): on a shared machine
+as the book trains (:func:`hmac_mini.studies.book.models.single_thread`): on a shared machine
 a second thread waits for cores that other processes hold, and the figures would time that.
 
 What "per 1,000 samples·epoch" means:
@@ -27,8 +27,8 @@ import torch
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.features import NumpyFeatures, make_phi_m, make_phi_r
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
-from hmac_mini.studies.book_models import single_thread
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.studies.book.models import single_thread
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 PLANAR = TwoSourceSpec(n_conditions=3, flights_per_condition=2, d_in=6, n_axes=2)
 

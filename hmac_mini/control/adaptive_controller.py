@@ -31,7 +31,7 @@ _ONE.setflags(write=False)
 
 def composite_error(q_err, q_err_dot, Lambda: float):
     """s = q~' + Lambda q~ of paper eq. 6 (sign slip corrected, chapter 5), for one axis's floats
-    or elementwise for arrays (the oracle's 2-vectors, whole logs in :mod:`hmac_mini.studies.stability`)."""
+    or elementwise for arrays (the oracle's 2-vectors, whole logs in :mod:`hmac_mini.studies.stability.lyapunov`)."""
     return q_err_dot + Lambda * q_err
 
 

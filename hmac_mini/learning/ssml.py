@@ -84,7 +84,7 @@ class SSMLConfig:
     window: int = 64  # b: 1.3 s at 50 Hz, short against the drift of a_r
     adapt_points: int = 32  # c: as many as DAIML's adaptation batch
     stride: int = 1  # paper: the window slides by one sample
-    lr: float = 0.1  # plain SGD (line 16); chosen on the synthetic problem (studies/synthetic.py)
+    lr: float = 0.1  # plain SGD (line 16); chosen on the synthetic problem (data/synthetic.py)
     gamma: float = 10.0  # clip of a (lines 12-13), as DAIML
     ridge: float = DEFAULT_RIDGE  # relative ridge (lstsq docstring)
     spectral_bound: float = SPECTRAL_BOUND  # as DAIML

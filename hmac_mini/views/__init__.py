@@ -1,4 +1,4 @@
-"""Pictures, all through rerun-sdk: with :mod:`hmac_mini.studies.blueprints`, the only part of
+"""Pictures, all through rerun-sdk: with :mod:`hmac_mini.views.blueprints`, the only part of
 hmac_mini that imports rerun.
 
 * :mod:`.recording`: open a recording saved to ``<folder>/NAME.rrd`` (headless) and,

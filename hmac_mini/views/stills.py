@@ -7,7 +7,7 @@ A chapter calls :func:`figure` where its text makes a claim that a picture check
 The recording is opened in a headless rerun viewer (the ``rerun`` binary of rerun-sdk, drawing
 on the CPU through Mesa's lavapipe Vulkan driver, Debian's ``mesa-vulkan-drivers``), its time
 cursor is put at the end of the recording, and one view of the chapter's own blueprint (named
-as in ``hmac_mini.studies.blueprints``) is captured as a PNG next to the recording
+as in ``hmac_mini.views.blueprints``) is captured as a PNG next to the recording
 (``<folder>/figures/<recording>--<view>.png``). In a notebook (the book) the image is shown
 inline with its caption and a link that opens the interactive viewer at that recording; run as
 a script, the chapter prints where the PNG went.

@@ -5,10 +5,12 @@ No test asserts a time: the measured unit costs are only checked to be positive.
 import pytest
 
 from hmac_mini.bench import budget, flights
-from hmac_mini.studies import book_data, regime, training_seeds
-from hmac_mini.studies.book_models import FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ
-from hmac_mini.studies.experiment import SCENARIO_NAMES, default_config
-from hmac_mini.studies.headroom import PATHS, STRUCTURES, HeadroomConfig
+from hmac_mini.studies.book import datasets as book_data
+from hmac_mini.studies.regime import regime_map as regime
+from hmac_mini.studies.experiment import training_seeds
+from hmac_mini.studies.book.models import FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ
+from hmac_mini.studies.experiment.protocol import SCENARIO_NAMES, default_config
+from hmac_mini.studies.headroom.headroom import PATHS, STRUCTURES, HeadroomConfig
 
 
 @pytest.fixture(scope="module")

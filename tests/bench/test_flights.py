@@ -8,8 +8,8 @@ import pytest
 from hmac_mini.bench import flights
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.data.residual import D_IN
-from hmac_mini.studies.book_models import FULL
-from hmac_mini.studies.headroom import STRUCTURES
+from hmac_mini.studies.book.models import FULL
+from hmac_mini.studies.headroom.headroom import STRUCTURES
 
 
 def test_the_untrained_networks_have_the_book_models_sizes():

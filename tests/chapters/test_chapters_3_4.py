@@ -13,11 +13,11 @@ import pytest
 import torch
 
 from chapter_runner import run_chapter
-from hmac_mini.studies import book_models as bm
+from hmac_mini.studies.book import models as bm
 from hmac_mini.learning.daiml import DAIMLConfig
 from hmac_mini.learning.hierarchical import HierarchicalConfig
 from hmac_mini.learning.ssml import SSMLConfig
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 from hmac_mini.views import entity_paths, read_scalars
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from chapter_runner import run_chapter
-from hmac_mini.studies import experiment
+from hmac_mini.studies.experiment import protocol as experiment
 from hmac_mini.control.gains import LATENT, MANAGEABLE
 from hmac_mini.views import entity_paths, read_scalars
 
@@ -239,7 +239,7 @@ def test_chapter7_main_table_is_the_crooked_plate_world(chapter7):
 
 
 def test_chapter7_training_seed_study_is_consistent(chapter7):
-    from hmac_mini.studies import training_seeds
+    from hmac_mini.studies.experiment import training_seeds
     from hmac_mini.studies.seed_statistics import geometric_mean, paired_ratio
 
     r = chapter7
@@ -339,7 +339,7 @@ def test_chapter5_frozen_headroom_claims(chapter5):
 
 
 def test_chapter5_headroom_reproduces(chapter5):
-    from hmac_mini.studies.headroom import STRUCTURES, HeadroomConfig, fly_ideal
+    from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig, fly_ideal
     from hmac_mini.world.worlds import world
 
     h = chapter5["headroom"]
@@ -386,7 +386,7 @@ def test_chapter5_a_changed_world_moves_the_mse_far_more_than_rounding(chapter5)
     assert change > 1e9 * chapter5["headroom"]["frozen_difference"]
 
 def test_chapter7_regime_map_is_its_flights(chapter7):
-    from hmac_mini.studies import regime
+    from hmac_mini.studies.regime import regime_map as regime
 
     r = chapter7["regime"]
     saved = json.loads(Path(r["json"]).read_text())
@@ -438,7 +438,7 @@ def test_chapter7_regime_theory_claims(chapter7):
 
 
 def test_chapter7_regime_learned_points_and_picture(chapter7):
-    from hmac_mini.studies import regime
+    from hmac_mini.studies.regime import regime_map as regime
 
     r = chapter7["regime"]
     assert set(r["learned"]) == {"benign", "crooked-plate"}

@@ -9,7 +9,7 @@ from hmac_mini.control.factory import make_controller
 from hmac_mini.control.gains import ADAPTIVE_GAINS
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies.stability import tracking_errors
+from hmac_mini.studies.stability.lyapunov import tracking_errors
 from hmac_mini.world.environment import Scenario
 
 

@@ -8,7 +8,7 @@ import torch
 from seeded_weights import assert_seed_decides_weights
 
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py

@@ -15,7 +15,7 @@ from hmac_mini.learning.features import (
     make_phi_r,
 )
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py

@@ -8,7 +8,7 @@ from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
 from hmac_mini.learning.ssml import SSMLConfig
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py

@@ -84,7 +84,7 @@ def test_bench_bad_flag(tmp_path):
 # The training-seed study trains and flies for minutes even in quick mode: each refusal must come
 # from its argument checks, before any of that (well inside the timeout, and nothing written to the
 # output folder, where the models and datasets would be cached).
-TRAINING_SEEDS = "hmac_mini.studies.training_seeds"
+TRAINING_SEEDS = "hmac_mini.studies.experiment.training_seeds"
 
 
 def refused_before_any_work(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
@@ -121,8 +121,8 @@ def test_training_seeds_out_that_is_a_file(tmp_path, a_file):
     assert a_file.read_text() == "not a folder"
 
 
-@pytest.mark.parametrize("module", ["hmac_mini.studies.headroom", "hmac_mini.studies.regime",
-                                    "hmac_mini.studies.kalman_theory"])
+@pytest.mark.parametrize("module", ["hmac_mini.studies.headroom.headroom", "hmac_mini.studies.regime.regime_map",
+                                    "hmac_mini.studies.regime.kalman_theory"])
 def test_study_commands_name_the_valid_flags(tmp_path, module):
     assert_refused(run(module, "--bogus", env_out=tmp_path), "unrecognized arguments: --bogus", "valid flags:", "--out")
 
@@ -131,6 +131,6 @@ def test_kalman_theory_refuses_to_replace_results_or_write_into_a_file(tmp_path,
     folder = tmp_path / "regime"
     folder.mkdir()
     (folder / "kalman_theory.json").write_text("{}")
-    assert_refused(run("hmac_mini.studies.kalman_theory", "--out", str(folder), env_out=tmp_path), "--overwrite")
+    assert_refused(run("hmac_mini.studies.regime.kalman_theory", "--out", str(folder), env_out=tmp_path), "--overwrite")
     assert (folder / "kalman_theory.json").read_text() == "{}"
-    assert_refused(run("hmac_mini.studies.kalman_theory", "--out", str(a_file), env_out=tmp_path), "--out")
+    assert_refused(run("hmac_mini.studies.regime.kalman_theory", "--out", str(a_file), env_out=tmp_path), "--out")

@@ -1,5 +1,5 @@
 """Chapters draw through hmac_mini.views only: no chapter imports rerun, and inside the
-package only hmac_mini/views/ and hmac_mini/studies/blueprints.py (the chapters' layouts) do."""
+package only hmac_mini/views/ and hmac_mini/views/blueprints.py (the chapters' layouts) do."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-ALLOWED = ("hmac_mini/views/", "hmac_mini/studies/blueprints.py")
+ALLOWED = ("hmac_mini/views/", "hmac_mini/views/blueprints.py")
 
 
 def imports_rerun(path: Path) -> list[int]:

@@ -85,7 +85,7 @@ def test_the_scan_sees_the_package():
     assert set(RANK) <= stages
     edges = {(module_name(p), m) for p in PACKAGE.rglob("*.py") for _, m in imported_modules(p)}
     assert ("hmac_mini.views.draw", "hmac_mini.flight.simulator") in edges
-    assert ("hmac_mini.studies.experiment", "hmac_mini.studies.book_data") in edges
+    assert ("hmac_mini.studies.experiment.protocol", "hmac_mini.studies.book.datasets") in edges
 
 
 def test_the_rule_catches_backward_and_parallel_imports(tmp_path):

@@ -16,8 +16,8 @@ import pytest
 from scipy import stats
 
 from hmac_mini.bench import experiment as bench_experiment
-from hmac_mini.studies import experiment
-from hmac_mini.studies.book_data import simulator_fingerprint
+from hmac_mini.studies.experiment import protocol as experiment
+from hmac_mini.studies.book.datasets import simulator_fingerprint
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
@@ -256,7 +256,7 @@ def test_bench_reports_the_experiment_wall_time(shared_out, monkeypatch):
 def test_ideal_features_fly_the_headroom_studys_structures(shared_out):
     """--features ideal: NF, NF5 and HMAC fly exactly the headroom study's NF-ideal, NF5-ideal and
     HMAC-ideal (the same features, gains and flights), and the world changes the flights."""
-    from hmac_mini.studies.headroom import HeadroomConfig, fly_ideal
+    from hmac_mini.studies.headroom.headroom import HeadroomConfig, fly_ideal
     from hmac_mini.world.worlds import world
 
     config = experiment.default_config(quick=True, n_seeds=2, duration=6.0)

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from hmac_mini.studies import headroom
+from hmac_mini.studies.headroom import headroom
 from hmac_mini.world.worlds import WORLDS
 
 

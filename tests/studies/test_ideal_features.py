@@ -9,7 +9,7 @@ from hmac_mini.control.factory import make_controller
 from hmac_mini.data.residual import network_input
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies.ideal_features import (LatentFeatures, ManageableFeatures, ideal_features,
+from hmac_mini.studies.headroom.ideal_features import (LatentFeatures, ManageableFeatures, ideal_features,
                                               manageable_coefficients)
 from hmac_mini.world.aerodynamics import BODY_DRAG_CQ, ROTOR_DRAG_H
 from hmac_mini.world.environment import Environment, Scenario

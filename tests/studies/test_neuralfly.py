@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 import torch
 
-from hmac_mini.studies import neuralfly
-from hmac_mini.studies.neuralfly import (
+from hmac_mini.studies.neuralfly import logs as neuralfly
+from hmac_mini.studies.neuralfly.logs import (
     COLUMNS,
     NeuralFlyDataError,
     available_conditions,
     load_flights,
     write_synthetic_csv,
 )
-from hmac_mini.studies.neuralfly_command import main
+from hmac_mini.studies.neuralfly.command import main
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # see conftest.py

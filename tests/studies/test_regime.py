@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from hmac_mini.studies import kalman_theory, regime
+from hmac_mini.studies.regime import kalman_theory
+from hmac_mini.studies.regime import regime_map as regime
 from hmac_mini.world.environment import Environment, Scenario
 from hmac_mini.world.shaped_force import ShapedForce, shape
 

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 
 from hmac_mini import views
-from hmac_mini.studies import blueprints, regime, regime_theory, regime_views
-from hmac_mini.studies.kalman_theory import TheoryPoint
+from hmac_mini.views import blueprints
+from hmac_mini.studies.regime import regime_map as regime
+from hmac_mini.studies.regime import theory as regime_theory
+from hmac_mini.studies.regime import picture as regime_views
+from hmac_mini.studies.regime.kalman_theory import TheoryPoint
 from hmac_mini.world.shaped_force import shape
 
 

@@ -1,10 +1,10 @@
-"""The windowed R² of hmac_mini.studies.representation: exact cases, nesting, span inclusion, errors."""
+"""The windowed R² of hmac_mini.studies.headroom.representation: exact cases, nesting, span inclusion, errors."""
 
 import numpy as np
 import pytest
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.studies.representation import (WINDOW, WINDOWS, Joined, representation_table,
+from hmac_mini.studies.headroom.representation import (WINDOW, WINDOWS, Joined, representation_table,
                                               windowed_r2, windowed_residual)
 
 N = 5 * WINDOW + 37  # five full windows and a shorter last one

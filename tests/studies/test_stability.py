@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from chapter_runner import run_chapter
-from hmac_mini.studies import stability as st
-from hmac_mini.studies import stability_bounds as bounds
+from hmac_mini.studies.stability import lyapunov as st
+from hmac_mini.studies.stability import bounds
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario

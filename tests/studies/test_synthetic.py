@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from hmac_mini.studies.synthetic import TwoSourceSpec, two_source_flights
+from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 
 def test_labels_are_the_two_parts_plus_small_noise():

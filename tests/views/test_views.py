@@ -80,7 +80,7 @@ def test_bars_are_centred_on_the_number_their_table_gives_them(tmp_path):
 
 
 def test_chapter_layouts_show_what_the_chapters_now_write():
-    from hmac_mini.studies import blueprints
+    from hmac_mini.views import blueprints
 
     # Chapter 3: the learning curves, and a table beside every labelled bar chart.
     ch3 = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter3())}
@@ -103,7 +103,7 @@ def test_chapter_layouts_show_what_the_chapters_now_write():
 
 
 def test_legend_room_keeps_the_data_below_the_legend():
-    from hmac_mini.studies.blueprints import legend_room
+    from hmac_mini.views.blueprints import legend_room
 
     lo, hi = legend_room([np.array([1.0, 2.0]), np.array([3.0])], legend_rows=8)
     data_top = (3.0 - lo) / (hi - lo)  # where the highest value sits, as a share of the height
@@ -111,7 +111,7 @@ def test_legend_room_keeps_the_data_below_the_legend():
 
 
 def test_second_world_and_headroom_layouts_show_what_chapters_2_and_5_write():
-    from hmac_mini.studies import blueprints
+    from hmac_mini.views import blueprints
 
     worlds = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter2_worlds())}
     assert worlds == {("TimeSeries", "/plots/worlds/x"), ("TimeSeries", "/plots/worlds/z")}
@@ -122,7 +122,7 @@ def test_second_world_and_headroom_layouts_show_what_chapters_2_and_5_write():
 
 
 def test_training_seed_layout_shows_what_chapter_7_writes():
-    from hmac_mini.studies import blueprints
+    from hmac_mini.views import blueprints
 
     views = _views_of(blueprints.training_seeds(["benign", "crooked-plate"]))
     shown = {(v.class_identifier, v.origin) for v in views}

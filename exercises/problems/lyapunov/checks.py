@@ -1,4 +1,4 @@
-"""Checks of the chapter 6 exercise (reference: hmac_mini.studies.stability; the first
+"""Checks of the chapter 6 exercise (reference: hmac_mini.studies.stability.lyapunov; the first
 violation against the instructor's solution)."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Checks of the chapter 7 metric exercise (reference: hmac_mini.studies.experiment's record)."""
+"""Checks of the chapter 7 metric exercise (reference: hmac_mini.studies.experiment.protocol's record)."""
 
 import numpy as np
 

@@ -17,7 +17,7 @@ M = m I, C = 0 (paper Sec. IV-A), with a~ = a^ - a, the chapter derives:
     (6.14) sqrt V_{k+1} <= |T_k| sqrt V_k + |w_k|
 
 (lambda, Q, P0 per parameter, block-diagonal as in Sec. III-D.) What follows from the gains
-alone, eqs. 6.9-6.12 and 6.15-6.17, is in :mod:`hmac_mini.studies.stability_bounds`.
+alone, eqs. 6.9-6.12 and 6.15-6.17, is in :mod:`hmac_mini.studies.stability.bounds`.
 
 **The true a** (eq. 6.2) is the prior-weighted least-squares fit of the simulator's true
 force in a centred window, with the filter's own weights R_d^-1 and prior P0:
@@ -40,7 +40,7 @@ from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.flight.simulator import FlightLog
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
 from hmac_mini.data.residual import D_IN, network_input_row
-from hmac_mini.studies.stability_bounds import LoopGains, UltimateBound, loop_gains, ultimate_bound
+from hmac_mini.studies.stability.bounds import LoopGains, UltimateBound, loop_gains, ultimate_bound
 from hmac_mini.world.params import GRAVITY
 
 

@@ -4,7 +4,7 @@ Per flight (controller x scenario x seed): the position error e(t) = ||p(t) - p_
 the true position after the start-up transient, its mean square (Table I's "mean-square
 error"), RMSE overall and per axis, and for the adaptive controllers the error of their
 force estimate and the position error it alone causes
-(:func:`hmac_mini.studies.force_error_response.estimate_error_effect`). A crashed flight
+(:func:`hmac_mini.studies.experiment.force_error_response.estimate_error_effect`). A crashed flight
 has no numbers. Per cell, the mean over the completed seeds with a 95 % Student-t
 interval, and the paired ratios between controllers (:mod:`hmac_mini.studies.seed_statistics`).
 """
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hmac_mini.flight.simulator import FlightLog
-from hmac_mini.studies.force_error_response import estimate_error_effect
+from hmac_mini.studies.experiment.force_error_response import estimate_error_effect
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 
 INTERVAL_METHOD = ("mean over seeds with a 95 % Student-t interval (mean +- t_{0.975,n-1} s/sqrt(n)); "

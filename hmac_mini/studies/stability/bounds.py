@@ -14,7 +14,7 @@
 with a~ = a^ - a; lambda, Q, P0 per parameter; R the continuous-time label intensity R_d dt
 (R_d the per-sample variance of :mod:`hmac_mini.control.gains`); and the filterpy Kalman
 filter that composite.py is without its tracking term. Along a flight:
-:mod:`hmac_mini.studies.stability`.
+:mod:`hmac_mini.studies.stability.lyapunov`.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
-"""Training the book's models in worker processes (:func:`hmac_mini.studies.book_models.trained_sets`).
+"""Training the book's models in worker processes (:func:`hmac_mini.studies.book.models.trained_sets`).
 
 One request is one model to train and cache. :func:`train_missing` trains the requests whose
 cache file is missing, alone or in fresh worker interpreters that receive their requests on
-stdin (``python -m hmac_mini.studies.model_training``); the weights do not depend on which.
+stdin (``python -m hmac_mini.studies.book.training``); the weights do not depend on which.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.model_io import save_networks
-from hmac_mini.studies.book_models import (BookModelsConfig, _normalised, _stored_config, _train_one, data_digest,
+from hmac_mini.studies.book.models import (BookModelsConfig, _normalised, _stored_config, _train_one, data_digest,
                                            single_thread, validation_split)
 
 
@@ -58,7 +58,7 @@ def train_missing(requests: Sequence[TrainingRequest], jobs: int) -> None:
 
     Each model is trained alone on one thread from its own seed, so its weights do not depend
     on ``jobs`` or on what else trains beside it. The workers are fresh interpreters
-    (``python -m hmac_mini.studies.model_training``, handed their requests on stdin), not forks:
+    (``python -m hmac_mini.studies.book.training``, handed their requests on stdin), not forks:
     a process forked after torch has run a parallel region inherits OpenMP's thread pool in a
     state that can deadlock the child's first matrix product. The slowest (HMAC) start first,
     dealt out in turn so that every worker gets a like share."""
@@ -71,7 +71,7 @@ def train_missing(requests: Sequence[TrainingRequest], jobs: int) -> None:
     workers = []
     for share in shares:
         log = tempfile.TemporaryFile()
-        worker = subprocess.Popen([sys.executable, "-m", "hmac_mini.studies.model_training"],
+        worker = subprocess.Popen([sys.executable, "-m", "hmac_mini.studies.book.training"],
                                   stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
         worker.stdin.write(pickle.dumps([replace(r, progress=False) for r in share]))
         worker.stdin.close()

@@ -4,7 +4,7 @@ controllers' force-estimate errors and the paired ratios."""
 
 from __future__ import annotations
 
-from hmac_mini.studies.experiment_scenarios import (ADAPTIVE, DIAGNOSTIC_CONTROLLERS, PAPER_TABLE_I, SCENARIOS,
+from hmac_mini.studies.experiment.scenarios import (ADAPTIVE, DIAGNOSTIC_CONTROLLERS, PAPER_TABLE_I, SCENARIOS,
                                                    paper_ratio)
 
 

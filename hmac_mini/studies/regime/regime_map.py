@@ -15,9 +15,9 @@ Around one base point, one axis at a time:
 
 At every point the latent block's gains are recomputed from the synthetic force's physics
 (:func:`latent_gains`), as for any world: its level is the coefficient's size, its change
-what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom`.
+what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom.headroom`.
 Writes ``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
-:mod:`hmac_mini.studies.regime_theory`, its picture :mod:`hmac_mini.studies.regime_views`, and
+:mod:`hmac_mini.studies.regime.theory`, its picture :mod:`hmac_mini.studies.regime.picture`, and
 :func:`frozen_headroom` and :func:`learned_headroom` give the two worlds' points on it.
 """
 
@@ -32,9 +32,9 @@ from pathlib import Path
 
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
-from hmac_mini.studies.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_structure, prepare_study,
+from hmac_mini.studies.headroom.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_structure, prepare_study,
                                         summarise)
-from hmac_mini.studies.ideal_features import LatentFeatures, ManageableFeatures
+from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
 from hmac_mini.world.wind import TEST_CONDITION
@@ -119,8 +119,8 @@ def axes_of(results: dict) -> dict[str, list[int]]:
     return out
 
 
-FROZEN = Path(__file__).resolve().parent / "frozen_headroom"
-"""The worlds' frozen headroom files (:mod:`hmac_mini.studies.headroom`, README.md there)."""
+FROZEN = Path(__file__).resolve().parents[1] / "headroom" / "frozen_headroom"
+"""The worlds' frozen headroom files (:mod:`hmac_mini.studies.headroom.headroom`, README.md there)."""
 
 
 def frozen_headroom(world_name: str) -> dict:
@@ -132,7 +132,7 @@ def frozen_headroom(world_name: str) -> dict:
 
 def learned_headroom(world_summary: dict) -> dict:
     """Per path, the learned HMAC over the better of the learned NF and NF5, over training seeds,
-    from one world's ``summary`` of :func:`hmac_mini.studies.training_seeds.training_seed_study`:
+    from one world's ``summary`` of :func:`hmac_mini.studies.experiment.training_seeds.training_seed_study`:
     the better is NF5 where NF5/NF is below 1 (then HMAC/NF5, else HMAC/NF); with HMAC/HMAC-ideal."""
     out = {}
     for path in PATHS:

@@ -2,7 +2,7 @@
 
 The four scenarios are Table I's columns; the controllers are the six of
 :mod:`hmac_mini.control.factory` plus two diagnostics outside the table. The protocol that
-flies them is :mod:`hmac_mini.studies.experiment`.
+flies them is :mod:`hmac_mini.studies.experiment.protocol`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ flies, what it isolates). Run only when asked for (``--controllers ... NF5 HMAC-
 
 ALL_CONTROLLERS = CONTROLLER_NAMES + tuple(DIAGNOSTIC_CONTROLLERS)
 LEARNED = ("NF", "HMAC") + tuple(DIAGNOSTIC_CONTROLLERS)
-"""The controllers that need trained features (from :mod:`hmac_mini.studies.book_models`)."""
+"""The controllers that need trained features (from :mod:`hmac_mini.studies.book.models`)."""
 ADAPTIVE = ("NF-C",) + LEARNED
 
 

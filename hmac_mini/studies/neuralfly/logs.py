@@ -14,7 +14,7 @@ bracketed lists such as ``"[0.1, -0.2, 9.8]"``. We build 3-D sub-datasets exactl
 ``format_data`` does: x = [v (3), q (4), pwm / 1000 (4)] (11 inputs), y = fa (3 axes,
 the measured aerodynamic residual force [N]).
 
-Command line (:mod:`hmac_mini.studies.neuralfly_command`)::
+Command line (:mod:`hmac_mini.studies.neuralfly.command`)::
 
     python -m hmac_mini.neuralfly --data DIR [--split condition|flight] [--train COND ...]
                                   [--test COND ...] [--epochs N] [--seeds N] [--window SAMPLES]

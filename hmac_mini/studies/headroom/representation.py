@@ -44,7 +44,7 @@ import numpy as np
 from hmac_mini.data.subdataset import SubDataset
 
 WINDOW = 200
-"""Samples per window: 2 s at the book's 100 Hz, SSML's window (:mod:`hmac_mini.studies.book_models`),
+"""Samples per window: 2 s at the book's 100 Hz, SSML's window (:mod:`hmac_mini.studies.book.models`),
 over which a_r is meant to be nearly constant."""
 
 WINDOWS = {"2 s": WINDOW, "flight": None}

@@ -1,6 +1,6 @@
 """The linear-Gaussian theory beside the regime map: one block against two (issue 10, step 3; chapter 7).
 
-    python -m hmac_mini.studies.kalman_theory [--out DIR]
+    python -m hmac_mini.studies.regime.kalman_theory [--out DIR]
 
 One axis, the discrete model of paper eqs. 7-8 (:mod:`hmac_mini.control.composite`) at the
 control period dt:
@@ -21,7 +21,7 @@ For each, the exact error covariance of the estimate (the filter's own gains app
 true model: the filter state, the true state and the position error filter propagated
 jointly) gives the mean-square force error and the mean-square position error it causes
 through eq. 6's closed loop, q~ = -(Phi a^ - f) / (m (s + Lambda)^2)
-(:func:`hmac_mini.studies.experiment.estimate_error_effect`), averaged over the last period
+(:func:`hmac_mini.studies.experiment.protocol.estimate_error_effect`), averaged over the last period
 once the filters have settled. Nothing is simulated: this is the Riccati recursion and its
 covariance propagation.
 """
@@ -145,7 +145,7 @@ SWEEPS = {"sigma_r": (0.0, 0.025, 0.05, 0.1), "beta": (0.0, 0.5, 1.0), "time_sca
 
 
 def theory_map() -> list[dict]:
-    """The base point and one axis varied at a time, like :mod:`hmac_mini.studies.regime`."""
+    """The base point and one axis varied at a time, like :mod:`hmac_mini.studies.regime.regime_map`."""
     rows = []
     for axis, values in SWEEPS.items():
         for value in values:
@@ -156,7 +156,7 @@ def theory_map() -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m hmac_mini.studies.kalman_theory", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m hmac_mini.studies.regime.kalman_theory", description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=None, help="output folder (default <output>/regime)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing kalman_theory.json")
     args = parser.parse_args(argv)

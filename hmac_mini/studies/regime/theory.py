@@ -1,12 +1,12 @@
 """The regime map's points as points of the linear-Gaussian theory (issue 10, step 3; chapter 7).
 
-:mod:`hmac_mini.studies.regime` flies a planar vehicle with phi_m* and the synthetic latent
-force a(t) psi_beta(v) of :mod:`hmac_mini.world.shaped_force`; :mod:`hmac_mini.studies.kalman_theory`
+:mod:`hmac_mini.studies.regime.regime_map` flies a planar vehicle with phi_m* and the synthetic latent
+force a(t) psi_beta(v) of :mod:`hmac_mini.world.shaped_force`; :mod:`hmac_mini.studies.regime.kalman_theory`
 is one axis with phi_m = 1 and a latent shape of unit RMS. One regime point maps onto one
-:class:`~hmac_mini.studies.kalman_theory.TheoryPoint`, axis by axis:
+:class:`~hmac_mini.studies.regime.kalman_theory.TheoryPoint`, axis by axis:
 
 * ``size`` -> ``sigma_r``: the RMS latent force per axis, size (1 + spread^2)^(1/2) (the level
-  :func:`hmac_mini.studies.regime.latent_gains` gives the coefficient) times the RMS of
+  :func:`hmac_mini.studies.regime.regime_map.latent_gains` gives the coefficient) times the RMS of
   psi_beta along the figure-8 and the wave, both axes pooled (:func:`shape_rms`).
   *Approximate*: the theory's coefficient is a zero-mean Ornstein-Uhlenbeck process of that RMS;
   the regime's is a per-flight offset plus a wander of half its size.
@@ -35,8 +35,8 @@ from dataclasses import asdict, replace
 import numpy as np
 
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies.kalman_theory import TheoryPoint, filter_errors
-from hmac_mini.studies.headroom import PATHS
+from hmac_mini.studies.regime.kalman_theory import TheoryPoint, filter_errors
+from hmac_mini.studies.headroom.headroom import PATHS
 from hmac_mini.world.shaped_force import ShapedForce, shape
 
 

@@ -1,15 +1,15 @@
 """The learned controllers over several training seeds, in each world (issue 10, step 3; chapter 7).
 
-    python -m hmac_mini.studies.training_seeds [--quick] [--worlds NAME ...] [--training-seeds N]
+    python -m hmac_mini.studies.experiment.training_seeds [--quick] [--worlds NAME ...] [--training-seeds N]
                                                [--flight-seeds N] [--jobs N] [--out DIR] [--overwrite]
 
 A network trained once is one draw: a difference between two trained controllers is the
 method *or* the draw of one training run. So in each world the book's three models
-(:mod:`hmac_mini.studies.book_models`: NF, NF5, HMAC) are trained from ``N`` training seeds
+(:mod:`hmac_mini.studies.book.models`: NF, NF5, HMAC) are trained from ``N`` training seeds
 (seed 0 is the book's model), and each set flies the figure-8 and the wave in wind3 over the
-same paired flight seeds (the experiment's flights, :func:`hmac_mini.studies.experiment.fly`,
+same paired flight seeds (the experiment's flights, :func:`hmac_mini.studies.experiment.protocol.fly`,
 with the world's gains). The world's ideal features fly the same flights once
-(:class:`hmac_mini.studies.experiment.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal).
+(:class:`hmac_mini.studies.experiment.protocol.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal).
 
 **Two intervals for one ratio**, e.g. HMAC/NF on a path:
 
@@ -22,8 +22,8 @@ with the world's gains). The world's ideal features fly the same flights once
 Learned against ideal (HMAC/HMAC-ideal, NF/NF-ideal, NF5/NF5-ideal) pairs each training seed's
 flights with the ideal flights of the same flight seed, summarised the second way.
 
-**Representation** (:mod:`hmac_mini.studies.representation`): on the world's held-out flights
-(:func:`hmac_mini.studies.book_data.book_dataset`), the windowed R² of the true latent force by
+**Representation** (:mod:`hmac_mini.studies.headroom.representation`): on the world's held-out flights
+(:func:`hmac_mini.studies.book.datasets.book_dataset`), the windowed R² of the true latent force by
 HMAC's phi_r, by each model's phi_m and by phi_r*, and of the true manageable force by each
 phi_m and by phi_m*, per training seed.
 
@@ -46,11 +46,11 @@ import numpy as np
 
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
-from hmac_mini.studies.book_data import book_dataset, simulator_fingerprint
-from hmac_mini.studies.book_models import MODEL_NAMES, trained_sets
-from hmac_mini.studies.experiment import SCENARIOS, default_config, fly
-from hmac_mini.studies.experiment_features import IdealFeatures
-from hmac_mini.studies.representation import WINDOWS, Joined, representation_table
+from hmac_mini.studies.book.datasets import book_dataset, simulator_fingerprint
+from hmac_mini.studies.book.models import MODEL_NAMES, trained_sets
+from hmac_mini.studies.experiment.protocol import SCENARIOS, default_config, fly
+from hmac_mini.studies.experiment.features import IdealFeatures
+from hmac_mini.studies.headroom.representation import WINDOWS, Joined, representation_table
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 from hmac_mini.world.worlds import WORLDS
 
@@ -221,7 +221,7 @@ def describe(results: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m hmac_mini.studies.training_seeds", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m hmac_mini.studies.experiment.training_seeds", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="2 training seeds, 2 flight seeds of 12 s")
     parser.add_argument("--worlds", nargs="+", choices=tuple(WORLDS), default=list(WORLD_NAMES), metavar="NAME",
                         help=f"worlds, of: {', '.join(WORLDS)}")

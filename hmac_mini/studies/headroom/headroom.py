@@ -3,7 +3,7 @@
     python -m hmac_mini.studies.headroom --world NAME [--quick] [--seeds N] [--duration S]
                                          [--jobs N] [--out DIR] [--overwrite]
 
-Three controllers fly the ideal features of :mod:`hmac_mini.studies.ideal_features` with the
+Three controllers fly the ideal features of :mod:`hmac_mini.studies.headroom.ideal_features` with the
 world's gains (:func:`hmac_mini.control.gains.adaptive_gains`), all on the composite
 adaptation law of paper eqs. 6-8 (:class:`hmac_mini.control.adaptive_controller.CompositeAdaptiveController`):
 
@@ -44,7 +44,7 @@ from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
-from hmac_mini.studies.ideal_features import Concatenated, ideal_features
+from hmac_mini.studies.headroom.ideal_features import Concatenated, ideal_features
 from hmac_mini.studies.seed_statistics import paired_ratio
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.latent import air_plate

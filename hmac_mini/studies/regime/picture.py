@@ -1,14 +1,14 @@
 """The regime map as a picture: the headroom along each axis, the theory beside it (chapter 7).
 
-Per axis of :mod:`hmac_mini.studies.regime` (size, beta, time_scale, noise) one plot on the
+Per axis of :mod:`hmac_mini.studies.regime.regime_map` (size, beta, time_scale, noise) one plot on the
 sequence timeline :data:`TIMELINE`, whose step is the point's index along that axis (a
 sequence timeline counts in integers; the axis's values are in the plot's name,
-:func:`hmac_mini.studies.blueprints.regime_map`):
+:func:`hmac_mini.views.blueprints.regime_map`):
 
 * ``/plots/regime/<axis>/<path>``: the headroom on the path (HMAC-ideal over the better of
   NF-ideal and NF5-ideal, MSE) and its 95 % interval's ends, three lines;
 * ``/plots/regime/<axis>/theory``: the linear-Gaussian theory's ratio at the same point
-  (:mod:`hmac_mini.studies.regime_theory`), of the position and of the force-estimate error;
+  (:mod:`hmac_mini.studies.regime.theory`), of the position and of the force-estimate error;
 * ``/plots/regime/<axis>/one``: the line at 1, where the hierarchy neither pays nor costs.
 
 An axis of the theory alone (the shape's frequency omega) gets the last two only.
@@ -26,8 +26,8 @@ import math
 import numpy as np
 
 from hmac_mini import views
-from hmac_mini.studies.headroom import PATHS
-from hmac_mini.studies.regime import axes_of
+from hmac_mini.studies.headroom.headroom import PATHS
+from hmac_mini.studies.regime.regime_map import axes_of
 
 TIMELINE = "axis_point"
 """The sequence timeline of the map's plots: a point's index along its axis."""
@@ -60,12 +60,12 @@ def _log_theory(rec, axis: str, rows: list[dict]) -> np.ndarray:
 
 def log_regime_map(rec, results: dict, theory: list[dict], learned: dict | None = None,
                    theory_only: dict[str, list[dict]] | None = None) -> dict[str, np.ndarray]:
-    """Log the map (module docstring) from :func:`hmac_mini.studies.regime.regime_map`'s
-    ``results`` and :func:`hmac_mini.studies.regime_theory.theory_beside`'s rows for the same
+    """Log the map (module docstring) from :func:`hmac_mini.studies.regime.regime_map.regime_map`'s
+    ``results`` and :func:`hmac_mini.studies.regime.theory.theory_beside`'s rows for the same
     points (same order). ``learned``: {world: {"ideal": frozen_headroom(world),
-    "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime`. ``theory_only``:
+    "learned": learned_headroom(summary)}} of :mod:`hmac_mini.studies.regime.regime_map`. ``theory_only``:
     {axis: theory rows in its order} for an axis the theory has and the map not (e.g. omega,
-    :func:`hmac_mini.studies.regime_theory.omega_sweep`): its theory and the line at 1. Returns every
+    :func:`hmac_mini.studies.regime.theory.omega_sweep`): its theory and the line at 1. Returns every
     finite value drawn per axis (for the plots' ranges); a crashed point is a gap."""
     if len(theory) != len(results["points"]):
         raise ValueError(f"{len(theory)} theory rows for {len(results['points'])} map points; "

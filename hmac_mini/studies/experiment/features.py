@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.data.residual import D_IN
-from hmac_mini.studies.ideal_features import Concatenated, ideal_features
+from hmac_mini.studies.headroom.ideal_features import Concatenated, ideal_features
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
 
 FEATURE_SOURCES = ("book", "ideal")
@@ -19,7 +19,7 @@ FEATURE_SOURCES = ("book", "ideal")
 
 
 class BookFeatures:
-    """The book's trained features (:mod:`hmac_mini.studies.book_models`): NF, HMAC, and for the
+    """The book's trained features (:mod:`hmac_mini.studies.book.models`): NF, HMAC, and for the
     diagnostics NF5 and HMAC's phi_m alone.
 
     The parent's :meth:`load` trains the models the first time and caches them, so training
@@ -31,7 +31,7 @@ class BookFeatures:
         quick: quick mode (the quick models).
         out_dir: the book's output folder, whose ``models/`` holds the cached models.
         world: the world whose training flights trained the models.
-        seed: the training seed (default the book's, :data:`hmac_mini.studies.book_models.SEED`).
+        seed: the training seed (default the book's, :data:`hmac_mini.studies.book.models.SEED`).
         jobs: processes for training missing models (the weights do not depend on it).
     """
 
@@ -46,7 +46,7 @@ class BookFeatures:
     def load(self) -> dict[str, dict]:
         # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
         # this process or another, load the cache. Its features() are book_features(name).
-        from hmac_mini.studies.book_models import book_models
+        from hmac_mini.studies.book.models import book_models
 
         models = book_models(self.quick, self.out_dir, world=self.world, seed=self.seed, jobs=self.jobs)
         features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
@@ -54,14 +54,14 @@ class BookFeatures:
         return features
 
     def describe(self) -> dict:
-        from hmac_mini.studies.book_models import SEED
+        from hmac_mini.studies.book.models import SEED
 
-        return {"source": "hmac_mini.studies.book_models.book_models (book_features)", "quick": self.quick,
+        return {"source": "hmac_mini.studies.book.models.book_models (book_features)", "quick": self.quick,
                 "trained_in": self.world, "training_seed": SEED if self.seed is None else int(self.seed)}
 
 
 class IdealFeatures:
-    """The world's ideal features (:mod:`hmac_mini.studies.ideal_features`) in the learned
+    """The world's ideal features (:mod:`hmac_mini.studies.headroom.ideal_features`) in the learned
     controllers' places: NF flies phi_m*, HMAC phi_m* and phi_r* (the headroom study's NF-ideal
     and HMAC-ideal), NF5 the two in one block (NF5-ideal), HMAC-phi_m phi_m* alone."""
 
@@ -75,7 +75,7 @@ class IdealFeatures:
                 "NF5": {"phi_m": Concatenated(phi_m, phi_r)}, "HMAC-phi_m": {"phi_m": phi_m}}
 
     def describe(self) -> dict:
-        return {"source": "hmac_mini.studies.ideal_features.ideal_features", "world": self.world}
+        return {"source": "hmac_mini.studies.headroom.ideal_features.ideal_features", "world": self.world}
 
 
 class FixedFeatures:

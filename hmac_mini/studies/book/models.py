@@ -2,7 +2,7 @@
 
 Three models, all trained on ``book_dataset("training", world=...)`` (12 PID flights in nowind,
 wind1, wind2 with the world's training plate) from one training seed (the book's is
-:data:`SEED`; chapter 7 trains five per world, :mod:`hmac_mini.studies.training_seeds`):
+:data:`SEED`; chapter 7 trains five per world, :mod:`hmac_mini.studies.experiment.training_seeds`):
 
 * ``"NF"``: phi_m by DAIML alone (eq. 3), Neural-Fly's representation (2 learned features
   and the constant);
@@ -289,7 +289,7 @@ def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, ou
     """The cache file of model ``name`` for this configuration, training data and world
     (``<out_dir>/models/<name>[_quick][_<world>][_seed<k>]_<fingerprint>_<hash>.npz``; the
     benign world and seed 0 add no part, so the book's first models keep their names)."""
-    from hmac_mini.studies.book_data import simulator_fingerprint  # late: book_data imports the simulator
+    from hmac_mini.studies.book.datasets import simulator_fingerprint  # late: book_data imports the simulator
 
     key = json.dumps({"config": _stored_config(name, config), "data": digest}, sort_keys=True)
     config_hash = hashlib.sha256(key.encode()).hexdigest()[:10]
@@ -356,8 +356,8 @@ def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | Non
     What :func:`book_models` gives for each pair, with every missing model of every set trained
     side by side in up to ``jobs`` processes (the training-seed study of chapter 7 trains 30).
     """
-    from hmac_mini.studies.book_data import book_dataset  # late: book_data imports the simulator
-    from hmac_mini.studies.model_training import TrainingRequest, train_missing  # late: it imports this module
+    from hmac_mini.studies.book.datasets import book_dataset  # late: book_data imports the simulator
+    from hmac_mini.studies.book.training import TrainingRequest, train_missing  # late: it imports this module
 
     base = (QUICK if quick else FULL) if config is None else config
     requests, plan = [], {}

@@ -1,5 +1,5 @@
 """``python -m hmac_mini.experiment``: the command line of the Table I experiment
-(:mod:`hmac_mini.studies.experiment`). Bad flags or paths end with exit code 2 and one line."""
+(:mod:`hmac_mini.studies.experiment.protocol`). Bad flags or paths end with exit code 2 and one line."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ DEFAULT_CONTROLLERS = CONTROLLER_NAMES + ("NF5",)
 """The command's default controllers: Table I's six and the NF5 diagnostic."""
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
-from hmac_mini.studies.experiment import run_experiment
-from hmac_mini.studies.experiment_features import FEATURE_SOURCES, BookFeatures, IdealFeatures
-from hmac_mini.studies.experiment_scenarios import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
+from hmac_mini.studies.experiment.protocol import run_experiment
+from hmac_mini.studies.experiment.features import FEATURE_SOURCES, BookFeatures, IdealFeatures
+from hmac_mini.studies.experiment.scenarios import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
 from hmac_mini.world.worlds import world_names
 
 

@@ -8,7 +8,7 @@
 **Protocol** (the paper's, Sec. IV-C/D), in one named world (:mod:`hmac_mini.world.worlds`;
 the command's default is :data:`TABLE_I_WORLD`). The learned features are trained once, on
 the world's training flights: the three training conditions (no wind, wind 1, wind 2) with
-the world's training plate (:mod:`hmac_mini.studies.book_models`); ``--features ideal`` flies
+the world's training plate (:mod:`hmac_mini.studies.book.models`); ``--features ideal`` flies
 the world's ideal features instead (:class:`IdealFeatures`). Every controller then flies in
 the unseen test condition wind3, with the world's adaptive gains:
 
@@ -56,7 +56,7 @@ flights are independent tasks, run in ``--jobs N`` processes that fly the same f
 (forked copies on Linux; elsewhere spawned, each loading the parent's cache) and put back
 in a fixed order, so any N gives identical results.
 ``results.json`` holds the configuration, the simulator's fingerprint
-(:func:`hmac_mini.studies.book_data.simulator_fingerprint`), a fingerprint of the features
+(:func:`hmac_mini.studies.book.datasets.simulator_fingerprint`), a fingerprint of the features
 (their outputs on fixed inputs), one record per flight and the summary; it contains no
 times or paths, so two runs write identical files. The run refuses to replace an existing
 ``results.json`` unless ``--overwrite`` is given (or ``--out`` names a new folder).
@@ -70,11 +70,11 @@ Full mode: 20 seeds, 60 s flights (ten figure-8 loops, the length of the paper's
 flights), the first 5 s skipped. Quick mode: 3 seeds, 12 s flights, 4 s skipped.
 
 **Where the pieces live.** This module is the protocol (one flight, the worker pool, the
-run); the scenarios and configuration are in :mod:`.experiment_scenarios`, the feature
-sources in :mod:`.experiment_features`, the per-flight numbers and the summary in
-:mod:`.experiment_metrics` (the statistics in :mod:`.seed_statistics`), the force-error
-response in :mod:`.force_error_response`, ``table.md`` in :mod:`.experiment_report`, the
-recordings in :mod:`.experiment_recordings` and the command line in :mod:`.experiment_cli`.
+run); the scenarios and configuration are in :mod:`.scenarios`, the feature
+sources in :mod:`.features`, the per-flight numbers and the summary in
+:mod:`.metrics` (the statistics in :mod:`hmac_mini.studies.seed_statistics`), the force-error
+response in :mod:`.force_error_response`, ``table.md`` in :mod:`.report`, the
+recordings in :mod:`.recordings` and the command line in :mod:`.command`.
 Their public names are importable from here too.
 """
 
@@ -97,17 +97,17 @@ from hmac_mini.control.gains import adaptive_gains
 from hmac_mini.flight.simulator import FlightLog, Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import OutputFolderError, prepare_folder
-from hmac_mini.studies.book_data import simulator_fingerprint
-from hmac_mini.studies.experiment_features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
+from hmac_mini.studies.book.datasets import simulator_fingerprint
+from hmac_mini.studies.experiment.features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
                                                   features_fingerprint)
-from hmac_mini.studies.experiment_metrics import INTERVAL_METHOD, PAIRS, flight_record, summarise
-from hmac_mini.studies.experiment_recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
-from hmac_mini.studies.experiment_report import markdown_table
-from hmac_mini.studies.experiment_scenarios import (
+from hmac_mini.studies.experiment.metrics import INTERVAL_METHOD, PAIRS, flight_record, summarise
+from hmac_mini.studies.experiment.recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
+from hmac_mini.studies.experiment.report import markdown_table
+from hmac_mini.studies.experiment.scenarios import (
     ADAPTIVE, ALL_CONTROLLERS, DIAGNOSTIC_CONTROLLERS, FULL_SEEDS, LEARNED, PAPER_TABLE_I, QUICK_SEEDS, SCENARIO_NAMES,
     SCENARIOS, TABLE_I_WORLD, ExperimentConfig, ExperimentScenario, default_config, paper_ratio)
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
-from hmac_mini.studies.force_error_response import estimate_error_effect
+from hmac_mini.studies.experiment.force_error_response import estimate_error_effect
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 
 __all__ = [  # the experiment's public names, wherever they are defined
@@ -340,7 +340,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command line (:mod:`hmac_mini.studies.experiment_cli`)."""
-    from hmac_mini.studies.experiment_cli import main as cli_main
+    """The command line (:mod:`hmac_mini.studies.experiment.command`)."""
+    from hmac_mini.studies.experiment.command import main as cli_main
 
     return cli_main(argv)

@@ -194,7 +194,7 @@ def regime_view_name(axis: str, values: list[float]) -> str:
 
 def regime_map(axis_values: dict[str, list[float]], y_range: tuple[float, float] | None = None,
                learned: bool = False) -> rrb.Container:
-    """Chapter 7's regime map (:mod:`hmac_mini.studies.regime_views`): one plot per axis, the
+    """Chapter 7's regime map (:mod:`hmac_mini.studies.regime.picture`): one plot per axis, the
     headroom on both paths with its interval and the theory's ratios against the point's index
     (the axis's values are in the plot's name), on a common y range; with ``learned`` the
     learned controllers' bars beside them."""

@@ -53,8 +53,8 @@ def _spec(name: str, quick: bool) -> dict:
 # What decides a flight and its labels: every file of the world, flight and data stages, the
 # PID that flies the data, and this file's dataset definitions. Listing folders, not modules,
 # means a new simulator file is covered the day it is added.
-_PACKAGE = Path(__file__).resolve().parent.parent
-_FINGERPRINTED = ("world", "flight", "data", "control/pid.py", "studies/book_data.py")
+_PACKAGE = Path(__file__).resolve().parents[2]
+_FINGERPRINTED = ("world", "flight", "data", "control/pid.py", "studies/book/datasets.py")
 
 
 def _fingerprinted_files() -> list[Path]:

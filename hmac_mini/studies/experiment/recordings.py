@@ -10,8 +10,8 @@ import numpy as np
 
 from hmac_mini import views
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.studies import blueprints
-from hmac_mini.studies.experiment_scenarios import ExperimentConfig, ExperimentScenario
+from hmac_mini.views import blueprints
+from hmac_mini.studies.experiment.scenarios import ExperimentConfig, ExperimentScenario
 from hmac_mini.world.wind import FanRowWind, wind_condition
 
 MAGNIFY = 50
@@ -27,7 +27,7 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
                     config: ExperimentConfig) -> Path:
     """One scenario, every controller's flight of the showcase seed, side by side.
 
-    ``flights``: controller -> :class:`hmac_mini.studies.experiment.FlightOutcome` with its log.
+    ``flights``: controller -> :class:`hmac_mini.studies.experiment.protocol.FlightOutcome` with its log.
 
     Entities: ``/world/reference/<trajectory>``, ``/world/flights/<controller>/path`` and
     ``.../vehicle`` (animated), ``/world/magnified_50x/<controller>/path`` (the error

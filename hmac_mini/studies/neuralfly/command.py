@@ -1,6 +1,6 @@
 """``python -m hmac_mini.neuralfly``: learn from Neural-Fly's flight logs and compare honestly.
 
-The loader and the file format live in :mod:`hmac_mini.studies.neuralfly`; this module is the
+The loader and the file format live in :mod:`hmac_mini.studies.neuralfly.logs`; this module is the
 command. It splits the flights into training and test (``--split condition``: whole
 conditions held out; ``--split flight``: each condition's last flight held out), takes
 validation flights out of the training ones (:func:`validation_split`: they choose the
@@ -25,7 +25,7 @@ from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.evaluation import EvaluationReport, FeatureModel, evaluate
 from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
 from hmac_mini.learning.ssml import SSMLConfig
-from hmac_mini.studies.neuralfly import (
+from hmac_mini.studies.neuralfly.logs import (
     ENV_VAR,
     FOLDER_LAYOUT,
     HOW_TO_GET_THE_DATA,
