@@ -16,7 +16,7 @@ import pytest
 from scipy import stats
 
 from hmac_mini.bench import experiment as bench_experiment
-from hmac_mini.studies.experiment import protocol as experiment
+from hmac_mini.studies.experiment import command, protocol as experiment
 from hmac_mini.studies.book.datasets import simulator_fingerprint
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.environment import Scenario
@@ -177,7 +177,7 @@ def test_unknown_names_and_flags_are_rejected_with_the_valid_ones(capsys, tmp_pa
              (["--quick", "--duration", "3"], ["must exceed the 4.0 s start-up transient"])]
     for argv, expected in cases:
         with pytest.raises(SystemExit) as stop:
-            experiment.main(argv)
+            command.main(argv)
         assert stop.value.code == 2
         message = capsys.readouterr().err
         for piece in expected:
@@ -198,11 +198,11 @@ def test_an_existing_results_file_is_never_replaced_silently(shared_out, capsys)
     argv = ["--quick", "--seeds", "1", "--duration", "5", "--controllers", "PID", "--scenarios", "wave",
             "--jobs", "1", "--out", str(out)]
     with pytest.raises(SystemExit) as stop:
-        experiment.main(argv)
+        command.main(argv)
     assert stop.value.code == 2
     assert "exists; pass --overwrite" in capsys.readouterr().err
     assert (out / "results.json").read_bytes() == before
-    assert experiment.main(argv + ["--overwrite"]) == 0
+    assert command.main(argv + ["--overwrite"]) == 0
     assert json.loads((out / "results.json").read_text())["config"]["scenarios"] == ["wave"]
 
 

@@ -40,132 +40,28 @@ configuration or data digest does not match the request is refused, never overwr
 
 from __future__ import annotations
 
-import contextlib
-import copy
-import dataclasses
 import hashlib
 import json
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.evaluation import EvaluationReport, FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import DEFAULT_RIDGE
-from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
 from hmac_mini.learning.model_io import ModelFileError, load_networks
-from hmac_mini.learning.ssml import SSMLConfig
-from hmac_mini.data.subdataset import SubDataset
+from hmac_mini.studies.book.recipe import (  # re-exported: the chapters read the configuration here
+    FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ, SEED, BookModelsConfig, data_digest, single_thread, stored_config,
+    validation_split)
+from hmac_mini.studies.book.training import TrainingRequest, train_missing
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
-
-MODEL_NAMES = ("NF", "HMAC", "NF5")
-"""The models :func:`book_models` trains (see the module docstring)."""
-
-CACHE_VERSION = 2
-"""Bumped whenever this module changes what a model file means (part of the hash)."""
-
-SEED = 0
-"""One seed for every model: weights, batches, discriminator coins, SSML splits."""
-
-SAMPLE_RATE_HZ = 100.0
-"""The book's logging rate (``hmac_mini.world.params.RateParams``: the 100 Hz position loop)."""
 
 
 class BookModelCacheError(RuntimeError):
     """A cached model file exists under the expected name but holds something else."""
-
-
-@dataclass(frozen=True)
-class BookModelsConfig:
-    """Everything that decides the trained weights (besides the data).
-
-    Attributes:
-        hierarchical: the HMAC schedule, with the DAIML and SSML settings inside it.
-        wide_dim: number of features of the "NF5" control model.
-        seed: the one seed of all three trainings.
-    """
-
-    hierarchical: HierarchicalConfig
-    wide_dim: int = 5
-    seed: int = SEED
-
-    @property
-    def daiml_epochs(self) -> int:
-        """DAIML epochs of the hierarchical schedule in total: what DAIML alone gets too."""
-        h = self.hierarchical
-        return h.initial_epochs + h.rounds * h.epochs_per_round
-
-    @property
-    def daiml_alone(self) -> DAIMLConfig:
-        """The NF model's DAIML: the same settings, the same total number of epochs."""
-        return replace(self.hierarchical.daiml, epochs=self.daiml_epochs)
-
-    @property
-    def daiml_wide(self) -> DAIMLConfig:
-        """The NF5 model's DAIML: as NF, with ``wide_dim`` features."""
-        return replace(self.daiml_alone, dim_a=self.wide_dim)
-
-
-# --- The configuration, with its reasons ------------------------------------------------------
-#
-# DAIML (eq. 3): Neural-Fly's training notebook (DAIMLConfig's defaults): alpha = 0.01,
-# adaptation batch 32, training batch 256 from disjoint pools per flight, one step per flight
-# per epoch, Adam 5e-4 for phi and h, h updated with probability 1/2, gamma = 10, spectral
-# norm <= 2; the paper's 30-40-30 phi_m with Neural-Fly's 2 learned features + the constant.
-#
-# Epochs: chosen by the validation flights (early stop: a check every 5 epochs, stop after 20
-# checks without improvement, keep the best check). The cap only bounds the time: Neural-Fly
-# trains 1,000 epochs and keeps epoch 200 (about 1,200 steps with six flights); with 9
-# training flights our cap of 400 initial epochs is 3,600 steps, three times that.
-#
-# SSML (Alg. 1) at our 100 Hz (chapter 2's time scales):
-#   b = 200 samples (2 s). a_r must be nearly constant within a window: the slowest-moving
-#     latent states decorrelate in several seconds (chapter 2), so 2 s is a fraction of the
-#     fastest of them; and the window must not follow the wind the vehicle meets (e-folding
-#     under a second), which is phi_m's business.
-#   c = 100 points (half the window): least squares of 2 coefficients per axis from 100 labels
-#     has a standard error of a tenth of the label noise; the other 100 points are the loss.
-#   stride 1: the paper's "slide this window by a single data".
-#   lr 0.1, movement cost w_max = 0.1 growing by halves, anchored at the previous pass:
-#     SSMLConfig's defaults (hmac_mini/learning/ssml.py explains each; chapter 4 measures it).
-#   20-10-2 phi_r: the paper's, with no constant feature (phi_m holds it).
-#
-# Hierarchical schedule (Fig. 3; the paper gives no numbers): DAIML (cap 400 epochs), then 3
-# rounds of (1 SSML pass, DAIML with cap 50 epochs), every DAIML call stopped on validation.
-_SSML_100HZ = SSMLConfig(window=200, adapt_points=100, stride=1)
-
-FULL = BookModelsConfig(
-    hierarchical=HierarchicalConfig(
-        daiml=DAIMLConfig(), ssml=_SSML_100HZ, initial_epochs=400, rounds=3,
-        passes_per_round=1, epochs_per_round=50,
-    ),
-)
-"""The book's configuration (full mode)."""
-
-QUICK = BookModelsConfig(
-    hierarchical=HierarchicalConfig(
-        daiml=DAIMLConfig(), ssml=replace(_SSML_100HZ, stride=2), initial_epochs=150, rounds=2,
-        passes_per_round=1, epochs_per_round=25,
-    ),
-)
-"""Quick mode (tests): the same learners on the shortened flights, with a shorter schedule
-(at most 200 DAIML epochs in all, 2 SSML passes at stride 2). Its numbers are not the book's."""
-
-
-def validation_split(flights: Sequence[SubDataset]) -> tuple[list[SubDataset], list[SubDataset]]:
-    """(training, validation): the last flight of each condition with two or more flights
-    is a validation flight; the rest train."""
-    last = {}
-    for i, ds in enumerate(flights):
-        last[ds.condition_index] = i
-    counts = {k: sum(ds.condition_index == k for ds in flights) for k in last}
-    held = {i for k, i in last.items() if counts[k] >= 2}
-    return ([ds for i, ds in enumerate(flights) if i not in held],
-            [ds for i, ds in enumerate(flights) if i in held])
 
 
 # --- What a trained model is ------------------------------------------------------------------
@@ -203,87 +99,6 @@ class BookModel:
         return FeatureModel(self.networks["phi_m"], self.networks.get("phi_r"))
 
 
-@contextlib.contextmanager
-def single_thread() -> Iterator[None]:
-    """Train on one torch thread, then restore the caller's setting.
-
-    The networks are tiny, so more threads only add overhead (``python -m hmac_mini.bench``
-    measures it). A fixed thread count also makes the floating-point reductions, hence the
-    weights, reproducible bit for bit.
-    """
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
-
-
-def _normalised(net: FeatureNet, x: np.ndarray) -> tuple[FeatureNet, float]:
-    """A copy of ``net`` whose learned outputs have RMS 1 on the inputs x (the constant
-    feature, if any, is 1 already), and the divisor used."""
-    rms = float(np.sqrt(np.mean(net.features(x)[:, : net.n_learned] ** 2)))
-    if not np.isfinite(rms) or rms == 0.0:
-        raise ValueError("a trained network's outputs are all zero (or not finite) on the training inputs.")
-    scaled = copy.deepcopy(net)
-    with torch.no_grad():
-        scaled.layers[-1].weight.div_(rms)
-        scaled.layers[-1].bias.div_(rms)
-    return scaled.eval(), rms
-
-
-def _daiml_history(history) -> dict:
-    return {key: values if not isinstance(values, list) else [float(v) for v in values]
-            for key, values in history.as_dict().items()}
-
-
-def _train_one(name: str, training: Sequence[SubDataset], validation: Sequence[SubDataset],
-               config: BookModelsConfig, progress: bool) -> tuple[dict[str, FeatureNet], dict]:
-    """Train model ``name``; returns its raw networks and its history."""
-    if name == "HMAC":
-        run = train_hierarchical(training, config.hierarchical, validation=validation,
-                                 seed=config.seed, progress=progress)
-        history = {
-            "initial_daiml": _daiml_history(run.initial_daiml),
-            "rounds": [
-                {"ssml": {k: [float(v) for v in vals] for k, vals in r.ssml.as_dict().items()},
-                 "daiml": _daiml_history(r.daiml),
-                 "residual_rms_before": float(r.residual_rms_before),
-                 "residual_rms_after": float(r.residual_rms_after)}
-                for r in run.rounds
-            ],
-        }
-        return {"phi_m": run.phi_m, "phi_r": run.phi_r}, history
-    daiml = config.daiml_alone if name == "NF" else config.daiml_wide
-    run = train_daiml(training, daiml, validation=validation, seed=config.seed, progress=progress)
-    return {"phi_m": run.phi}, {"daiml": _daiml_history(run.history)}
-
-
-def _stored_config(name: str, config: BookModelsConfig) -> dict:
-    """What decides model ``name``'s weights, as JSON-ready data (stored in the file)."""
-    trained_by = (config.hierarchical if name == "HMAC"
-                  else config.daiml_alone if name == "NF" else config.daiml_wide)
-    return json.loads(json.dumps({
-        "model": name,
-        "trainer": "hierarchical" if name == "HMAC" else "daiml",
-        "training_config": dataclasses.asdict(trained_by),
-        "seed": config.seed,
-        "normalisation": "last layer divided by the learned outputs' RMS over all training inputs",
-        "validation": "the last flight of each condition, for the early stop only",
-        "cache_version": CACHE_VERSION,
-    }))
-
-
-def data_digest(training: Sequence[SubDataset]) -> str:
-    """SHA-256 (first 16 hex digits) over the inputs, labels and condition indices."""
-    digest = hashlib.sha256()
-    for ds in training:
-        digest.update(f"{ds.condition_index}|{ds.x.shape}|{ds.y.shape}".encode())
-        digest.update(np.ascontiguousarray(ds.x, dtype=np.float64).tobytes())
-        digest.update(np.ascontiguousarray(ds.y, dtype=np.float64).tobytes())
-    return digest.hexdigest()[:16]
-
-
 def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, out_dir: Path,
                world: str = DEFAULT_WORLD) -> Path:
     """The cache file of model ``name`` for this configuration, training data and world
@@ -291,7 +106,7 @@ def model_path(name: str, config: BookModelsConfig, digest: str, quick: bool, ou
     benign world and seed 0 add no part, so the book's first models keep their names)."""
     from hmac_mini.studies.book.datasets import simulator_fingerprint  # late: book_data imports the simulator
 
-    key = json.dumps({"config": _stored_config(name, config), "data": digest}, sort_keys=True)
+    key = json.dumps({"config": stored_config(name, config), "data": digest}, sort_keys=True)
     config_hash = hashlib.sha256(key.encode()).hexdigest()[:10]
     world_part = "" if world == DEFAULT_WORLD else f"_{world}"
     seed_part = "" if config.seed == SEED else f"_seed{config.seed}"
@@ -357,7 +172,6 @@ def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | Non
     side by side in up to ``jobs`` processes (the training-seed study of chapter 7 trains 30).
     """
     from hmac_mini.studies.book.datasets import book_dataset  # late: book_data imports the simulator
-    from hmac_mini.studies.book.training import TrainingRequest, train_missing  # late: it imports this module
 
     base = (QUICK if quick else FULL) if config is None else config
     requests, plan = [], {}
@@ -371,7 +185,7 @@ def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | Non
         for name in MODEL_NAMES:
             path = model_path(name, chosen, digest, quick, out_dir, world)
             path.parent.mkdir(parents=True, exist_ok=True)
-            entries[name] = (path, _stored_config(name, chosen), digest)
+            entries[name] = (path, stored_config(name, chosen), digest)
             requests.append(TrainingRequest(name, path, chosen, tuple(flights), progress))
         plan[(world, seed)] = entries
     train_missing(requests, jobs)
@@ -424,7 +238,7 @@ def pooled_rmse(report: EvaluationReport, method: str, conditions: Sequence[str]
     return float(np.sqrt(sum(r.n_samples * r.rmse**2 for r in rows) / sum(r.n_samples for r in rows)))
 
 
-__all__ = ["MODEL_NAMES", "FULL", "QUICK", "BookModel", "BookModelsConfig", "BookModelCacheError",
+__all__ = ["MODEL_NAMES", "FULL", "QUICK", "SAMPLE_RATE_HZ", "SEED", "BookModel", "BookModelsConfig", "BookModelCacheError",
            "book_models", "trained_sets", "book_features", "data_digest", "model_path", "single_thread", "validation_split",
            "evaluate_against_truth", "pooled_rmse"]
 

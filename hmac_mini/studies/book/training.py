@@ -1,4 +1,4 @@
-"""Training the book's models in worker processes (:func:`hmac_mini.studies.book.models.trained_sets`).
+"""Training the book's models in worker processes (:func:`hmac_mini.studies.book.models.trained_sets`; one model: :mod:`.recipe`).
 
 One request is one model to train and cache. :func:`train_missing` trains the requests whose
 cache file is missing, alone or in fresh worker interpreters that receive their requests on
@@ -19,8 +19,8 @@ import numpy as np
 
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.model_io import save_networks
-from hmac_mini.studies.book.models import (BookModelsConfig, _normalised, _stored_config, _train_one, data_digest,
-                                           single_thread, validation_split)
+from hmac_mini.studies.book.recipe import (BookModelsConfig, data_digest, normalised, single_thread, stored_config,
+                                           train_model, validation_split)
 
 
 @dataclass(frozen=True)
@@ -41,12 +41,12 @@ def train_and_save(request: TrainingRequest) -> None:
     fit, validation = validation_split(training)
     x_train = np.concatenate([ds.x for ds in fit])
     with single_thread():
-        raw, history = _train_one(request.name, fit, validation, request.config, request.progress)
+        raw, history = train_model(request.name, fit, validation, request.config, request.progress)
     networks, rms = {}, {}
     for key, net in raw.items():
-        networks[key], rms[key] = _normalised(net, x_train)
+        networks[key], rms[key] = normalised(net, x_train)
     try:
-        save_networks(request.path, networks, config=_stored_config(request.name, request.config),
+        save_networks(request.path, networks, config=stored_config(request.name, request.config),
                       metadata={"data_digest": digest, "output_rms": rms, "history": history,
                                 "condition_indices": sorted({d.condition_index for d in training})})
     except FileExistsError:

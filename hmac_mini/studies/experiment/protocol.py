@@ -115,7 +115,7 @@ __all__ = [  # the experiment's public names, wherever they are defined
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
     "SCHEMA_VERSION", "TABLE_I_WORLD", "FEATURE_SOURCES", "IdealFeatures", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
     "FlightOutcome", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
-    "fly", "main", "prepare_folder",
+    "fly", "prepare_folder",
     "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
     "workers_are_forked", "write_recording",
 ]
@@ -336,11 +336,3 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
             paths[f"recording:{spec.name}"] = write_recording(
                 folder, recording_name(recording_prefix, spec.name), spec, showcase[spec.name], config)
     return ExperimentResult(results, showcase, table, paths, time.perf_counter() - started, model_s)
-
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line (:mod:`hmac_mini.studies.experiment.command`)."""
-    from hmac_mini.studies.experiment.command import main as cli_main
-
-    return cli_main(argv)
