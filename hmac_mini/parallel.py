@@ -1,0 +1,49 @@
+"""One way to spread work over processes, for every study, command and training.
+
+:func:`run_tasks` calls a module-level function on every task and returns the results in the
+tasks' order. With ``jobs`` above 1 the tasks go to a pool of *fresh* interpreters (the
+standard library's spawn context): nothing is inherited from the caller, so a worker never
+starts inside a half-held OpenMP thread pool (a process forked after torch has run a parallel
+region can deadlock in its first matrix product), and it works the same on Linux and macOS.
+The results never depend on ``jobs``: each task carries everything it needs (seeds
+included) and the results come back in order.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import TypeVar
+
+Task = TypeVar("Task")
+Result = TypeVar("Result")
+
+
+def default_jobs() -> int:
+    """The machine's cores: the default number of worker processes of every command."""
+    return max(1, os.cpu_count() or 1)
+
+
+def check_jobs(jobs) -> int:
+    """``jobs`` as a positive int, or a ValueError that names it."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer (worker processes), got {jobs!r}")
+    return jobs
+
+
+def run_tasks(function: Callable[[Task], Result], tasks: Sequence[Task], jobs: int | None = None) -> list[Result]:
+    """``[function(task) for task in tasks]``, over ``jobs`` spawned processes (default: the cores).
+
+    ``function`` must be importable by name (defined at a module's top level) and the tasks and
+    results picklable. One job, or a single task, runs here, in this process. A task that raises
+    ends the run with its exception.
+    """
+    tasks = list(tasks)
+    jobs = default_jobs() if jobs is None else check_jobs(jobs)
+    jobs = min(jobs, len(tasks))
+    if jobs <= 1:
+        return [function(task) for task in tasks]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(function, tasks))
