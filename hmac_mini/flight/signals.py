@@ -17,6 +17,13 @@ The simulator's true disturbance force is *not* in either record: a controller h
 way to read it. The one controller that may (the oracle) is handed a
 :class:`hmac_mini.flight.simulator.TruthProbe` explicitly by whoever owns the simulator.
 
+**Flights in lockstep.** The simulator flies many flights at once, tick by tick
+(:mod:`hmac_mini.flight.simulator`). A :class:`BatchController` is handed one row per flight
+it flies: ``p``, ``v``, ``thrust_prev`` of shape (n, 2), ``theta`` and ``omega`` of shape (n,),
+the reference's ``p``, ``v``, ``a`` of shape (n, 2); ``t`` and ``dt`` are one float, the same
+for every flight. It returns (n, 2). Every controller of the library is one; a plain
+:class:`PositionController` (one flight: 2-vectors and floats) flies too, one flight at a time.
+
 Coordinates: the planar world is the x-z plane, x to the right and z up; gravity is
 (0, -g). Attitude ``theta`` is the pitch angle, counter-clockwise positive, so the
 thrust axis of the body is b = (-sin theta, cos theta).
@@ -32,16 +39,17 @@ import numpy as np
 
 @dataclass
 class Measurement:
-    """One control tick's measurements (all in SI units, world frame).
+    """One control tick's measurements (all in SI units, world frame): of one flight, or of a
+    batch of n flights with one row per flight (shapes in brackets; module docstring).
 
     Attributes:
         t: time since the start of the flight [s].
-        p: measured position (x, z) [m], motion capture with noise.
-        v: measured velocity (vx, vz) [m/s], see :mod:`hmac_mini.flight.sensors`.
-        theta: measured pitch angle [rad].
-        omega: measured pitch rate [rad/s].
+        p: measured position (x, z) [m], motion capture with noise [(n, 2)].
+        v: measured velocity (vx, vz) [m/s], see :mod:`hmac_mini.flight.sensors` [(n, 2)].
+        theta: measured pitch angle [rad] [(n,)].
+        omega: measured pitch rate [rad/s] [(n,)].
         thrust_prev: the two rotor thrust commands (left, right) [N] that were sent at
-            the previous control tick. It is what the network input uses, so that the
+            the previous control tick [(n, 2)]. It is what the network input uses, so that the
             features never depend on the command they help compute (no algebraic loop).
         dt: the control period [s].
     """
@@ -57,7 +65,8 @@ class Measurement:
 
 @dataclass
 class Reference:
-    """The trajectory at one instant: desired position, velocity and acceleration."""
+    """The trajectory at one instant: desired position, velocity and acceleration (2-vectors
+    for one flight, (n, 2) for a batch)."""
 
     p: np.ndarray
     v: np.ndarray
@@ -78,3 +87,24 @@ class PositionController(Protocol):
     def reset(self) -> None: ...
 
     def force(self, meas: Measurement, ref: Reference) -> np.ndarray: ...
+
+
+class BatchController:
+    """Base class of the controllers that fly a batch of flights at once, one row per flight.
+
+    ``reset(n_flights)`` gives the controller fresh state for ``n_flights`` flights (integrators,
+    filters, adapted coefficients as arrays with a leading flight axis); ``force(meas, ref)``
+    gets one row per flight (module docstring) and returns the desired world forces (n, 2) [N].
+    Rows are independent: a flight's numbers never change another flight's, so a flight gives
+    the same force in a batch of one as in a batch of a thousand. A row that is not finite
+    ends that flight as a crash ("controller returned NaN"); ``force`` itself must not raise
+    because of one row's numbers.
+    """
+
+    name: str = "controller"
+
+    def reset(self, n_flights: int) -> None:
+        raise NotImplementedError
+
+    def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
+        raise NotImplementedError
