@@ -31,7 +31,7 @@ from hmac_mini.world.params import AttitudeGains, RateParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.control.pid import PID
 from hmac_mini.flight.trajectories import make_trajectory
-from hmac_mini.world.wind import FanRowWind, wind_condition
+from hmac_mini.world.wind import wind_condition
 from hmac_mini import views
 from hmac_mini.views import blueprints
 
@@ -166,9 +166,8 @@ print(f"figure-8 RMSE in wind / in still air: {ratio:.1f}x")
 
 # %%
 with views.open_recording("01_planar_quadrotor", OUT) as rec:
-    wind = FanRowWind(wind_condition("wind3"), np.random.default_rng(0))
     views.log_fans(rec, wind_condition("wind3"))
-    views.log_wind_field(rec, wind)
+    views.log_wind_field(rec, wind_condition("wind3"))
     views.log_reference(rec, "figure8", figure8.sample(np.linspace(0, DURATION, 2000)))
     for i, (label, log) in enumerate([("still", still), ("wind3", windy)]):
         views.log_flight_path(rec, label, log, index=i)

@@ -415,9 +415,9 @@ print(f"crooked-plate: {len(crooked_training)} training and {len(crooked_heldout
 def mount_angle(d, the_world):
     """The plate's mounting angle [deg] on the flight behind sub-dataset d."""
     latent_stream = np.random.SeedSequence(d.meta["flight_seed"]).spawn(3)[1]
-    latent = LatentDisturbance(d.meta["plate"], the_world.latent,
-                               np.random.default_rng(latent_stream))
-    return float(np.degrees(latent.mount_angle))
+    latent = LatentDisturbance([d.meta["plate"]], [the_world.latent],
+                               [np.random.default_rng(latent_stream)])
+    return float(np.degrees(latent.mount_angle[0]))
 
 
 mount_angles = [mount_angle(d, crooked) for d in crooked_training]

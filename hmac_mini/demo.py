@@ -24,13 +24,14 @@ import numpy as np
 
 from hmac_mini import views
 from hmac_mini.control.factory import make_controller
-from hmac_mini.flight.simulator import FlightLog, Simulator
+from hmac_mini.flight.records import FlightLog
+from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import output_dir
 from hmac_mini.views import blueprints
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.params import SensorParams
-from hmac_mini.world.wind import FanRowWind, SteppingWindCondition, WindCondition, wind_condition
+from hmac_mini.world.wind import SteppingWindCondition, WindCondition, wind_condition
 
 ADAPTIVE = ("NF-C", "NF", "HMAC")
 LEARNED = ("NF", "HMAC")
@@ -121,7 +122,7 @@ def write_demo_recording(rec, demo: Demo, flights: dict[str, DemoFlight], durati
     """Log the room, each flight, its error, a^ and force estimate, and the demo's layout."""
     condition = condition_of(demo)
     views.log_fans(rec, condition)  # the fans' speeds at the start
-    views.log_wind_field(rec, FanRowWind(condition, np.random.default_rng(0)))
+    views.log_wind_field(rec, condition)
     views.log_reference(rec, demo.trajectory,
                         make_trajectory(demo.trajectory).sample(np.linspace(0, duration, 2000)))
     for i, (name, flight) in enumerate(flights.items()):

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.world.environment import Scenario
-from hmac_mini.flight.simulator import FlightLog, Simulator
+from hmac_mini.flight.records import FlightLog
+from hmac_mini.flight.simulator import Simulator
 from hmac_mini.world.latent import LatentParams
 from hmac_mini.world.params import VehicleParams
 from hmac_mini.data.residual import network_input, stencil_labels

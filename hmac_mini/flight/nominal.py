@@ -9,16 +9,16 @@ rotors can give.
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
 from hmac_mini.world.params import AttitudeGains, VehicleParams
 
 
-def decompose_force(ux: float, uz: float, theta: float, vehicle: VehicleParams,
-                    gains: AttitudeGains) -> tuple[float, float]:
-    """Desired world force (ux, uz) [N] -> (total thrust T [N], desired pitch theta_d [rad])."""
-    theta_d = math.atan2(-ux, uz)
-    theta_d = min(max(theta_d, -gains.max_tilt), gains.max_tilt)
-    thrust = -math.sin(theta) * ux + math.cos(theta) * uz
-    thrust = min(max(thrust, 0.0), 2.0 * vehicle.thrust_max)
+def decompose_force(ux, uz, theta, vehicle: VehicleParams, gains: AttitudeGains):
+    """Desired world force (ux, uz) [N] -> (total thrust T [N], desired pitch theta_d [rad]), for
+    floats or elementwise for arrays (one entry per flight)."""
+    theta_d = np.arctan2(-ux, uz)
+    theta_d = np.minimum(np.maximum(theta_d, -gains.max_tilt), gains.max_tilt)
+    thrust = -np.sin(theta) * ux + np.cos(theta) * uz
+    thrust = np.minimum(np.maximum(thrust, 0.0), 2.0 * vehicle.thrust_max)
     return thrust, theta_d

@@ -9,6 +9,8 @@ chapter 2 predictable. The rotor commands are known exactly: the controller sent
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from hmac_mini.world.params import SensorParams
@@ -17,22 +19,18 @@ from hmac_mini.flight.signals import Measurement
 
 
 class MotionCapture:
-    """Turns the true state into a :class:`Measurement`, with its own random stream."""
+    """Turns a batch of flights' true states into a :class:`Measurement`, one row per flight, each
+    flight's noise from its own random stream and with its own sensors' noise sizes."""
 
-    def __init__(self, params: SensorParams, rng: np.random.Generator, dt: float):
-        self.params = params
-        self._noise = GaussianRows(rng, 6)
+    def __init__(self, params: Sequence[SensorParams], rngs: Sequence[np.random.Generator], dt: float):
+        self.params = list(params)
+        self._noise = GaussianRows(rngs, 6)
         self._dt = dt
-        p = params
-        self._sigma = (p.position_noise, p.position_noise, p.velocity_noise,
-                       p.velocity_noise, p.attitude_noise, p.rate_noise)
+        self._sigma = np.array([(p.position_noise, p.position_noise, p.velocity_noise, p.velocity_noise,
+                                 p.attitude_noise, p.rate_noise) for p in self.params], dtype=float).reshape(-1, 6)
 
-    def measure(self, t: float, state: tuple, thrust_prev: tuple[float, float]) -> Measurement:
-        """Noisy measurement of ``state`` = (x, z, vx, vz, theta, omega) at time t."""
-        n = self._noise.next_row()
-        sp, _, sv, _, sa, sr = self._sigma
-        x, z, vx, vz, theta, omega = state
-        return Measurement(t=t, p=np.array((x + sp * n[0], z + sp * n[1])),
-                           v=np.array((vx + sv * n[2], vz + sv * n[3])),
-                           theta=theta + sa * n[4], omega=omega + sr * n[5],
-                           thrust_prev=np.array(thrust_prev), dt=self._dt)
+    def measure(self, t: float, state: np.ndarray, thrust_prev: np.ndarray) -> Measurement:
+        """Noisy measurement at time t of ``state`` (n, 6) = (x, z, vx, vz, theta, omega) per flight."""
+        noisy = state + self._sigma * self._noise.next_rows()
+        return Measurement(t=t, p=noisy[:, 0:2], v=noisy[:, 2:4], theta=noisy[:, 4], omega=noisy[:, 5],
+                           thrust_prev=thrust_prev, dt=self._dt)

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.flight.records import FlightLog
 from hmac_mini.views.charts import SIM_TIME
 from hmac_mini.world.params import VehicleParams
-from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, FanRowWind
+from hmac_mini.world.wind import FAN_HEIGHTS, FAN_RADIUS, FAN_X, WindCondition, mean_wind
 
 # One colour per controller or flight label, reused across chapters for recognition; hues
 # far apart, so that the controllers compared in one view (NF and HMAC above all) stay apart.
@@ -103,15 +103,15 @@ def log_fans(rec, condition) -> None:
         labels=[f"{u:.1f} m/s" for u in speeds], colors=[(120, 120, 200)]), static=True)
 
 
-def log_wind_field(rec, wind: FanRowWind, entity: str = "world/wind", spacing: float = 0.3,
+def log_wind_field(rec, condition: WindCondition, entity: str = "world/wind", spacing: float = 0.3,
                    scale: float = 0.05) -> None:
-    """Mean wind arrows on a grid over the flight volume (``scale`` metres per m/s)."""
+    """A wind condition's mean wind arrows on a grid over the flight volume (``scale`` metres per m/s)."""
     xs = np.arange(-1.8, 1.81, spacing)
     zs = np.arange(0.1, 2.41, spacing)
     origins, vectors = [], []
     for x in xs:
         for z in zs:
-            w = wind.mean(float(x), float(z))
+            w = float(mean_wind(condition.fan_speeds, x, z))
             if w > 0.05:
                 origins.append((x, z))
                 vectors.append((scale * w, 0.0))

@@ -18,7 +18,7 @@ Frames: body x axis e = (cos th, sin th), thrust axis b = (-sin th, cos th).
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
 from hmac_mini.world.params import AIR_DENSITY
 
@@ -29,10 +29,9 @@ BODY_AREA = 0.003  # [m^2]
 BODY_DRAG_CQ = 0.5 * AIR_DENSITY * BODY_DRAG_CD * BODY_AREA  # [kg/m]
 
 
-def drag_force(
-    rel_x: float, rel_z: float, cos_th: float, sin_th: float, thrust_ratio: float, mass: float
-) -> tuple[float, float]:
-    """Rotor drag plus body drag [N] for air-relative velocity (rel_x, rel_z) [m/s].
+def drag_force(rel_x, rel_z, cos_th, sin_th, thrust_ratio, mass):
+    """Rotor drag plus body drag [N] for air-relative velocity (rel_x, rel_z) [m/s], for floats
+    or elementwise for arrays (one entry per flight).
 
     ``thrust_ratio`` is the total thrust divided by the weight (1 in hover): rotor drag
     grows with rotor speed.
@@ -43,7 +42,7 @@ def drag_force(
     scale = thrust_ratio * mass
     fe = -scale * ROTOR_DRAG_H * along_e
     fb = -scale * ROTOR_DRAG_V * along_b
-    speed = math.sqrt(rel_x * rel_x + rel_z * rel_z)
+    speed = np.sqrt(rel_x * rel_x + rel_z * rel_z)
     fx = cos_th * fe - sin_th * fb - BODY_DRAG_CQ * speed * rel_x
     fz = sin_th * fe + cos_th * fb - BODY_DRAG_CQ * speed * rel_z
     return fx, fz

@@ -17,8 +17,8 @@ velocity, so "the draft's part" of the drag is the change the draft makes.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-import math
 
 import numpy as np
 
@@ -56,27 +56,35 @@ class Scenario:
 
 
 class Environment:
-    """One flight's realisation of a :class:`Scenario`, driven by its own random streams."""
+    """A batch of flights' realisations of their :class:`Scenario` s, one entry per flight in every
+    array, each flight driven by its own random streams."""
 
-    def __init__(self, scenario: Scenario, mass: float, wind_rng: np.random.Generator,
-                 latent_rng: np.random.Generator):
-        self.scenario = scenario
+    def __init__(self, scenarios: Sequence[Scenario], mass, wind_rngs: Sequence[np.random.Generator],
+                 latent_rngs: Sequence[np.random.Generator]):
+        self.scenarios = list(scenarios)
+        if not len(self.scenarios) == len(wind_rngs) == len(latent_rngs):
+            raise ValueError(f"give one scenario and two generators per flight; got {len(self.scenarios)} "
+                             f"scenarios, {len(wind_rngs)} and {len(latent_rngs)} generators")
         self.mass = mass
-        self.wind = FanRowWind(scenario.condition, wind_rng)
-        self.latent = LatentDisturbance(scenario.plate, scenario.latent, latent_rng)
+        self.wind = FanRowWind([s.condition for s in self.scenarios], wind_rngs)
+        self.latent = LatentDisturbance([s.plate for s in self.scenarios], [s.latent for s in self.scenarios],
+                                        latent_rngs)
         # The synthetic force has a generator spawned from the latent one (spawning draws
         # nothing from it), so every other process meets the same numbers with or without it.
-        self.shaped = None if scenario.shaped_force is None else ShapedForceProcess(
-            scenario.shaped_force, latent_rng.spawn(1)[0])
+        self.shaped = ShapedForceProcess([s.shaped_force for s in self.scenarios],
+                                         [rng.spawn(1)[0] for rng in latent_rngs])
         self._weight = mass * GRAVITY
+        self._drag = np.array([s.drag for s in self.scenarios])
+        self._constant = np.array([s.constant_force for s in self.scenarios], dtype=float).reshape(-1, 2)
+        n = len(self.scenarios)
         # What the last call to ``evaluate`` found; read by the simulator only.
-        self.truth_m = (0.0, 0.0)
-        self.truth_r = (0.0, 0.0)
-        self.wind_now = (0.0, 0.0)
+        self.truth_m = np.zeros((n, 2))
+        self.truth_r = np.zeros((n, 2))
+        self.wind_now = np.zeros((n, 2))
 
-    def evaluate(self, x: float, z: float, vx: float, vz: float, theta: float,
-                 thrust: float) -> tuple[float, float, float, float]:
-        """Forces for the next control interval.
+    def evaluate(self, x: np.ndarray, z: np.ndarray, vx: np.ndarray, vz: np.ndarray, theta: np.ndarray,
+                 thrust: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Forces for the next control interval, per flight.
 
         Args:
             x, z, vx, vz, theta: the true state.
@@ -90,38 +98,33 @@ class Environment:
             (hold_fx, hold_fz, along, side): a world force [N] to apply for the whole
             interval, and the thrust gains (real force = along T b + side T e).
         """
-        c, s = math.cos(theta), math.sin(theta)
+        c, s = np.cos(theta), np.sin(theta)
         wx, wz = self.wind.sample(x, z)
-        self.wind_now = (wx, wz)
+        self.wind_now[:, 0], self.wind_now[:, 1] = wx, wz
         along, side = self.latent.thrust_gains(thrust / self._weight)
-        fcx, fcz = self.scenario.constant_force
-        if self.scenario.drag:
-            dx, dz = self.latent.draft()
-            # Manageable: drag in the fans' wind at the commanded thrust.
-            fmx, fmz = drag_force(vx - wx, vz - wz, c, s, thrust / self._weight, self.mass)
-            # Real: drag in fans' wind plus draft, at the real thrust, plus the plate.
-            rel_x, rel_z = vx - wx - dx, vz - wz - dz
-            frx, frz = drag_force(rel_x, rel_z, c, s, along * thrust / self._weight, self.mass)
-            px, pz = self.latent.plate_drag(rel_x, rel_z, c, s)
-            hold_x, hold_z = frx + px + fcx, frz + pz + fcz
-        else:
-            fmx = fmz = 0.0
-            hold_x, hold_z = fcx, fcz
-        fmx += fcx
-        fmz += fcz
-        if self.shaped is not None:
-            sx, sz = self.shaped.force(vx, vz)
-            hold_x, hold_z = hold_x + sx, hold_z + sz
+        fcx, fcz = self._constant[:, 0], self._constant[:, 1]
+        dx, dz = self.latent.draft()
+        # Manageable: drag in the fans' wind at the commanded thrust.
+        fmx, fmz = drag_force(vx - wx, vz - wz, c, s, thrust / self._weight, self.mass)
+        # Real: drag in fans' wind plus draft, at the real thrust, plus the plate.
+        rel_x, rel_z = vx - wx - dx, vz - wz - dz
+        frx, frz = drag_force(rel_x, rel_z, c, s, along * thrust / self._weight, self.mass)
+        px, pz = self.latent.plate_drag(rel_x, rel_z, c, s)
+        drag = self._drag  # Scenario.drag False: no aerodynamic force at all (textbook checks)
+        hold_x, hold_z = np.where(drag, frx + px + fcx, fcx), np.where(drag, frz + pz + fcz, fcz)
+        fmx, fmz = np.where(drag, fmx, 0.0) + fcx, np.where(drag, fmz, 0.0) + fcz
+        sx, sz = self.shaped.force(vx, vz)
+        shaped = self.shaped.active
+        hold_x, hold_z = np.where(shaped, hold_x + sx, hold_x), np.where(shaped, hold_z + sz, hold_z)
         # The thrust error: (along - 1) T b + side T e, with b = (-s, c), e = (c, s).
         ex = (-(along - 1.0) * s + side * c) * thrust
         ez = ((along - 1.0) * c + side * s) * thrust
-        self.truth_m = (fmx, fmz)
-        self.truth_r = (hold_x + ex - fmx, hold_z + ez - fmz)
+        self.truth_m[:, 0], self.truth_m[:, 1] = fmx, fmz
+        self.truth_r[:, 0], self.truth_r[:, 1] = hold_x + ex - fmx, hold_z + ez - fmz
         return hold_x, hold_z, along, side
 
     def advance(self, dt: float) -> None:
         """Move every random process forward by one control period."""
         self.wind.advance(dt)
         self.latent.advance(dt)
-        if self.shaped is not None:
-            self.shaped.advance(dt)
+        self.shaped.advance(dt)

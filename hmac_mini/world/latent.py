@@ -40,8 +40,9 @@ are off in the benign world, which then draws exactly the random numbers it alwa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -135,52 +136,61 @@ class LatentParams:
 
 
 class LatentDisturbance:
-    """One flight's latent realisation: battery sag, background draft and air plate.
+    """The latent realisations of a batch of flights: battery sag, background draft and air plate,
+    one entry per flight in every array.
 
-    ``reset`` draws the flight's constants and the draft's initial state from its
-    stationary distribution; ``advance(dt)`` moves the slow processes forward.
+    Each flight draws its constants and the draft's initial state from its stationary
+    distribution out of its own generator, in a fixed order; ``advance(dt)`` moves the slow
+    processes forward.
     """
 
-    def __init__(self, plate: AirPlate | str, params: LatentParams, rng: np.random.Generator):
-        self.plate = air_plate(plate) if isinstance(plate, str) else plate
-        self.params = params
-        self._noise = GaussianRows(rng, 3)
+    def __init__(self, plates: Sequence[AirPlate | str], params: Sequence[LatentParams],
+                 rngs: Sequence[np.random.Generator]):
+        if not len(plates) == len(params) == len(rngs):
+            raise ValueError(f"give one plate, one LatentParams and one generator per flight; got "
+                             f"{len(plates)}, {len(params)} and {len(rngs)}")
+        self.plates = [air_plate(p) if isinstance(p, str) else p for p in plates]
+        self.params = list(params)
         self.time = 0.0
-        p = params
-        self.kappa0 = rng.uniform(*p.kappa0_range) if p.enabled else 1.0
-        self.sag_rate = rng.uniform(*p.sag_rate_range) if p.enabled else 0.0
-        # Stationary start: the draft and flutter have been going on before take-off.
-        self._draft = list(rng.standard_normal(2)) if p.enabled else [0.0, 0.0]
-        self._flutter = float(rng.standard_normal()) if p.enabled else 0.0
-        # Effects of the designed worlds draw after everything above, and only when they are
-        # on, so the benign world's random streams are untouched.
-        tilt = self.plate.mount_tilt
-        self.mount_angle = float(rng.uniform(-tilt, tilt)) if tilt > 0.0 else 0.0
-        low, high = p.voltage_drop_range
-        self.voltage_drop0 = float(rng.uniform(low, high)) if p.enabled and high > 0.0 else 0.0
+        draws = [_draw_constants(plate, p, rng) for plate, p, rng in zip(self.plates, self.params, rngs)]
+        (self.kappa0, self.sag_rate, draft_x, draft_z, self._flutter, self.mount_angle,
+         self.voltage_drop0) = (np.array(column, dtype=float) for column in zip(*draws))
+        self._draft = np.column_stack([draft_x, draft_z])
+        self._noise = GaussianRows(rngs, 3, draws=[p.enabled for p in self.params])
+
+        def per_flight(values):
+            return np.array(values, dtype=float)
+
+        plates, params = self.plates, self.params
+        self._area, self._normal_cd = per_flight([q.area for q in plates]), per_flight([q.normal_cd for q in plates])
+        self._download, self._side = per_flight([q.download for q in plates]), per_flight([q.side for q in plates])
+        self._draft_sigma = per_flight([p.draft_sigma for p in params]).reshape(-1, 2)
+        self._draft_time, self._flutter_time = per_flight([p.draft_time for p in params]), per_flight(
+            [p.flutter_time for p in params])
+        self._flutter_sigma = per_flight([p.flutter_sigma for p in params])
+        self._drop_growth = per_flight([p.voltage_drop_growth for p in params])
 
     @property
-    def kappa(self) -> float:
+    def kappa(self) -> np.ndarray:
         """Thrust efficiency now: real thrust / commanded thrust (battery sag)."""
         return self.kappa0 - self.sag_rate * self.time
 
-    def draft(self) -> tuple[float, float]:
+    def draft(self) -> tuple[np.ndarray, np.ndarray]:
         """Background draft velocity (dx, dz) [m/s]."""
-        sx, sz = self.params.draft_sigma
-        return sx * self._draft[0], sz * self._draft[1]
+        return self._draft_sigma[:, 0] * self._draft[:, 0], self._draft_sigma[:, 1] * self._draft[:, 1]
 
     @property
-    def plate_download(self) -> float:
+    def plate_download(self) -> np.ndarray:
         """Fraction of thrust lost to the plate now (with the slow flutter)."""
-        flutter = self.params.flutter_sigma * self._flutter
-        return self.plate.download * max(0.0, 1.0 + flutter)
+        flutter = self._flutter_sigma * self._flutter
+        return self._download * np.maximum(0.0, 1.0 + flutter)
 
     @property
-    def voltage_drop(self) -> float:
+    def voltage_drop(self) -> np.ndarray:
         """epsilon now: the fraction of the cell voltage lost under the hover current."""
-        return self.voltage_drop0 + self.params.voltage_drop_growth * self.time if self.voltage_drop0 else 0.0
+        return np.where(self.voltage_drop0 != 0.0, self.voltage_drop0 + self._drop_growth * self.time, 0.0)
 
-    def thrust_curve(self, thrust_ratio: float) -> float:
+    def thrust_curve(self, thrust_ratio: np.ndarray) -> np.ndarray:
         """g(tau): real / calibrated thrust at thrust ratio tau = T / W, from the cell's sag.
 
         Rotor speed follows the terminal voltage V = V_oc - R_int I, thrust goes as speed
@@ -189,47 +199,61 @@ class LatentDisturbance:
         g(tau) = ((1 - epsilon tau^1.5) / (1 - epsilon))^2. epsilon = 0 gives g = 1.
         """
         eps = self.voltage_drop
-        if eps == 0.0:
-            return 1.0
-        return ((1.0 - eps * max(thrust_ratio, 0.0) ** 1.5) / (1.0 - eps)) ** 2
+        curve = np.square((1.0 - eps * np.maximum(thrust_ratio, 0.0) ** 1.5) / (1.0 - eps))
+        return np.where(eps == 0.0, 1.0, curve)
 
-    def thrust_gains(self, thrust_ratio: float = 1.0) -> tuple[float, float]:
+    def thrust_gains(self, thrust_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """How the real rotor force differs from the commanded thrust T.
 
         Returns (along, side): the real force is ``along * T`` on the thrust axis b and
         ``side * T`` on the body x axis e. ``along = kappa g(tau) - eta`` (battery sag and
         its thrust curve, times the plate's download loss, to first order),
         ``side = eta_side``; a plate mounted at alpha takes the wash's push eta T along its
-        normal cos(alpha) b - sin(alpha) e.
+        normal cos(alpha) b - sin(alpha) e (alpha = 0 for a square mount: then exactly
+        ``kappa g - eta`` and ``eta_side``).
         """
-        along = self.kappa * self.thrust_curve(thrust_ratio) if self.voltage_drop0 else self.kappa
-        if self.mount_angle == 0.0:
-            return along - self.plate_download, self.plate.side
+        kappa = self.kappa
+        along = np.where(self.voltage_drop0 != 0.0, kappa * self.thrust_curve(thrust_ratio), kappa)
         eta, alpha = self.plate_download, self.mount_angle
-        return along - eta * math.cos(alpha), self.plate.side + eta * math.sin(alpha)
+        return along - eta * np.cos(alpha), self._side + eta * np.sin(alpha)
 
-    def plate_drag(self, rel_x: float, rel_z: float, cos_th: float, sin_th: float) -> tuple[float, float]:
+    def plate_drag(self, rel_x: np.ndarray, rel_z: np.ndarray, cos_th: np.ndarray,
+                   sin_th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat-plate drag [N] from the air crossing the plate's normal b = (-sin, cos)."""
-        if self.plate.area == 0.0:
-            return 0.0, 0.0
-        if self.mount_angle != 0.0:  # the normal of a plate mounted at alpha: b turned by alpha
-            angle = math.atan2(sin_th, cos_th) + self.mount_angle
-            cos_th, sin_th = math.cos(angle), math.sin(angle)
+        tilted = self.mount_angle != 0.0  # the normal of a plate mounted at alpha: b turned by alpha
+        angle = np.arctan2(sin_th, cos_th) + self.mount_angle
+        cos_th, sin_th = np.where(tilted, np.cos(angle), cos_th), np.where(tilted, np.sin(angle), sin_th)
         v_normal = -sin_th * rel_x + cos_th * rel_z
-        coef = -0.5 * AIR_DENSITY * self.plate.normal_cd * self.plate.area * v_normal * abs(v_normal)
-        return -sin_th * coef, cos_th * coef
+        coef = -0.5 * AIR_DENSITY * self._normal_cd * self._area * v_normal * np.abs(v_normal)
+        plate = self._area != 0.0
+        return np.where(plate, -sin_th * coef, 0.0), np.where(plate, cos_th * coef, 0.0)
 
     def advance(self, dt: float) -> None:
-        """Move the draft and the plate flutter forward by dt (exact OU steps)."""
+        """Move the draft and the plate flutter forward by dt (exact OU steps); a flight whose
+        latent processes are off draws nothing and keeps them at zero."""
         self.time += dt
-        if not self.params.enabled:
-            return
-        p = self.params
-        d = math.exp(-dt / p.draft_time)
-        k = math.sqrt(1.0 - d * d)
-        f = math.exp(-dt / p.flutter_time)
-        kf = math.sqrt(1.0 - f * f)
-        noise = self._noise.next_row()
-        self._draft[0] = d * self._draft[0] + k * noise[0]
-        self._draft[1] = d * self._draft[1] + k * noise[1]
-        self._flutter = f * self._flutter + kf * noise[2]
+        d = np.exp(-dt / self._draft_time)
+        k = np.sqrt(1.0 - d * d)
+        f = np.exp(-dt / self._flutter_time)
+        kf = np.sqrt(1.0 - f * f)
+        noise = self._noise.next_rows()
+        self._draft[:, 0] = d * self._draft[:, 0] + k * noise[:, 0]
+        self._draft[:, 1] = d * self._draft[:, 1] + k * noise[:, 1]
+        self._flutter = f * self._flutter + kf * noise[:, 2]
+
+
+def _draw_constants(plate: AirPlate, p: LatentParams, rng: np.random.Generator) -> tuple[float, ...]:
+    """One flight's latent constants, in the order they are drawn from its generator:
+    (kappa0, sag rate, draft x, draft z, flutter, mount angle, voltage drop)."""
+    kappa0 = rng.uniform(*p.kappa0_range) if p.enabled else 1.0
+    sag_rate = rng.uniform(*p.sag_rate_range) if p.enabled else 0.0
+    # Stationary start: the draft and flutter have been going on before take-off.
+    draft = list(rng.standard_normal(2)) if p.enabled else [0.0, 0.0]
+    flutter = float(rng.standard_normal()) if p.enabled else 0.0
+    # Effects of the designed worlds draw after everything above, and only when they are
+    # on, so the benign world's random streams are untouched.
+    tilt = plate.mount_tilt
+    mount_angle = float(rng.uniform(-tilt, tilt)) if tilt > 0.0 else 0.0
+    low, high = p.voltage_drop_range
+    voltage_drop0 = float(rng.uniform(low, high)) if p.enabled and high > 0.0 else 0.0
+    return kappa0, sag_rate, draft[0], draft[1], flutter, mount_angle, voltage_drop0

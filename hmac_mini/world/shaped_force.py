@@ -18,10 +18,12 @@ per flight, o(t) a unit Ornstein-Uhlenbeck process with time constant ``time_sca
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-import math
 
 import numpy as np
+
+from hmac_mini.world.randomness import GaussianRows
 
 
 @dataclass(frozen=True)
@@ -45,31 +47,37 @@ class ShapedForce:
             raise ValueError(f"need size >= 0, 0 <= beta <= 1, time_scale > 0, 0 <= spread < 1; got {self}")
 
 
-def shape(beta: float, vx: float, vz: float) -> tuple[float, float]:
-    """psi_beta(v): the force per unit coefficient along (x, z)."""
+def shape(beta, vx, vz):
+    """psi_beta(v): the force per unit coefficient along (x, z), for floats or arrays."""
     out = vx * vz
     return (1.0 - beta) * vz + beta * out, (1.0 - beta) * vx + beta * out
 
 
 class ShapedForceProcess:
-    """One flight's coefficient a(t) of a :class:`ShapedForce`, drawn from its own generator."""
+    """The coefficients a(t) of a batch of flights' synthetic forces, each flight from its own
+    generator; a flight given None has no synthetic force (its force is zero)."""
 
-    def __init__(self, params: ShapedForce, rng: np.random.Generator):
-        self.params = params
-        self._rng = rng
-        self.offset = float(rng.uniform(1.0 - params.spread, 1.0 + params.spread))
-        self._wander = float(rng.standard_normal())
+    def __init__(self, params: Sequence[ShapedForce | None], rngs: Sequence[np.random.Generator]):
+        self.params = list(params)
+        self.active = np.array([p is not None for p in self.params])
+        shaped = [p if p is not None else ShapedForce(0.0) for p in self.params]
+        self._size, self._beta = (np.array([getattr(p, k) for p in shaped]) for k in ("size", "beta"))
+        self._spread, self._time_scale = (np.array([getattr(p, k) for p in shaped]) for k in ("spread", "time_scale"))
+        draws = [(float(rng.uniform(1.0 - p.spread, 1.0 + p.spread)), float(rng.standard_normal()))
+                 if p is not None else (0.0, 0.0) for p, rng in zip(self.params, rngs)]
+        self.offset = np.array([d[0] for d in draws])
+        self._wander = np.array([d[1] for d in draws])
+        self._noise = GaussianRows(rngs, 1, draws=list(self.active))
 
     @property
-    def coefficient(self) -> float:
-        p = self.params
-        return p.size * (self.offset + p.spread * self._wander)
+    def coefficient(self) -> np.ndarray:
+        return self._size * (self.offset + self._spread * self._wander)
 
-    def force(self, vx: float, vz: float) -> tuple[float, float]:
+    def force(self, vx: np.ndarray, vz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         a = self.coefficient
-        fx, fz = shape(self.params.beta, vx, vz)
+        fx, fz = shape(self._beta, vx, vz)
         return a * fx, a * fz
 
     def advance(self, dt: float) -> None:
-        decay = math.exp(-dt / self.params.time_scale)
-        self._wander = decay * self._wander + math.sqrt(1.0 - decay * decay) * float(self._rng.standard_normal())
+        decay = np.exp(-dt / self._time_scale)
+        self._wander = decay * self._wander + np.sqrt(1.0 - decay * decay) * self._noise.next_rows()[:, 0]

@@ -20,8 +20,9 @@ but no fixed coefficient vector can predict it: it is part of every method's flo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,61 +94,65 @@ def wind_condition(name: str) -> WindCondition:
         ) from None
 
 
-class FanRowWind:
-    """The mean wind field of a fan row plus its turbulence, sampled at the control rate.
+def mean_wind(fan_speeds, x, z):
+    """The fans' mean horizontal wind speed [m/s] at (x, z) (the jets blow along +x only), for fan
+    speeds (..., 3) [m/s] bottom to top: one condition's or one row per flight, broadcast
+    against the positions (module docstring: the jets' decay and widening, merged in squares)."""
+    speeds = np.asarray(fan_speeds, dtype=float)
+    distance = np.maximum(np.asarray(x, dtype=float) - FAN_X, 1e-3)
+    decay = np.minimum(1.0, FanRowWind.core_length / distance)
+    width = FAN_RADIUS + FanRowWind.spread * distance
+    momentum = 0.0
+    for i, height in enumerate(FAN_HEIGHTS):
+        jet = speeds[..., i] * np.exp(-0.5 * np.square((z - height) / width))
+        momentum = momentum + jet * jet
+    return decay * np.sqrt(momentum)
 
-    ``mean(x, z)`` is the deterministic field; ``sample(x, z)`` adds the turbulence state,
-    which ``advance(dt)`` moves forward. Pure-Python floats: this runs at 100 Hz.
-    """
+
+class FanRowWind:
+    """The fans' wind met by a batch of flights: each flight's mean field (its own condition) plus
+    its own turbulence, sampled at the control rate; ``advance(dt)`` moves the turbulence (and a
+    stepping condition's fans) forward. Arrays with one entry per flight."""
 
     core_length = 1.5  # [m], length of the potential core (about 3 fan diameters)
     spread = 0.1  # jet half-width growth per metre
     turbulence_intensity = 0.10
     turbulence_time = 0.3  # [s]
 
-    def __init__(self, condition: WindCondition | str, rng: np.random.Generator):
-        if isinstance(condition, str):
-            condition = wind_condition(condition)
-        self.condition = condition
-        self._noise = GaussianRows(rng, 2)
-        self._gust = [0.0, 0.0]  # unit-variance OU state per axis
-        self._speeds = condition.fan_speeds  # the fans' speeds now
-        # A stepping condition (SteppingWindCondition) changes them during the flight.
-        self._steps = list(getattr(condition, "steps", ()))
+    def __init__(self, conditions: Sequence[WindCondition | str], rngs: Sequence[np.random.Generator]):
+        conditions = [wind_condition(c) if isinstance(c, str) else c for c in conditions]
+        if len(conditions) != len(rngs):
+            raise ValueError(f"give one generator per flight: {len(conditions)} conditions, {len(rngs)} generators")
+        self.conditions = conditions
+        self.speeds = np.array([c.fan_speeds for c in conditions], dtype=float).reshape(len(conditions), 3)
+        # A stepping condition (SteppingWindCondition) changes its fans' speeds during the flight.
+        self._steps = {i: list(c.steps) for i, c in enumerate(conditions) if getattr(c, "steps", ())}
         self._time = 0.0
-        self._still = all(u == 0.0 for u in condition.fan_speeds) and all(
-            u == 0.0 for _, speeds in self._steps for u in speeds)
+        still = [all(u == 0.0 for u in c.fan_speeds) and all(u == 0.0 for _, speeds in getattr(c, "steps", ())
+                                                           for u in speeds) for c in conditions]
+        self._noise = GaussianRows(rngs, 2, draws=[not s for s in still])
+        self._gust = np.zeros((len(conditions), 2))  # unit-variance OU state per axis
 
-    def mean(self, x: float, z: float) -> float:
-        """Mean horizontal wind speed at (x, z) [m/s] (the jets blow along +x only)."""
-        if self._still:
-            return 0.0
-        distance = max(x - FAN_X, 1e-3)
-        decay = min(1.0, self.core_length / distance)
-        width = FAN_RADIUS + self.spread * distance
-        momentum = 0.0
-        for speed, height in zip(self._speeds, FAN_HEIGHTS):
-            jet = speed * math.exp(-0.5 * ((z - height) / width) ** 2)
-            momentum += jet * jet
-        return decay * math.sqrt(momentum)
+    def mean(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Each flight's mean horizontal wind speed at its position (x, z) [m/s]."""
+        return mean_wind(self.speeds, x, z)
 
-    def sample(self, x: float, z: float) -> tuple[float, float]:
-        """Wind velocity (wx, wz) at (x, z) now: mean plus turbulence [m/s]."""
+    def sample(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each flight's wind velocity (wx, wz) at (x, z) now: mean plus turbulence [m/s]."""
         mean = self.mean(x, z)
         sigma = self.turbulence_intensity * mean
-        return mean + sigma * self._gust[0], sigma * self._gust[1]
+        return mean + sigma * self._gust[:, 0], sigma * self._gust[:, 1]
 
     def advance(self, dt: float) -> None:
         """Move the turbulence forward by dt (exact OU discretisation); a stepping condition's
         fans take their next speeds when their time comes."""
-        if self._still:
-            return
         if self._steps:
             self._time += dt
-            while self._steps and self._time >= self._steps[0][0] - 1e-9:
-                self._speeds = self._steps.pop(0)[1]
+            for i, steps in self._steps.items():
+                while steps and self._time >= steps[0][0] - 1e-9:
+                    self.speeds[i] = steps.pop(0)[1]
         decay = math.exp(-dt / self.turbulence_time)
         kick = math.sqrt(1.0 - decay * decay)
-        noise = self._noise.next_row()
-        self._gust[0] = decay * self._gust[0] + kick * noise[0]
-        self._gust[1] = decay * self._gust[1] + kick * noise[1]
+        noise = self._noise.next_rows()
+        self._gust *= decay
+        self._gust += kick * noise

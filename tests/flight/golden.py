@@ -136,23 +136,22 @@ def record(log) -> dict:
             "ticks": len(log), "mse_m2": mse, "rows": rows, "data": log.data[rows].tolist()}
 
 
-def fly_alone(flight: GoldenFlight):
-    """One golden flight, flown by itself (``Simulator.fly``)."""
+def build(flight: GoldenFlight, sim=None):
+    """(simulator, Flight) of a golden flight; ``sim``: fly it on that simulator (its truth probe
+    serves the oracle), else on a new one with the flight's vehicle."""
     from hmac_mini.control.factory import make_controller
     from hmac_mini.control.gains import adaptive_gains
-    from hmac_mini.flight.simulator import Simulator
+    from hmac_mini.flight.simulator import Flight, Simulator
     from hmac_mini.flight.trajectories import make_trajectory
     from hmac_mini.studies.headroom.headroom import ideal_controller
-    from hmac_mini.studies.headroom.ideal_features import ideal_features
+    from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures, ideal_features
     from hmac_mini.studies.regime.regime_map import ShapeFeature, latent_gains
-    from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
     from hmac_mini.world.shaped_force import ShapedForce
     from hmac_mini.world.worlds import world
 
     scenario, sensors = scenario_of(flight)
-    sim = Simulator(scenario, sensors=sensors, vehicle=vehicle_of(flight))
-    gains = adaptive_gains(flight.world) if flight.world in ("benign", "crooked-plate", "aged-cell",
-                                                             "refitted-plate", "refitted-aged") else None
+    sim = Simulator(vehicle=vehicle_of(flight)) if sim is None else sim
+    gains = adaptive_gains(flight.world)
     name = flight.controller
     if name.endswith("-ideal"):
         if "shaped_force" in flight.options:
@@ -170,7 +169,14 @@ def fly_alone(flight: GoldenFlight):
         law = "NF" if name == "NF5" else name
         controller = make_controller(law, features=learned.get(name), vehicle=vehicle_of(flight),
                                      truth=sim.truth_probe() if name == "oracle" else None, **options)
-    return sim.fly(controller, make_trajectory(flight.trajectory, seed=flight.seed), flight.duration, flight.seed)
+    trajectory = make_trajectory(flight.trajectory, seed=flight.seed)
+    return sim, Flight(controller, trajectory, flight.duration, flight.seed, scenario, sensors, keep_log=True)
+
+
+def fly_alone(flight: GoldenFlight):
+    """One golden flight, flown by itself: its FlightLog."""
+    sim, one = build(flight)
+    return sim.fly_batch([one])[0].log
 
 
 def main() -> int:

@@ -57,7 +57,8 @@ def test_latent_features_rebuild_the_latent_force_in_still_air():
     # No fans, no draft: the latent force is the thrust error, the plate's drag and the rotor
     # drag's change with the real thrust; phi_r* holds the first two exactly, phi_m* the third.
     latent = LatentParams(draft_sigma=(0.0, 0.0))
-    env = Environment(Scenario("nowind", "type1", latent), VEHICLE.mass, np.random.default_rng(1), np.random.default_rng(2))
+    env = Environment([Scenario("nowind", "type1", latent)], VEHICLE.mass, [np.random.default_rng(1)],
+                      [np.random.default_rng(2)])
     phi_m, phi_r = ManageableFeatures(), LatentFeatures()
     plate = air_plate("type1")
     k_plate = 0.5 * AIR_DENSITY * plate.normal_cd * plate.area
@@ -65,7 +66,7 @@ def test_latent_features_rebuild_the_latent_force_in_still_air():
     for _ in range(100):
         vx, vz = rng.uniform(-1.5, 1.5, 2)
         theta, thrust = rng.uniform(-0.5, 0.5), rng.uniform(0.2, 0.7)
-        _, _, along, side = env.evaluate(0.0, 1.0, vx, vz, theta, thrust)
+        _, _, along, side = (v[0] for v in env.evaluate(*(np.array([v]) for v in (0.0, 1.0, vx, vz, theta, thrust))))
         x = network_input(np.array([vx, vz]), theta, np.array([thrust / 2, thrust / 2]), VEHICLE)
         a_r = np.zeros((phi_r.dim, 2))
         a_r[0] = -VEHICLE.weight * (along - 1.0), VEHICLE.weight * side  # tau s
@@ -76,7 +77,7 @@ def test_latent_features_rebuild_the_latent_force_in_still_air():
         a_m[6] = -(along - 1.0) * VEHICLE.mass * ROTOR_DRAG_H, 0.0
         a_m[7] = 0.0, -(along - 1.0) * VEHICLE.mass * ROTOR_DRAG_H
         rebuilt = phi_m(x) @ a_m + phi_r(x) @ a_r
-        assert rebuilt == pytest.approx(np.array(env.truth_r), abs=1e-14)
+        assert rebuilt == pytest.approx(env.truth_r[0], abs=1e-14)
         env.advance(0.01)
 
 
@@ -100,17 +101,17 @@ def test_ideal_features_span_each_designed_worlds_latent_force_in_still_air(name
     latent = replace(the_world.latent, draft_sigma=(0.0, 0.0))
     features = ideal_features(the_world)
     for seed in range(3):
-        env = Environment(Scenario("nowind", the_world.test_plate, latent), VEHICLE.mass,
-                          np.random.default_rng(1), np.random.default_rng(seed))
+        env = Environment([Scenario("nowind", the_world.test_plate, latent)], VEHICLE.mass,
+                          [np.random.default_rng(1)], [np.random.default_rng(seed)])
         rng = np.random.default_rng(3)
         rows, forces = [], []
         for _ in range(400):
             vx, vz = rng.uniform(-1.0, 1.0, 2)
             theta, thrust = rng.uniform(-0.4, 0.4), rng.uniform(0.25, 0.6)
-            env.evaluate(0.0, 1.0, vx, vz, theta, thrust)
+            env.evaluate(*(np.array([v]) for v in (0.0, 1.0, vx, vz, theta, thrust)))
             x = network_input(np.array([vx, vz]), theta, np.array([thrust / 2, thrust / 2]), VEHICLE)
             rows.append(np.concatenate([features["phi_m"](x), features["phi_r"](x)]))
-            forces.append(env.truth_r)
+            forces.append(env.truth_r[0].copy())
         rows, forces = np.array(rows), np.array(forces)
         coefficients, *_ = np.linalg.lstsq(rows, forces, rcond=None)
         residual = forces - rows @ coefficients

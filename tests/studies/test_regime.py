@@ -13,26 +13,30 @@ from hmac_mini.world.shaped_force import ShapedForce, shape
 
 
 def _env(shaped):
-    return Environment(Scenario("wind3", "type1", shaped_force=shaped), 0.041,
-                       np.random.default_rng(1), np.random.default_rng(2))
+    return Environment([Scenario("wind3", "type1", shaped_force=shaped)], 0.041,
+                       [np.random.default_rng(1)], [np.random.default_rng(2)])
+
+
+def _evaluate(env, *state):
+    return [v[0] for v in env.evaluate(*(np.array([v]) for v in state))]
 
 
 def test_the_shaped_force_is_latent_and_leaves_everything_else_alone():
     plain, shaped = _env(None), _env(ShapedForce(0.05, beta=1.0, time_scale=2.0))
-    a0 = shaped.shaped.coefficient
+    a0 = shaped.shaped.coefficient[0]
     for _ in range(50):
-        out_plain = plain.evaluate(0.1, 1.0, 0.4, -0.3, 0.05, 0.42)
-        out_shaped = shaped.evaluate(0.1, 1.0, 0.4, -0.3, 0.05, 0.42)
-        a = shaped.shaped.coefficient
+        out_plain = _evaluate(plain, 0.1, 1.0, 0.4, -0.3, 0.05, 0.42)
+        out_shaped = _evaluate(shaped, 0.1, 1.0, 0.4, -0.3, 0.05, 0.42)
+        a = shaped.shaped.coefficient[0]
         fx, fz = shape(1.0, 0.4, -0.3)
         assert out_shaped[0] == pytest.approx(out_plain[0] + a * fx, abs=1e-15)
         assert out_shaped[1] == pytest.approx(out_plain[1] + a * fz, abs=1e-15)
-        assert shaped.truth_m == plain.truth_m
-        assert np.allclose(np.subtract(shaped.truth_r, plain.truth_r), (a * fx, a * fz), atol=1e-15)
+        assert np.array_equal(shaped.truth_m, plain.truth_m)
+        assert np.allclose(shaped.truth_r[0] - plain.truth_r[0], (a * fx, a * fz), atol=1e-15)
         plain.advance(0.01)
         shaped.advance(0.01)
-    assert shaped.shaped.coefficient != a0  # it wanders on its time scale
-    assert 0.05 * 0.5 - 1e-12 <= shaped.shaped.offset * 0.05 <= 0.05 * 1.5 + 1e-12
+    assert shaped.shaped.coefficient[0] != a0  # it wanders on its time scale
+    assert 0.05 * 0.5 - 1e-12 <= shaped.shaped.offset[0] * 0.05 <= 0.05 * 1.5 + 1e-12
 
 
 def test_the_latent_gains_follow_the_synthetic_force():

@@ -8,14 +8,32 @@ import pytest
 from hmac_mini.world.environment import Environment, Scenario
 from hmac_mini.world.latent import LatentParams
 from hmac_mini.world.params import GRAVITY, AttitudeGains, RateParams, VehicleParams
-from hmac_mini.flight.vehicle import PlanarQuadrotor
+from hmac_mini.flight.vehicle import PlanarQuadrotors
 
 VEHICLE = VehicleParams()
 STILL = Scenario("nowind", "none", LatentParams(enabled=False), drag=False)
 
 
+class OneVehicle:
+    """One vehicle of the batch, with scalar inputs and its state as a tuple."""
+
+    def __init__(self, rates):
+        self.quads = PlanarQuadrotors(VEHICLE, rates, AttitudeGains(), [(0.0, 1.0)])
+
+    def run_interval(self, *inputs):
+        self.quads.run_interval(*(np.array([float(v)]) for v in inputs))
+
+    @property
+    def state(self):
+        return tuple(self.quads.state()[0])
+
+    @property
+    def command(self):
+        return list(self.quads.command[0])
+
+
 def make_quad(rates=RateParams()):
-    return PlanarQuadrotor(VEHICLE, rates, AttitudeGains(), (0.0, 1.0))
+    return OneVehicle(rates)
 
 
 def test_free_fall_matches_g():
@@ -58,17 +76,18 @@ def test_differential_thrust_gives_expected_angular_acceleration():
 def test_constant_wind_force_gives_expected_drift():
     force = 0.01  # N along +x
     scenario = Scenario("nowind", "none", LatentParams(enabled=False), drag=False, constant_force=(force, 0.0))
-    env = Environment(scenario, VEHICLE.mass, np.random.default_rng(0), np.random.default_rng(1))
+    env = Environment([scenario], VEHICLE.mass, [np.random.default_rng(0)], [np.random.default_rng(1)])
     quad = make_quad()
     for _ in range(100):  # 1 s
         x, z, vx, vz, theta, omega = quad.state
-        hold_x, hold_z, along, side = env.evaluate(x, z, vx, vz, theta, VEHICLE.weight)
+        hold_x, hold_z, along, side = (v[0] for v in env.evaluate(
+            *(np.array([v]) for v in (x, z, vx, vz, theta, VEHICLE.weight))))
         quad.run_interval(VEHICLE.weight, 0.0, hold_x, hold_z, along, side)
         env.advance(0.01)
     x, z, vx, vz, *_ = quad.state
     assert vx == pytest.approx(force / VEHICLE.mass, rel=1e-9)
     assert x == pytest.approx(0.5 * force / VEHICLE.mass, rel=2e-3)
-    assert env.truth_m == (force, 0.0) and env.truth_r == (0.0, 0.0)
+    assert tuple(env.truth_m[0]) == (force, 0.0) and tuple(env.truth_r[0]) == (0.0, 0.0)
 
 
 def test_thrust_is_clipped_to_rotor_limits():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hmac_mini.world.wind import FanRowWind, SteppingWindCondition, wind_condition
+from hmac_mini.world.wind import FanRowWind, SteppingWindCondition, mean_wind, wind_condition
 
 DT = 0.01
 
@@ -16,16 +16,16 @@ def _stepping():
 
 
 def test_the_mean_field_follows_the_steps():
-    wind = FanRowWind(_stepping(), np.random.default_rng(0))
-    fixed = {name: FanRowWind(name, np.random.default_rng(0)) for name in ("wind1", "wind3")}
+    wind = FanRowWind([_stepping()], [np.random.default_rng(0)])
+    fixed = {name: wind_condition(name).fan_speeds for name in ("wind1", "wind3")}
     points = [(-1.0, 0.5), (0.0, 1.0), (1.2, 1.6)]
     seen = []
     for tick in range(150):  # 1.5 s
         t = tick * DT
         expected = "wind1" if t < 0.5 - 1e-9 else "wind3" if t < 1.0 - 1e-9 else None
         for x, z in points:
-            want = 0.0 if expected is None else fixed[expected].mean(x, z)
-            assert wind.mean(x, z) == want, (t, x, z)
+            want = 0.0 if expected is None else mean_wind(fixed[expected], x, z)
+            assert wind.mean(x, z)[0] == want, (t, x, z)
         seen.append(expected)
         wind.advance(DT)
     assert seen.count("wind1") == 50 and seen.count("wind3") == 50 and seen.count(None) == 50

@@ -23,14 +23,15 @@ FLIGHT_BEFORE_WORLDS = "376969738cf5cf9e"  # NF-C, figure-8 in wind3, plate type
 
 def environment_digest(scenario: Scenario) -> str:
     rng = np.random.default_rng(2024)
-    env = Environment(scenario, 0.041, np.random.default_rng(1), np.random.default_rng(2))
+    env = Environment([scenario], 0.041, [np.random.default_rng(1)], [np.random.default_rng(2)])
     digest = hashlib.sha256()
     for _ in range(300):
         x, z = rng.uniform(-1.5, 1.5), rng.uniform(0.3, 2.0)
         vx, vz = rng.uniform(-1.5, 1.5, 2)
         theta, thrust = rng.uniform(-0.5, 0.5), rng.uniform(0.2, 0.7)
-        out = env.evaluate(x, z, vx, vz, theta, thrust)
-        digest.update(np.round(np.array(out + env.truth_m + env.truth_r, dtype=float), 12).tobytes())
+        out = env.evaluate(*(np.array([v]) for v in (x, z, vx, vz, theta, thrust)))
+        values = [o[0] for o in out] + list(env.truth_m[0]) + list(env.truth_r[0])
+        digest.update(np.round(np.array(values, dtype=float), 12).tobytes())
         env.advance(0.01)
     return digest.hexdigest()[:16]
 
@@ -75,7 +76,7 @@ def test_every_world_has_gains_and_the_benign_world_keeps_the_books():
 def _disturbance(plate, latent=None, seed=5):
     from hmac_mini.world.latent import LatentDisturbance, LatentParams
 
-    return LatentDisturbance(plate, latent or LatentParams(), np.random.default_rng(seed))
+    return LatentDisturbance([plate], [latent or LatentParams()], [np.random.default_rng(seed)])
 
 
 def test_a_refitted_plate_has_its_own_angle_every_flight_and_the_rest_is_unchanged():
@@ -86,11 +87,11 @@ def test_a_refitted_plate_has_its_own_angle_every_flight_and_the_rest_is_unchang
     angles = []
     for seed in range(20):
         benign, refitted = _disturbance("type2", seed=seed), _disturbance("type2-refitted", seed=seed)
-        assert benign.mount_angle == 0.0
+        assert benign.mount_angle[0] == 0.0
         # The benign world's draws come first and are the same.
-        assert (refitted.kappa0, refitted.sag_rate, refitted.draft(), refitted.plate_download) == \
-            (benign.kappa0, benign.sag_rate, benign.draft(), benign.plate_download)
-        angles.append(refitted.mount_angle)
+        draws = [(d.kappa0[0], d.sag_rate[0], *np.ravel(d.draft()), d.plate_download[0]) for d in (refitted, benign)]
+        assert draws[0] == draws[1]
+        angles.append(refitted.mount_angle[0])
     tilt = air_plate("type2-refitted").mount_tilt
     assert tilt == pytest.approx(math.radians(20.0))
     assert all(abs(a) <= tilt for a in angles) and len(set(angles)) == len(angles)
@@ -103,33 +104,35 @@ def test_a_tilted_plate_pushes_along_its_tilted_normal():
     from hmac_mini.world.params import AIR_DENSITY
 
     d = _disturbance("type2-refitted", seed=1)
-    alpha, theta = d.mount_angle, 0.2
+    plate = d.plates[0]
+    alpha, theta = d.mount_angle[0], 0.2
     normal = np.array([-math.sin(theta + alpha), math.cos(theta + alpha)])
     rel = np.array([0.7, -0.4])
-    force = np.array(d.plate_drag(rel[0], rel[1], math.cos(theta), math.sin(theta)))
+    force = np.ravel(d.plate_drag(rel[0], rel[1], math.cos(theta), math.sin(theta)))
     vn = normal @ rel
-    expected = -0.5 * AIR_DENSITY * d.plate.normal_cd * d.plate.area * vn * abs(vn) * normal
+    expected = -0.5 * AIR_DENSITY * plate.normal_cd * plate.area * vn * abs(vn) * normal
     assert force == pytest.approx(expected, abs=1e-15)
-    along, side = d.thrust_gains()
-    eta = d.plate_download
-    assert along == pytest.approx(d.kappa - eta * math.cos(alpha), abs=1e-15)
-    assert side == pytest.approx(d.plate.side + eta * math.sin(alpha), abs=1e-15)
+    along, side = d.thrust_gains(1.0)
+    eta = d.plate_download[0]
+    assert along[0] == pytest.approx(d.kappa[0] - eta * math.cos(alpha), abs=1e-15)
+    assert side[0] == pytest.approx(plate.side + eta * math.sin(alpha), abs=1e-15)
 
 
 def test_the_aged_cell_bends_the_thrust_curve_about_hover():
     from hmac_mini.world.latent import LatentParams
 
     d = _disturbance("type1", LatentParams(voltage_drop_range=(0.05, 0.05), voltage_drop_growth=1e-4))
-    assert d.voltage_drop == pytest.approx(0.05)
+    assert d.voltage_drop[0] == pytest.approx(0.05)
     d.advance(10.0)
-    eps = d.voltage_drop
+    eps = d.voltage_drop[0]
     assert eps == pytest.approx(0.051)
-    assert d.thrust_curve(1.0) == pytest.approx(1.0, abs=1e-15)  # the map is calibrated at hover
+    assert d.thrust_curve(1.0)[0] == pytest.approx(1.0, abs=1e-15)  # the map is calibrated at hover
     for tau in (0.6, 0.9, 1.2, 1.8):
-        assert d.thrust_curve(tau) == pytest.approx(((1 - eps * tau**1.5) / (1 - eps)) ** 2, rel=1e-15)
-    assert d.thrust_curve(1.2) < 1.0 < d.thrust_curve(0.8)  # less than calibrated above hover
+        assert d.thrust_curve(tau)[0] == pytest.approx(((1 - eps * tau**1.5) / (1 - eps)) ** 2, rel=1e-15)
+    assert d.thrust_curve(1.2)[0] < 1.0 < d.thrust_curve(0.8)[0]  # less than calibrated above hover
     along, _ = d.thrust_gains(1.2)
-    assert along == pytest.approx(d.kappa * d.thrust_curve(1.2) - d.plate_download, abs=1e-15)
+    assert along[0] == pytest.approx(d.kappa[0] * d.thrust_curve(1.2)[0] - d.plate_download[0], abs=1e-15)
     # Off (the benign world): exactly the calibrated thrust.
     benign = _disturbance("type1")
-    assert benign.thrust_curve(1.7) == 1.0 and benign.thrust_gains(1.7) == benign.thrust_gains()
+    assert benign.thrust_curve(1.7)[0] == 1.0
+    assert np.array_equal(benign.thrust_gains(1.7), benign.thrust_gains(1.0))

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.flight.records import FlightLog
 from hmac_mini.studies.experiment.force_error_response import estimate_error_effect
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 

@@ -94,7 +94,8 @@ import numpy as np
 
 from hmac_mini.control.factory import CONTROLLER_NAMES, make_controller
 from hmac_mini.control.gains import adaptive_gains
-from hmac_mini.flight.simulator import FlightLog, Simulator
+from hmac_mini.flight.records import FlightLog
+from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import OutputFolderError, prepare_folder
 from hmac_mini.studies.book.datasets import simulator_fingerprint

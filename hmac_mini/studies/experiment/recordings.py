@@ -12,7 +12,7 @@ from hmac_mini import views
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.views import blueprints
 from hmac_mini.studies.experiment.scenarios import ExperimentConfig, ExperimentScenario
-from hmac_mini.world.wind import FanRowWind, wind_condition
+from hmac_mini.world.wind import wind_condition
 
 MAGNIFY = 50
 """The recordings also draw p_d + MAGNIFY (p - p_d): the error, magnified, around the path."""
@@ -40,7 +40,7 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
     with views.open_recording(name, folder) as rec:
         condition = wind_condition(spec.condition)
         views.log_fans(rec, condition)
-        views.log_wind_field(rec, FanRowWind(condition, np.random.default_rng(0)))
+        views.log_wind_field(rec, condition)
         trajectory = make_trajectory(spec.trajectory)
         views.log_reference(rec, spec.trajectory, trajectory.sample(np.linspace(0.0, config.duration, 3000)))
         truth_from = "HMAC" if "HMAC" in flights else next(iter(flights))

@@ -37,7 +37,7 @@ import numpy as np
 
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, ResidualMeasurement, composite_error
 from hmac_mini.control.composite import CompositeAdaptation
-from hmac_mini.flight.simulator import FlightLog
+from hmac_mini.flight.records import FlightLog
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
 from hmac_mini.data.residual import D_IN, network_input_row
 from hmac_mini.studies.stability.bounds import LoopGains, UltimateBound, loop_gains, ultimate_bound
