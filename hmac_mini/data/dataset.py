@@ -27,7 +27,8 @@ import numpy as np
 
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.records import FlightLog
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.signals import BatchController
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.world.latent import LatentParams
 from hmac_mini.world.params import VehicleParams
 from hmac_mini.data.residual import network_input, stencil_labels
@@ -63,22 +64,27 @@ def collect(conditions=TRAINING_CONDITIONS, trajectories=("random", "random", "f
             controller: Callable[[], object]) -> list[SubDataset]:
     """Fly a controller in each condition along each trajectory, and label the flights.
 
-    ``controller`` makes a fresh controller for each flight (the book passes
-    :class:`hmac_mini.control.pid.PID`, as the paper collects its data with PID; the data
-    stage itself knows no controller). Every flight has its own seed (so its own latent
-    realisation, turbulence and noise) and every "random" entry its own random path. The condition index is the position
+    ``controller`` makes a fresh controller (the book passes :class:`hmac_mini.control.pid.PID`,
+    as the paper collects its data with PID; the data stage itself knows no controller). Every
+    flight has its own seed (so its own latent realisation, turbulence and noise) and every
+    "random" entry its own random path; all flights fly in one lockstep batch, one controller
+    object for all of them when it is a batch controller. The condition index is the position
     of the condition in ``conditions``.
     """
-    datasets = []
-    jobs = [(k, c, j, tr) for k, c in enumerate(conditions) for j, tr in enumerate(trajectories)]
-    if progress:
-        from tqdm import tqdm
-        jobs = tqdm(jobs, desc="data flights", unit="flight")
-    for k, cond, j, traj_name in jobs:
+    plan = [(k, c, j, tr) for k, c in enumerate(conditions) for j, tr in enumerate(trajectories)]
+    shared = controller()
+    flights = []
+    for k, cond, j, traj_name in plan:
         flight_seed = _flight_seed(seed, k, j)
-        sim = Simulator(Scenario(cond, plate, latent))
-        log = sim.fly(controller(), make_trajectory(traj_name, seed=flight_seed), duration, seed=flight_seed)
-        log.meta["flight_seed"] = flight_seed
+        flying = shared if isinstance(shared, BatchController) else (shared if not flights else controller())
+        flights.append(Flight(flying, make_trajectory(traj_name, seed=flight_seed), duration, flight_seed,
+                              Scenario(cond, plate, latent), keep_log=True))
+    if progress:
+        print(f"flying {len(flights)} data flights of {duration:g} s in one batch")
+    datasets = []
+    for (k, *_), flight, result in zip(plan, flights, Simulator().fly_batch(flights)):
+        log = result.log
+        log.meta["flight_seed"] = flight.seed
         datasets.append(label_flight(log, k))
     return datasets
 

@@ -48,6 +48,7 @@ import numpy as np
 
 from hmac_mini.world.params import AIR_DENSITY
 from hmac_mini.world.randomness import GaussianRows
+from hmac_mini.world.wind import squared
 
 
 @dataclass(frozen=True)
@@ -199,7 +200,7 @@ class LatentDisturbance:
         g(tau) = ((1 - epsilon tau^1.5) / (1 - epsilon))^2. epsilon = 0 gives g = 1.
         """
         eps = self.voltage_drop
-        curve = np.square((1.0 - eps * np.maximum(thrust_ratio, 0.0) ** 1.5) / (1.0 - eps))
+        curve = squared((1.0 - eps * np.maximum(thrust_ratio, 0.0) ** 1.5) / (1.0 - eps))
         return np.where(eps == 0.0, 1.0, curve)
 
     def thrust_gains(self, thrust_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

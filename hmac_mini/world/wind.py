@@ -94,6 +94,15 @@ def wind_condition(name: str) -> WindCondition:
         ) from None
 
 
+def squared(u):
+    """u^2 as C's ``pow(u, 2.0)`` rounds it, elementwise: the simulator's squares since its first
+    version were Python's ``u ** 2``, which is that ``pow``; numpy's own square (``u * u``) can
+    differ in the last bit, and would make every flight differ from the book's earlier ones by
+    that much. (An exponent array keeps numpy from replacing ``pow`` by a multiplication.)"""
+    u = np.asarray(u, dtype=float)
+    return np.power(u, np.full(u.shape, 2.0))
+
+
 def mean_wind(fan_speeds, x, z):
     """The fans' mean horizontal wind speed [m/s] at (x, z) (the jets blow along +x only), for fan
     speeds (..., 3) [m/s] bottom to top: one condition's or one row per flight, broadcast
@@ -104,7 +113,7 @@ def mean_wind(fan_speeds, x, z):
     width = FAN_RADIUS + FanRowWind.spread * distance
     momentum = 0.0
     for i, height in enumerate(FAN_HEIGHTS):
-        jet = speeds[..., i] * np.exp(-0.5 * np.square((z - height) / width))
+        jet = speeds[..., i] * np.exp(-0.5 * squared((z - height) / width))
         momentum = momentum + jet * jet
     return decay * np.sqrt(momentum)
 

@@ -23,11 +23,11 @@ from hmac_mini.world.environment import Scenario
 
 REFERENCE = json.loads(golden.FIXTURE.read_text())["flights"]
 RELATIVE = 1e-9
-"""Agreement asked of every logged column and of the MSE. Floating-point operations that differ
-in their last bit from the old code's (a libm ``pow`` where numpy squares, a BLAS product
-summed in another order) leave differences of order 1e-15 that the stable closed loop does
-not amplify; anything a real change of the physics or a control law makes is many orders
-larger."""
+"""Agreement asked of every logged column and of the MSE. On the machine that recorded them the
+reference flights come out bit for bit; elsewhere numpy's vectorised exp, sin and cos may round
+a last bit differently from the C library the old code called, which leaves differences of
+order 1e-15 that the stable closed loop does not amplify. Anything a real change of the
+physics or of a control law makes is many orders larger."""
 
 
 def agree(log, name: str) -> tuple[bool, float]:
