@@ -144,8 +144,10 @@ class NumpyFeatures:
     preallocated with a trailing 1, so one layer costs one ``np.dot`` into a buffer and one
     in-place ReLU: a single call allocates only its returned copy.
 
-    Use :meth:`evaluate_into` inside a control step (no allocation at all; the result is
-    written into ``out``), ``__call__`` for one vector elsewhere, :meth:`batch` for arrays.
+    Use :meth:`evaluate_into` inside a one-flight loop (no allocation at all; the result is
+    written into ``out``), ``__call__`` for one vector elsewhere, :meth:`batch` for arrays (a
+    batch of flights in the control loop, logged flights): its rows equal ``__call__``'s bit
+    for bit.
     """
 
     def __init__(self, net: FeatureNet) -> None:
@@ -191,14 +193,21 @@ class NumpyFeatures:
         return self.evaluate_into(x, self._out).copy()
 
     def batch(self, x: np.ndarray) -> np.ndarray:
-        """phi(x) for a batch (N, d_in) -> (N, dim_a)."""
+        """phi(x) for a batch (N, d_in) -> (N, dim_a), every row exactly as :meth:`__call__`
+        computes it: one matrix-vector product per row and layer, with the bias folded in, so
+        a row's value does not depend on N or on the other rows (a flight's features are the
+        same in a batch of one as in a batch of a thousand; one matrix product over all rows
+        would sum in an order that depends on N)."""
         h = np.asarray(x, dtype=float)
         if h.ndim != 2 or h.shape[1] != self.d_in:
             raise ValueError(f"expected inputs of shape (N, {self.d_in}); got {h.shape}.")
+        last = len(self._weights) - 1
         for k, weight in enumerate(self._weights):
-            h = h @ weight[:, :-1].T + weight[:, -1]
-            if k < len(self._weights) - 1:
+            augmented = np.ones((len(h), weight.shape[1]))  # each row's input and the bias's 1
+            augmented[:, :-1] = h
+            h = np.matmul(weight, augmented[:, :, None])[:, :, 0]  # [W | b] [h; 1], row by row
+            if k < last:
                 np.maximum(h, 0.0, out=h)
         if self.constant_feature:
             h = np.hstack([h, np.ones((len(h), 1))])
-        return h
+        return np.ascontiguousarray(h)

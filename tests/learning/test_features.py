@@ -79,6 +79,21 @@ def test_numpy_forward_equals_torch_to_1e_10():
             np.testing.assert_allclose(out, want, rtol=0, atol=1e-10)
 
 
+def test_numpy_batch_rows_equal_single_calls_bit_for_bit_whatever_the_batch():
+    """A row of batch() is __call__'s value exactly, in a batch of one or of many, at any
+    position: a flight's features must not depend on the batch it flies in."""
+    rng = np.random.default_rng(5)
+    for net in (make_phi_m(6, seed=1), make_phi_r(6, seed=2)):
+        fast = NumpyFeatures(net)
+        x = rng.normal(size=(37, 6)) * 2
+        whole = fast.batch(x)
+        np.testing.assert_array_equal(whole, np.array([fast(row) for row in x]))
+        for n in (1, 2, 3, 5, 8):
+            np.testing.assert_array_equal(fast.batch(x[-n:].copy()), whole[-n:])
+        for i in (0, 7, 36):
+            np.testing.assert_array_equal(fast.batch(x[i:i + 1].copy())[0], whole[i])
+
+
 def test_numpy_copy_is_independent_of_later_training():
     net = make_phi_r(6)
     fast = NumpyFeatures(net)
