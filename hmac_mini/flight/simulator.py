@@ -31,7 +31,7 @@ from hmac_mini.world.environment import Environment, Scenario
 from hmac_mini.flight.nominal import decompose_force
 from hmac_mini.world.params import AttitudeGains, FlightVolume, RateParams, SensorParams, VehicleParams
 from hmac_mini.flight.sensors import MotionCapture
-from hmac_mini.flight.signals import PositionController, Reference
+from hmac_mini.flight.signals import BatchController, Measurement, PositionController, Reference
 from hmac_mini.flight.trajectories import Trajectory
 from hmac_mini.flight.vehicle import PlanarQuadrotor
 
@@ -174,7 +174,11 @@ class Simulator:
         x0, z0, *_ = trajectory.state(0.0)
         quad = PlanarQuadrotor(vehicle, rates, self.attitude, (x0, z0))
         mocap = MotionCapture(self.sensors, sensor_rng, dt)
-        controller.reset()
+        batch = isinstance(controller, BatchController)  # flown as a batch of one flight
+        if batch:
+            controller.reset(1)
+        else:
+            controller.reset()
         n_ticks = int(round(duration / dt))
         rows: list[tuple] = []
         status = FlightStatus()
@@ -193,7 +197,12 @@ class Simulator:
                 meas = mocap.measure(t, state, thrust_prev)
                 pdx, pdz, vdx, vdz, adx, adz = trajectory.state(t)
                 ref = Reference(np.array((pdx, pdz)), np.array((vdx, vdz)), np.array((adx, adz)))
-                ux, uz = controller.force(meas, ref)
+                if batch:
+                    one = Measurement(meas.t, meas.p[None], meas.v[None], np.array([meas.theta]),
+                                      np.array([meas.omega]), meas.thrust_prev[None], meas.dt)
+                    ux, uz = controller.force(one, Reference(ref.p[None], ref.v[None], ref.a[None]))[0]
+                else:
+                    ux, uz = controller.force(meas, ref)
                 ux, uz = float(ux), float(uz)
                 thrust, theta_d = decompose_force(ux, uz, meas.theta, vehicle, self.attitude)
                 (fmx, fmz), (frx, frz) = env.truth_m, env.truth_r
