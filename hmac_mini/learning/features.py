@@ -201,6 +201,8 @@ class NumpyFeatures:
         h = np.asarray(x, dtype=float)
         if h.ndim != 2 or h.shape[1] != self.d_in:
             raise ValueError(f"expected inputs of shape (N, {self.d_in}); got {h.shape}.")
+        if len(h) == 1:  # the same products through the preallocated one-input path: faster
+            return self(h[0])[None]
         last = len(self._weights) - 1
         for k, weight in enumerate(self._weights):
             augmented = np.ones((len(h), weight.shape[1]))  # each row's input and the bias's 1
