@@ -12,6 +12,13 @@ exactly symmetric, then the tracking term dt P Phi_s^T s (explicit Euler). Chapt
 the symmetric eq. 8, the discretisation and why P stays positive definite; chapter 6 derives
 the tracking term from the Lyapunov function and checks a step against filterpy. The
 parameter vector is [a_m,x; a_m,z; a_r,x; a_r,z] for HMAC (the regressor of eq. 14).
+
+**A batch of flights.** The filter holds a^ and P of every flight it adapts for, one row per
+flight: a^ (n_flights, n), P (n_flights, n, n), and a step takes one regressor (n_flights,
+n_axes, n), label and s (n_flights, n_axes) per flight. Its products are numpy's stacked
+matrix products (``@``, ``np.matvec``, ``np.vecmat``): each flight's is its own small product,
+computed the same way whatever the batch, so a flight's a^ and P do not depend on the
+flights beside it. One flight is a batch of one.
 """
 
 from __future__ import annotations
@@ -44,8 +51,14 @@ def discretisation(forgetting: np.ndarray, process_noise: np.ndarray, dt: float)
     return decay, np.where(forgetting > 0, qd, process_noise * dt)
 
 
+def _transpose(M: np.ndarray) -> np.ndarray:
+    """Each flight's matrix transposed: (..., i, j) -> (..., j, i)."""
+    return M.swapaxes(-1, -2)
+
+
 class CompositeAdaptation:
-    """State a^ (n,) and P (n, n) of eqs. 7-8, with n = n_axes * sum(block_dims).
+    """State a^ (n_flights, n) and P (n_flights, n, n) of eqs. 7-8 for a batch of flights, with
+    n = n_axes * sum(block_dims) parameters per flight (module docstring).
 
     Args:
         block_dims: the feature dimension of each block, e.g. (3, 2) for HMAC's phi_m, phi_r.
@@ -57,6 +70,8 @@ class CompositeAdaptation:
         dt: the integration step, equal to the control period [s].
         n_axes: number of force axes (2 for the planar vehicle).
         tracking: keep eq. 7's tracking term P Phi^T s (False: a pure Kalman filter).
+
+    It starts with one flight; :meth:`reset` gives it fresh state for any number.
     """
 
     def __init__(self, block_dims: Sequence[int], forgetting, process_noise, prior_variance,
@@ -78,8 +93,7 @@ class CompositeAdaptation:
                              f"got {label_variance}")
         self.block_dims, self.n_axes, self.dt, self.tracking = tuple(dims), n_axes, float(dt), bool(tracking)
         self.offsets = tuple(int(o) for o in np.cumsum([0] + [n_axes * d for d in dims])[:-1])
-        n = n_axes * sum(dims)
-        self.n = n
+        self.n = n_axes * sum(dims)
 
         # Per-parameter lambda, Q and P0 (each block's value repeated over its n_axes * dim).
         def per_parameter(values):
@@ -88,33 +102,19 @@ class CompositeAdaptation:
         self.forgetting, self.process_noise = per_parameter(lam), per_parameter(q)
         self.prior_variance = per_parameter(p0)
         self.label_variance = r
-        self._r = r.tolist()  # plain floats for the closed-form inverse
         self._decay, self._qd = discretisation(self.forgetting, self.process_noise, dt)
-
-        # Preallocated work arrays: the step allocates nothing.
-        self.a = np.zeros(n)
-        self.P = np.zeros((n, n))
-        self._decay_outer = np.outer(self._decay, self._decay)
+        self._decay_outer = np.outer(self._decay, self._decay)  # F P F^T = P * f f^T (F diagonal)
         self._Qd = np.diag(self._qd)
         self._Rd = np.diag(r)
-        self._PHt = np.empty((n, n_axes))
-        self._S = np.empty((n_axes, n_axes))
-        self._Sinv = np.empty((n_axes, n_axes))
-        self._Sinv_flat = self._Sinv.reshape(-1)  # a view, for writing the closed-form inverse
-        self._G = np.empty((n, n_axes))
-        self._T1 = np.empty((n, n))
-        self._T2 = np.empty((n, n))
-        self._pred = np.empty(n_axes)
-        self._innov = np.empty(n_axes)
-        self._da = np.empty(n)
-        self._Hts = np.empty(n)
         self.reset()
 
     # --- state -------------------------------------------------------------------------------
-    def reset(self) -> None:
-        """a^ = 0 and P = P0 (the prior: the coefficients are unknown, of their stated size)."""
-        self.a[:] = 0.0
-        self.P[:] = np.diag(self.prior_variance)
+    def reset(self, n_flights: int = 1) -> None:
+        """a^ = 0 and P = P0 for each of ``n_flights`` flights (the prior: the coefficients are
+        unknown, of their stated size)."""
+        self.n_flights = int(n_flights)
+        self.a = np.zeros((self.n_flights, self.n))
+        self.P = np.repeat(np.diag(self.prior_variance)[None], self.n_flights, axis=0)
 
     def discrete_model(self) -> dict[str, np.ndarray]:
         """F, Q_d and R_d of the exact discrete model this filter is optimal for (module docstring)."""
@@ -125,8 +125,8 @@ class CompositeAdaptation:
         return [slice(o, o + self.n_axes * d) for o, d in zip(self.offsets, self.block_dims)]
 
     def blocks(self, a: np.ndarray | None = None) -> list[np.ndarray]:
-        """a^ now, or any coefficients (..., n) such as a recorded history, per block as
-        (..., n_axes, dim_b) arrays (row j: the coefficients of axis j)."""
+        """a^ now (n_flights, n), or any coefficients (..., n) such as one flight's recorded
+        history (T, n), per block as (..., n_axes, dim_b) arrays (row j: the coefficients of axis j)."""
         a = self.a if a is None else np.asarray(a, dtype=float)
         return [a[..., sl].reshape(a.shape[:-1] + (self.n_axes, d)).copy()
                 for sl, d in zip(self.block_slices(), self.block_dims)]
@@ -138,37 +138,23 @@ class CompositeAdaptation:
                 for r, block in zip(rows, self.blocks(a))]
 
     # --- the regressor of eq. 14 ------------------------------------------------------------------
-    def new_regressor(self) -> np.ndarray:
-        """A zero (n_axes, n) regressor to fill with :meth:`fill_regressor`."""
-        return np.zeros((self.n_axes, self.n))
-
-    def regressor_slots(self, out: np.ndarray) -> list[tuple[int, np.ndarray]]:
-        """(block, view) pairs: the places in ``out`` (n_axes, n) where block b's feature row
-        goes, one per axis. Filling them gives [blockdiag(phi_1) ... blockdiag(phi_B)]; the
-        rest of ``out`` must stay zero. Made once, so the control step only copies rows."""
-        slots = []
-        for b, (offset, d) in enumerate(zip(self.offsets, self.block_dims)):
-            for j in range(self.n_axes):
-                start = offset + j * d
-                slots.append((b, out[j, start:start + d]))
-        return slots
-
-    def fill_regressor(self, rows: Sequence[np.ndarray], out: np.ndarray) -> np.ndarray:
-        """Write [blockdiag(phi_1) ... blockdiag(phi_B)] into ``out`` (zero elsewhere already)."""
-        for b, view in self.regressor_slots(out):
-            view[:] = rows[b]
-        return out
-
     def regressor(self, rows: Sequence[np.ndarray]) -> np.ndarray:
-        """The eq.-14 regressor (n_axes, n) from one feature row per block."""
-        rows = [np.asarray(r, dtype=float).reshape(-1) for r in rows]
-        if [len(r) for r in rows] != list(self.block_dims):
-            raise ValueError(f"expected feature rows of sizes {self.block_dims}, got {[len(r) for r in rows]}")
-        return self.fill_regressor(rows, self.new_regressor())
+        """The eq.-14 regressor [blockdiag(phi_1) ... blockdiag(phi_B)] from one feature row
+        per block: rows (..., dim_b) give (..., n_axes, n), e.g. one flight's (dim_b,) rows
+        a (n_axes, n) regressor, a batch's (n_flights, dim_b) rows (n_flights, n_axes, n)."""
+        rows = [np.asarray(r, dtype=float) for r in rows]
+        sizes = [r.shape[-1] if r.ndim else 1 for r in rows]
+        if sizes != list(self.block_dims):
+            raise ValueError(f"expected feature rows of sizes {self.block_dims}, got {sizes}")
+        phi = np.zeros(rows[0].shape[:-1] + (self.n_axes, self.n))
+        for row, offset, d in zip(rows, self.offsets, self.block_dims):
+            for j in range(self.n_axes):  # axis j's coefficients of this block
+                phi[..., j, offset + j * d:offset + (j + 1) * d] = row
+        return phi
 
     def force(self, phi: np.ndarray) -> np.ndarray:
-        """The predicted disturbance Phi a^ (n_axes,) [N]."""
-        return phi @ self.a
+        """The predicted disturbance Phi a^ (n_flights, n_axes) [N] from each flight's regressor."""
+        return np.matvec(phi, self.a)
 
     # --- one step -----------------------------------------------------------------------------
     def predict(self) -> None:
@@ -178,34 +164,27 @@ class CompositeAdaptation:
         self.P += self._Qd
 
     def correct(self, phi: np.ndarray, y: np.ndarray) -> None:
-        """The Kalman correction with label y (n_axes,) and regressor phi (n_axes, n)."""
-        P, PHt, G = self.P, self._PHt, self._G
-        np.dot(P, phi.T, out=PHt)
-        np.dot(phi, PHt, out=self._S)  # S = phi P phi^T; R_d is added inside the inverse
-        _invert_plus_diagonal(self._S, self._r, self._Sinv, self._Sinv_flat)
-        np.dot(PHt, self._Sinv, out=G)
-        np.dot(phi, self.a, out=self._pred)
-        np.subtract(y, self._pred, out=self._innov)
-        np.dot(G, self._innov, out=self._da)
-        self.a += self._da
-        # P = P^- - G S G^T = P^- - G (P^- phi^T)^T, with the subtracted matrix symmetrised so
+        """The Kalman correction with each flight's label y (n_flights, n_axes) and regressor
+        phi (n_flights, n_axes, n)."""
+        PHt = self.P @ _transpose(phi)                      # P^- Phi^T
+        S = phi @ PHt                                       # Phi P^- Phi^T (R_d added in the inverse)
+        G = PHt @ _inverse_plus_diagonal(S, self.label_variance)  # G = P^- Phi^T (Phi P^- Phi^T + R_d)^-1
+        self.a += np.matvec(G, y - np.matvec(phi, self.a))  # a^ = a^- + G (y - Phi a^-)
+        # P = P^- - G S G^T = P^- - G (P^- Phi^T)^T, with the subtracted matrix symmetrised so
         # that P stays exactly symmetric (chapter 5).
-        np.dot(G, PHt.T, out=self._T1)
-        np.add(self._T1, self._T1.T, out=self._T2)
-        self._T2 *= 0.5
-        P -= self._T2
+        GPH = G @ _transpose(PHt)
+        self.P -= 0.5 * (GPH + _transpose(GPH))
 
     def track(self, phi: np.ndarray, s: np.ndarray) -> None:
-        """Eq. 7's tracking term, explicit Euler: a^ += dt P phi^T s (skipped if tracking is off)."""
+        """Eq. 7's tracking term, explicit Euler: a^ += dt P Phi^T s with each flight's regressor
+        (n_flights, n_axes, n) and s (n_flights, n_axes) (skipped if tracking is off)."""
         if self.tracking:
-            np.dot(s, phi, out=self._Hts)
-            np.dot(self.P, self._Hts, out=self._da)
-            self._da *= self.dt
-            self.a += self._da
+            self.a += self.dt * np.matvec(self.P, np.vecmat(s, phi))  # vecmat(s, Phi) = Phi^T s
 
     def step(self, phi: np.ndarray, y: np.ndarray, phi_s: np.ndarray | None = None,
              s: np.ndarray | None = None) -> None:
-        """One control period: predict, correct with (phi, y), then track with (phi_s, s).
+        """One control period for every flight: predict, correct with (phi, y), then track
+        with (phi_s, s).
 
         ``phi`` must be the regressor that belongs to the label ``y`` (the same samples,
         equally filtered); ``phi_s`` the one of the current state, which multiplies a^ in
@@ -217,16 +196,20 @@ class CompositeAdaptation:
             self.track(phi if phi_s is None else phi_s, s)
 
 
-def _invert_plus_diagonal(S: np.ndarray, r: np.ndarray, out: np.ndarray, out_flat: np.ndarray) -> None:
-    """out = (S + diag(r))^-1 for the small innovation covariance: closed form for 1x1 and
-    2x2 (np.linalg.inv costs more than the whole rest of the correction at this size)."""
-    n = S.shape[0]
-    if n == 1:
-        out_flat[0] = 1.0 / (S[0, 0] + r[0])
-    elif n == 2:
-        (a, b), (c, d) = S.tolist()
-        a, d = a + r[0], d + r[1]
-        det = a * d - b * c
-        out_flat[:] = (d / det, -b / det, -c / det, a / det)
-    else:
-        out[:] = np.linalg.inv(S + np.diag(r))
+def _inverse_plus_diagonal(S: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(S + diag(r))^-1 for every flight's small innovation covariance S (..., k, k): closed
+    form, elementwise over the flights, for k = 1 and 2 (np.linalg.inv costs more than the
+    whole rest of the correction at this size, and a singular row gives inf or NaN in its own
+    row instead of an error for all); np.linalg.inv for larger k."""
+    k = S.shape[-1]
+    if k == 1:
+        return 1.0 / (S + r[0])
+    M = S + np.diag(r)
+    if k == 2:  # [[a, b], [c, d]]^-1 = [[d, -b], [-c, a]] / (a d - b c)
+        det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
+        adjugate = _transpose(M[..., ::-1, ::-1]) * _ADJUGATE_SIGNS
+        return adjugate / det[..., None, None]
+    return np.linalg.inv(M)
+
+
+_ADJUGATE_SIGNS = np.array([[1.0, -1.0], [-1.0, 1.0]])

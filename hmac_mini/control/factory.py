@@ -1,7 +1,8 @@
 """The six controllers of the experiment, built by name on one harness.
 
-All of them are :class:`hmac_mini.flight.signals.PositionController` s flown by the same
-simulator on the same nominal structure (M = m I, C = 0, the same inner loop):
+All of them are :class:`hmac_mini.flight.signals.BatchController` s (one row per flight, a
+single flight a batch of one) flown by the same simulator on the same nominal structure
+(M = m I, C = 0, the same inner loop):
 
     ======== ============================================================================
     PID      the baseline (:mod:`hmac_mini.control.pid`): no model of the disturbance
@@ -17,7 +18,8 @@ oracle share the same feedback (:mod:`hmac_mini.control.gains`), so their differ
 each does about the disturbance.
 
 Features are plain functions phi(x) -> (dim,) of the network input x (6,), e.g. a trained
-network's :class:`hmac_mini.learning.features.NumpyFeatures`; pass them as
+network's :class:`hmac_mini.learning.features.NumpyFeatures`, optionally with
+``phi.batch(X) -> (N, dim)`` to evaluate a whole batch of flights at once; pass them as
 ``features={"phi_m": ..., "phi_r": ...}``.
 """
 
@@ -32,7 +34,7 @@ from hmac_mini.control.indi import INDI
 from hmac_mini.control.oracle import Oracle
 from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
 from hmac_mini.control.pid import PID
-from hmac_mini.flight.signals import PositionController
+from hmac_mini.flight.signals import BatchController
 
 CONTROLLER_NAMES = ("PID", "INDI", "NF-C", "NF", "HMAC", "oracle")
 _NEEDS_FEATURES = {"NF": ("phi_m",), "HMAC": ("phi_m", "phi_r")}
@@ -41,7 +43,7 @@ _NEEDS_FEATURES = {"NF": ("phi_m",), "HMAC": ("phi_m", "phi_r")}
 def make_controller(name: str, *, features: Mapping | None = None, truth: TruthProbe | None = None,
                     vehicle: VehicleParams = VehicleParams(), rates: RateParams = RateParams(),
                     sensors: SensorParams = SensorParams(), gains: AdaptiveGains = ADAPTIVE_GAINS,
-                    record: bool = False) -> PositionController:
+                    record: bool = False) -> BatchController:
     """A fresh controller by name (see :data:`CONTROLLER_NAMES`).
 
     Args:

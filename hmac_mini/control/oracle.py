@@ -14,6 +14,10 @@ that made its probe::
     sim = Simulator(scenario)
     oracle = Oracle(sim.truth_probe())
     log = sim.fly(oracle, trajectory, duration, seed)
+
+A :class:`hmac_mini.flight.signals.BatchController`: the probe gives the true force of every
+flight the oracle flies, one row each, and ``estimate`` is that force (n_flights, 2), what it
+cancelled at the latest tick.
 """
 
 from __future__ import annotations
@@ -21,13 +25,14 @@ from __future__ import annotations
 import numpy as np
 
 from hmac_mini.control.adaptive_controller import composite_error, reference_acceleration
+from hmac_mini.control.rows import check_rows
 from hmac_mini.flight.simulator import TruthProbe
 from hmac_mini.control.gains import ORACLE_FEEDBACK, FeedbackGains
 from hmac_mini.world.params import GRAVITY, VehicleParams
-from hmac_mini.flight.signals import Measurement, Reference
+from hmac_mini.flight.signals import BatchController, Measurement, Reference
 
 
-class Oracle:
+class Oracle(BatchController):
     """Eq. 6 with the true disturbance in place of Phi a^."""
 
     name = "oracle"
@@ -40,16 +45,22 @@ class Oracle:
         self.truth = truth
         self.mass = vehicle.mass
         self.Lambda, self.K = feedback.Lambda, feedback.K(vehicle.mass)
+        self.reset()
 
-    def reset(self) -> None:
-        """The oracle keeps no state."""
+    def reset(self, n_flights: int = 1) -> None:
+        """The oracle keeps no state but the size of its batch."""
+        self.n_flights = int(n_flights)
+        self.estimate = np.zeros((self.n_flights, 2))
 
     def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
-        f_true = self.truth.force()
-        lam, m, k = self.Lambda, self.mass, self.K
-        q_err = meas.p - ref.p
-        v_err = meas.v - ref.v
-        s = composite_error(q_err, v_err, lam)
-        u = m * reference_acceleration(ref.a, v_err, lam) - k * s - f_true
-        u[1] += m * GRAVITY
+        check_rows(self.name, self.n_flights, meas, ref)
+        f_true = np.reshape(self.truth.force(), (self.n_flights, 2))  # each flight's true force
+        with np.errstate(all="ignore"):  # a flight's non-finite row stays its own
+            lam, m, k = self.Lambda, self.mass, self.K
+            q_err = meas.p - ref.p
+            v_err = meas.v - ref.v
+            s = composite_error(q_err, v_err, lam)
+            u = m * reference_acceleration(ref.a, v_err, lam) - k * s - f_true
+            u[:, 1] += m * GRAVITY
+        self.estimate = f_true
         return u

@@ -10,18 +10,22 @@ attitude loop allows. The integrator is clamped (anti-windup) to +-1 m s of accu
 PID has no model of the aerodynamic force: the integrator removes its constant part
 slowly, and its changing part shows up as tracking error. That is the gap the learned
 controllers close.
+
+A :class:`hmac_mini.flight.signals.BatchController`: one integrator row per flight, every row
+computed by the same elementwise law.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from hmac_mini.control.rows import check_rows
 from hmac_mini.world.params import GRAVITY, VehicleParams
-from hmac_mini.flight.signals import Measurement, Reference
+from hmac_mini.flight.signals import BatchController, Measurement, Reference
 
 
-class PID:
-    """PID position controller with acceleration feedforward."""
+class PID(BatchController):
+    """PID position controller with acceleration feedforward, for a batch of flights."""
 
     name = "PID"
 
@@ -34,14 +38,17 @@ class PID:
         self._gravity = np.array([0.0, GRAVITY])
         self.reset()
 
-    def reset(self) -> None:
-        self._integral = np.zeros(2)
+    def reset(self, n_flights: int = 1) -> None:
+        self.n_flights = int(n_flights)
+        self._integral = np.zeros((self.n_flights, 2))  # integral(e) per flight and axis
 
     def force(self, meas: Measurement, ref: Reference) -> np.ndarray:
-        e = ref.p - meas.p
-        de = ref.v - meas.v
-        # Anti-windup clamp (np.minimum/np.maximum: cheaper than np.clip on 2-vectors).
-        limit = self.integral_limit
-        self._integral = np.minimum(np.maximum(self._integral + e * meas.dt, -limit), limit)
-        acc = ref.a + self.kp * e + self.kd * de + self.ki * self._integral
-        return self.mass * (acc + self._gravity)
+        check_rows(self.name, self.n_flights, meas, ref)
+        with np.errstate(all="ignore"):  # a flight's non-finite row stays its own
+            e = ref.p - meas.p
+            de = ref.v - meas.v
+            # Anti-windup clamp (np.minimum/np.maximum: cheaper than np.clip on small arrays).
+            limit = self.integral_limit
+            self._integral = np.minimum(np.maximum(self._integral + e * meas.dt, -limit), limit)
+            acc = ref.a + self.kp * e + self.kd * de + self.ki * self._integral
+            return self.mass * (acc + self._gravity)

@@ -1,4 +1,7 @@
-"""The composite adaptation law (eqs. 7-8) as a discrete filter: its algebra, not flights."""
+"""The composite adaptation law (eqs. 7-8) as a discrete filter: its algebra, not flights.
+
+The filter holds a batch of flights (a^ (n_flights, n), P (n_flights, n, n)); most checks here
+run one flight, a batch of one, and read its row 0."""
 
 from __future__ import annotations
 
@@ -34,15 +37,17 @@ def test_P_stays_exactly_symmetric_and_positive_definite(config):
     else:
         ad = CompositeAdaptation((3, 2), config["lam"], config["q"], config["p0"], config["r"], DT)
         scale = config["scale"]
-    for k in range(20_000):
+    flights = 3  # each flight of the batch meets its own features
+    ad.reset(flights)
+    for k in range(20_000 // flights):
         # Features of wildly varying size, sometimes a whole block silent (no excitation).
-        rows = [scale * rng.choice([0.0, 1e-3, 1.0, 10.0]) * rng.standard_normal(3),
-                scale * rng.standard_normal(2)]
+        rows = [scale * rng.choice([0.0, 1e-3, 1.0, 10.0], size=(flights, 1)) * rng.standard_normal((flights, 3)),
+                scale * rng.standard_normal((flights, 2))]
         phi = ad.regressor(rows)
-        ad.step(phi, rng.standard_normal(2), phi, 0.1 * rng.standard_normal(2))
-        if k % 250 == 0:
-            assert np.array_equal(ad.P, ad.P.T), f"P lost exact symmetry at step {k}"
-            np.linalg.cholesky(ad.P)  # raises LinAlgError if P is not positive definite
+        ad.step(phi, rng.standard_normal((flights, 2)), phi, 0.1 * rng.standard_normal((flights, 2)))
+        if k % 80 == 0:
+            assert np.array_equal(ad.P, ad.P.swapaxes(-1, -2)), f"P lost exact symmetry at step {k}"
+            np.linalg.cholesky(ad.P)  # raises LinAlgError if a P is not positive definite
             assert np.all(np.isfinite(ad.a))
     assert np.linalg.eigvalsh(ad.P).min() > 0
 
@@ -54,17 +59,17 @@ def test_constant_feature_without_tracking_converges_to_least_squares():
     p0, r = 0.05**2, 0.006**2
     ad = CompositeAdaptation((1,), 0.0, 0.0, p0, r, DT, tracking=False)
     truth = np.array([0.043, -0.017])
-    phi = ad.regressor([np.ones(1)])
+    phi = ad.regressor([np.ones((1, 1))])  # one flight
     labels = truth + 0.006 * rng.standard_normal((3000, 2))
     for k, y in enumerate(labels, start=1):
-        ad.step(phi, y, phi, s=np.ones(2))  # s is ignored: tracking is off
+        ad.step(phi, y[None], phi, s=np.ones((1, 2)))  # s is ignored: tracking is off
         if k in (10, 3000):
             exact = labels[:k].sum(axis=0) / r / (1 / p0 + k / r)
-            np.testing.assert_allclose(ad.a, exact, rtol=1e-10, atol=1e-14)
+            np.testing.assert_allclose(ad.a[0], exact, rtol=1e-10, atol=1e-14)
     # the prior pulls the answer toward 0 by the fraction r / (N p0) = 5e-6 of the mean
-    np.testing.assert_allclose(ad.a, labels.mean(axis=0), rtol=2 * r / (3000 * p0), atol=0)
-    assert np.all(np.abs(ad.a - truth) < 4 * 0.006 / math.sqrt(3000))
-    np.testing.assert_allclose(np.diag(ad.P), 1 / (1 / p0 + 3000 / r), rtol=1e-9)
+    np.testing.assert_allclose(ad.a[0], labels.mean(axis=0), rtol=2 * r / (3000 * p0), atol=0)
+    assert np.all(np.abs(ad.a[0] - truth) < 4 * 0.006 / math.sqrt(3000))
+    np.testing.assert_allclose(np.diag(ad.P[0]), 1 / (1 / p0 + 3000 / r), rtol=1e-9)
 
 
 def test_random_features_without_tracking_give_the_regularised_least_squares_answer():
@@ -77,11 +82,11 @@ def test_random_features_without_tracking_give_the_regularised_least_squares_ans
     for _ in range(400):
         phi = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
         y = phi @ a_true + np.sqrt(r) * rng.standard_normal(2)
-        ad.step(phi, y)
+        ad.step(phi[None], y[None])
         info += phi.T @ np.diag(1 / r) @ phi
         rhs += phi.T @ (y / r)
-    np.testing.assert_allclose(ad.a, np.linalg.solve(info, rhs), rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(ad.P, np.linalg.inv(info), rtol=1e-8, atol=1e-15)
+    np.testing.assert_allclose(ad.a[0], np.linalg.solve(info, rhs), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ad.P[0], np.linalg.inv(info), rtol=1e-8, atol=1e-15)
 
 
 def test_without_tracking_each_step_is_filterpys_predict_then_update():
@@ -91,27 +96,27 @@ def test_without_tracking_each_step_is_filterpys_predict_then_update():
     ad = book_filter(tracking=False)
     model = ad.discrete_model()
     kf = KalmanFilter(dim_x=ad.n, dim_z=2)
-    kf.x, kf.P = ad.a.copy(), ad.P.copy()
+    kf.x, kf.P = ad.a[0].copy(), ad.P[0].copy()
     kf.F, kf.Q, kf.R = model["F"], model["Q"], model["R"]
     for _ in range(500):
         phi = ad.regressor([rng.standard_normal(3), rng.standard_normal(2)])
         y = 0.05 * rng.standard_normal(2)
-        ad.step(phi, y, phi, s=rng.standard_normal(2))
+        ad.step(phi[None], y[None], phi[None], s=rng.standard_normal((1, 2)))
         kf.predict()
         kf.update(y, H=phi)
-        np.testing.assert_allclose(ad.a, kf.x, rtol=1e-9, atol=1e-13)
-        np.testing.assert_allclose(ad.P, kf.P, rtol=1e-8, atol=1e-15)
+        np.testing.assert_allclose(ad.a[0], kf.x, rtol=1e-9, atol=1e-13)
+        np.testing.assert_allclose(ad.P[0], kf.P, rtol=1e-8, atol=1e-15)
 
 
 def test_tracking_term_is_dt_P_phi_transpose_s():
     rng = np.random.default_rng(6)
     on, off = book_filter(tracking=True), book_filter(tracking=False)
-    phi = on.regressor([rng.standard_normal(3), rng.standard_normal(2)])
-    phi_s = on.regressor([rng.standard_normal(3), rng.standard_normal(2)])
-    y, s = rng.standard_normal(2), rng.standard_normal(2)
+    phi = on.regressor([rng.standard_normal((1, 3)), rng.standard_normal((1, 2))])
+    phi_s = on.regressor([rng.standard_normal((1, 3)), rng.standard_normal((1, 2))])
+    y, s = rng.standard_normal((1, 2)), rng.standard_normal((1, 2))
     on.step(phi, y, phi_s, s)
     off.step(phi, y, phi_s, s)
-    np.testing.assert_allclose(on.a - off.a, DT * off.P @ phi_s.T @ s, rtol=1e-12)
+    np.testing.assert_allclose(on.a[0] - off.a[0], DT * off.P[0] @ phi_s[0].T @ s[0], rtol=1e-12)
     np.testing.assert_array_equal(on.P, off.P)
 
 
@@ -121,13 +126,16 @@ def test_regressor_has_the_block_structure_of_eq_14():
     expected = np.array([[1, 2, 3, 0, 0, 0, 4, 5, 0, 0],
                          [0, 0, 0, 1, 2, 3, 0, 0, 4, 5]], dtype=float)
     np.testing.assert_array_equal(ad.regressor([phi_m, phi_r]), expected)
+    # a batch's rows (n_flights, dim_b) give one regressor per flight
+    batch = ad.regressor([np.stack([phi_m, 2 * phi_m]), np.stack([phi_r, -phi_r])])
+    np.testing.assert_array_equal(batch, [expected, ad.regressor([2 * phi_m, -phi_r])])
     ad.a[:] = np.arange(10.0)
-    blocks = ad.blocks()
+    blocks = [block[0] for block in ad.blocks()]  # the one flight's
     np.testing.assert_array_equal(blocks[0], [[0, 1, 2], [3, 4, 5]])
     np.testing.assert_array_equal(blocks[1], [[6, 7], [8, 9]])
     # f = phi_m a_m,axis + phi_r a_r,axis per axis
-    np.testing.assert_allclose(ad.force(expected), [phi_m @ blocks[0][0] + phi_r @ blocks[1][0],
-                                                   phi_m @ blocks[0][1] + phi_r @ blocks[1][1]])
+    np.testing.assert_allclose(ad.force(expected[None])[0], [phi_m @ blocks[0][0] + phi_r @ blocks[1][0],
+                                                             phi_m @ blocks[0][1] + phi_r @ blocks[1][1]])
 
 
 
@@ -148,8 +156,8 @@ def test_block_accessors_split_a_coefficient_history_as_the_regressor_does():
     np.testing.assert_allclose(forces[0] + forces[1], total, rtol=1e-13, atol=1e-14)
     only_m = np.array([ad.regressor([rows[0][k], np.zeros(2)]) @ history[k] for k in range(50)])
     np.testing.assert_allclose(forces[0], only_m, rtol=1e-13, atol=1e-14)
-    ad.a[:] = history[-1]  # without a: a^ now
-    np.testing.assert_array_equal(ad.blocks()[1], blocks[1][-1])
+    ad.a[:] = history[-1]  # without a: a^ now, (n_flights, n_axes, dim_b)
+    np.testing.assert_array_equal(ad.blocks()[1][0], blocks[1][-1])
 
 
 def _lyapunov_rhs(lam: np.ndarray, q: np.ndarray):
@@ -166,16 +174,17 @@ def test_prediction_solves_the_block_diagonal_lambda_Q_equation_exactly():
     ad = CompositeAdaptation((1, 1), (lam_m, lam_r), (q_m, q_r), (1.0, 1.0), 1e-4, dt=0.1, n_axes=1)
     rng = np.random.default_rng(2)
     root = rng.standard_normal((2, 2))
-    ad.P[:] = root @ root.T + np.eye(2)  # a coupled starting P
-    p_start = ad.P.copy()
+    ad.P[0] = root @ root.T + np.eye(2)  # a coupled starting P
+    p_start = ad.P[0].copy()
     for _ in range(30):
         ad.predict()
     lam, q = np.array([lam_m, lam_r]), np.array([q_m, q_r])
     exact = solve_ivp(_lyapunov_rhs(lam, q), (0.0, 3.0), p_start.ravel(), rtol=1e-11, atol=1e-14)
-    np.testing.assert_allclose(ad.P, exact.y[:, -1].reshape(2, 2), rtol=1e-7)
-    np.testing.assert_allclose(ad.P[0, 1], p_start[0, 1] * math.exp(-(lam_m + lam_r) * 3.0), rtol=1e-12)
+    P = ad.P[0]
+    np.testing.assert_allclose(P, exact.y[:, -1].reshape(2, 2), rtol=1e-7)
+    np.testing.assert_allclose(P[0, 1], p_start[0, 1] * math.exp(-(lam_m + lam_r) * 3.0), rtol=1e-12)
     # each block's variance relaxes to its stationary value Q / (2 lambda)
-    np.testing.assert_allclose(ad.P[0, 0], q_m / (2 * lam_m) + (p_start[0, 0] - q_m / (2 * lam_m))
+    np.testing.assert_allclose(P[0, 0], q_m / (2 * lam_m) + (p_start[0, 0] - q_m / (2 * lam_m))
                                * math.exp(-2 * lam_m * 3.0), rtol=1e-12)
 
 
@@ -198,18 +207,18 @@ def test_discrete_filter_tends_to_eq_8_and_the_paper_form_holds_for_scalar_lambd
     q = (4e-3, 1e-3)
     r_d = np.array([1e-3, 2e-3])
     ad = CompositeAdaptation((2, 1), (lam_m, lam_r), q, (0.5, 0.2), r_d, dt)
-    phi = ad.regressor([np.array([1.0, 0.5]), np.array([0.7])])
-    p_start = ad.P.copy()
+    phi = ad.regressor([np.array([[1.0, 0.5]]), np.array([[0.7]])])  # one flight
+    p_start = ad.P[0].copy()
     for _ in range(round(horizon / dt)):
         ad.predict()
-        ad.correct(phi, np.zeros(2))
+        ad.correct(phi, np.zeros((1, 2)))
     lam_vec, q_vec = ad.forgetting, ad.process_noise
     r_cont = r_d * dt
-    solve = lambda scalar: solve_ivp(_riccati_rhs(lam_vec, q_vec, phi, r_cont, scalar), (0, horizon),
+    solve = lambda scalar: solve_ivp(_riccati_rhs(lam_vec, q_vec, phi[0], r_cont, scalar), (0, horizon),
                                      p_start.ravel(), rtol=1e-10, atol=1e-14).y[:, -1].reshape(ad.n, ad.n)
     continuous = solve(scalar=False)
     scale = np.abs(continuous).max()
-    assert np.abs(ad.P - continuous).max() < 5e-3 * scale  # O(dt) discretisation error
+    assert np.abs(ad.P[0] - continuous).max() < 5e-3 * scale  # O(dt) discretisation error
     printed = solve(scalar=True)
     gap = np.abs(printed - continuous).max()
     if lam_m == lam_r:

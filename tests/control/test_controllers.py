@@ -139,16 +139,18 @@ def test_indi_cancels_the_filtered_residual():
     """u_INDI = u_f + m (a_cmd - a_f) is the same as m (a_cmd - g_vec) - y_f (indi.py)."""
     rng = np.random.default_rng(0)
     indi = INDI(VEHICLE)
-    indi.reset()
+    n = 3  # a batch of three flights, each its own measurements
+    indi.reset(n)
     m = VEHICLE.mass
     for k in range(50):
-        meas = Measurement(t=0.01 * k, p=rng.normal(0, 0.01, 2), v=rng.normal(0, 0.1, 2),
-                           theta=float(rng.normal(0, 0.1)), omega=0.0,
-                           thrust_prev=rng.uniform(0.15, 0.25, 2), dt=0.01)
-        ref = Reference(rng.normal(0, 0.01, 2), rng.normal(0, 0.1, 2), rng.normal(0, 1, 2))
+        meas = Measurement(t=0.01 * k, p=rng.normal(0, 0.01, (n, 2)), v=rng.normal(0, 0.1, (n, 2)),
+                           theta=rng.normal(0, 0.1, n), omega=np.zeros(n),
+                           thrust_prev=rng.uniform(0.15, 0.25, (n, 2)), dt=0.01)
+        ref = Reference(rng.normal(0, 0.01, (n, 2)), rng.normal(0, 0.1, (n, 2)), rng.normal(0, 1, (n, 2)))
         u = indi.force(meas, ref)
+        assert u.shape == (n, 2)
         a_cmd = ref.a + indi.kp * (ref.p - meas.p) + indi.kd * (ref.v - meas.v)
-        y_f = np.array(indi.measurement.label) if k else np.zeros(2)
+        y_f = indi.measurement.label if k else np.zeros((n, 2))
         np.testing.assert_allclose(u, m * (a_cmd + np.array([0.0, GRAVITY])) - y_f, rtol=1e-10, atol=1e-12)
 
 
@@ -219,9 +221,26 @@ def test_make_controller_errors_say_what_is_missing_or_valid():
 
 def test_a_control_period_mismatch_is_an_error_not_a_silent_wrong_filter():
     controller = make_controller("NF-C")
-    meas = Measurement(0.0, np.zeros(2), np.zeros(2), 0.0, 0.0, np.full(2, 0.2), dt=0.02)
+    meas = Measurement(0.0, np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1), np.zeros(1), np.full((1, 2), 0.2), dt=0.02)
     with pytest.raises(ValueError, match="control period of 0.01 s"):
-        controller.force(meas, Reference(np.zeros(2), np.zeros(2), np.zeros(2)))
+        controller.force(meas, Reference(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2))))
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_a_tick_of_the_wrong_shape_is_an_error_naming_the_rows(name):
+    """One flight's 2-vectors handed to a batch controller, or a batch of another size than
+    the one it was reset for, raise at once instead of broadcasting into the wrong state."""
+    sim = Simulator()
+    controller = make_controller(name, features=FEATURES if name in ("NF", "HMAC") else None,
+                                 truth=sim.truth_probe() if name == "oracle" else None)
+    hover = VEHICLE.hover_thrust_per_rotor
+    single = Measurement(0.0, np.zeros(2), np.zeros(2), 0.0, 0.0, np.full(2, hover), dt=0.01)
+    with pytest.raises(ValueError, match=r"reset for 1 flight\(s\).*got p \(2,\)"):
+        controller.force(single, Reference(np.zeros(2), np.zeros(2), np.zeros(2)))
+    controller.reset(3)
+    two = Measurement(0.0, np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), np.zeros(2), np.full((2, 2), hover), dt=0.01)
+    with pytest.raises(ValueError, match=r"reset for 3 flight\(s\)"):
+        controller.force(two, Reference(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2))))
 
 
 def test_record_covariance_and_started_at_wrap_an_adaptive_controller():
@@ -230,12 +249,14 @@ def test_record_covariance_and_started_at_wrap_an_adaptive_controller():
     sim = Simulator(Scenario("wind3", "type1"))
     recorded = RecordCovariance(make_controller("NF-C", record=True))
     log = sim.fly(recorded, make_trajectory("figure8"), 1.0, seed=2)
-    assert len(recorded.P) == len(log)
-    np.testing.assert_array_equal(recorded.P[-1], recorded.controller.adaptation.P)
-    assert not np.array_equal(recorded.P[0], recorded.P[-1])
+    P = recorded.P()  # the one flight's P per tick, (T, n, n)
+    assert P.shape == (len(log), 2, 2)
+    np.testing.assert_array_equal(P[-1], recorded.controller.adaptation.P[0])
+    assert not np.array_equal(P[0], P[-1])
+    np.testing.assert_array_equal(recorded.estimate, recorded.controller.estimate)
 
     ad = recorded.controller.adaptation
-    a0, P0 = -ad.a.copy(), ad.P.copy()
+    a0, P0 = -ad.a[0].copy(), ad.P[0].copy()
     started = StartedAt(make_controller("NF-C", record=True), a0, P0)
     first = sim.fly(started, make_trajectory("figure8"), 1.0, seed=2)
     a_first = started.controller.history()["a"]

@@ -59,18 +59,37 @@ def test_label_per_sample_and_per_array_is_the_reference():
                                total[:, None] * np.column_stack([-np.sin(theta), np.cos(theta)]), rtol=1e-14)
 
 
+def test_each_equation_on_arrays_is_the_same_equation_on_each_samples_floats_bit_for_bit():
+    """The *_row equations are elementwise: a batch's columns give, sample by sample, exactly
+    what one sample's plain floats give (the controllers use the arrays, a reader the floats)."""
+    v, theta, thrust, acceleration = random_samples(200, seed=3)
+    hover, m = VEHICLE.hover_thrust_per_rotor, VEHICLE.mass
+    columns = network_input_row(v[:, 0], v[:, 1], theta, thrust[:, 0], thrust[:, 1], hover)
+    force = rotor_force_row(theta, thrust.sum(axis=1))
+    label = residual_force_row(m, acceleration[:, 0], acceleration[:, 1], force[0], force[1])
+    for k in range(len(theta)):
+        one = network_input_row(float(v[k, 0]), float(v[k, 1]), float(theta[k]), float(thrust[k, 0]),
+                                float(thrust[k, 1]), hover)
+        assert tuple(float(c[k]) for c in columns) == tuple(float(x) for x in one)
+        f = rotor_force_row(float(theta[k]), float(thrust[k].sum()))
+        assert (float(force[0][k]), float(force[1][k])) == (float(f[0]), float(f[1]))
+        y = residual_force_row(m, float(acceleration[k, 0]), float(acceleration[k, 1]), *f)
+        assert (float(label[0][k]), float(label[1][k])) == (float(y[0]), float(y[1]))
+    np.testing.assert_array_equal(network_input(v, theta, thrust, VEHICLE), np.column_stack(columns))
+
+
 def test_the_controllers_filtered_label_is_the_reference_on_filtered_signals():
     """ResidualMeasurement: backward-difference acceleration and the rotor force along the
     interval's mean attitude, both filtered by one first-order filter, then y of eq. 1."""
     n, dt, cutoff = 400, 0.01, 5.0
     v, theta, thrust, _ = random_samples(n, seed=2)
     total = thrust.sum(axis=1)
-    measurement = ResidualMeasurement(VEHICLE, dt, cutoff)
+    measurement = ResidualMeasurement(VEHICLE, dt, cutoff)  # one flight: a batch of one
     labels = []
     for k in range(n):
-        ready = measurement.update(float(v[k, 0]), float(v[k, 1]), float(theta[k]), float(total[k]))
+        ready = measurement.update(v[k:k + 1], theta[k:k + 1], total[k:k + 1])
         assert ready == (k > 0)
-        labels.append(measurement.label)
+        labels.append(measurement.label[0])
     labels = np.array(labels[1:])
 
     alpha = math.exp(-2.0 * math.pi * cutoff * dt)
@@ -84,5 +103,5 @@ def test_the_controllers_filtered_label_is_the_reference_on_filtered_signals():
         f_f[k] = alpha * f_f[k - 1] + (1 - alpha) * force[k]
     expected = VEHICLE.mass * (a_f - G) - f_f
     np.testing.assert_allclose(labels, expected, rtol=1e-11, atol=1e-11)
-    np.testing.assert_allclose(measurement.acceleration, a_f[-1], rtol=1e-11, atol=1e-11)
-    np.testing.assert_allclose(measurement.rotor_force, f_f[-1], rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(measurement.acceleration[0], a_f[-1], rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(measurement.rotor_force[0], f_f[-1], rtol=1e-11, atol=1e-11)
