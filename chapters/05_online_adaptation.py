@@ -198,12 +198,12 @@ print(f"                                 printed: {np.unique((-printed[cross] / 
 # the diagonal:
 
 # %%
-hmac_filter.P[:] = P
+hmac_filter.P[0] = P  # the filter's P (it holds one flight: a batch of one)
 hmac_filter.predict()
 decay = np.exp(-np.add.outer(hmac_filter.forgetting, hmac_filter.forgetting) * dt)
 exact = P * decay + hmac_filter.discrete_model()["Q"]
-print(f"library prediction vs the exact solution: max difference {np.abs(hmac_filter.P - exact).max():.1e}")
-prediction_error = float(np.abs(hmac_filter.P - exact).max())
+print(f"library prediction vs the exact solution: max difference {np.abs(hmac_filter.P[0] - exact).max():.1e}")
+prediction_error = float(np.abs(hmac_filter.P[0] - exact).max())
 
 # %% [markdown]
 # ## $P$ tunes the gain by itself
@@ -222,12 +222,12 @@ prediction_error = float(np.abs(hmac_filter.P - exact).max())
 # $Q$ (how fast the truth may change) and label noise $R$ balance. It *starts* much
 # higher: $p(0) = P_0$ is the prior variance, large, so the first labels move $\hat a$
 # fast, and $p$ shrinks as evidence accumulates. Fly NF-C and record $P$ at every tick
-# (`RecordCovariance` keeps a copy after each control step):
+# (`RecordCovariance` keeps a copy after each control step; `.P()` returns them, one per tick):
 
 # %%
 nfc = RecordCovariance(make_controller("NF-C"))
 nfc_log = Simulator(Scenario("wind3", "type1")).fly(nfc, make_trajectory("figure8"), 10.0, seed=SEED)
-p_nfc = np.array(nfc.P)[:, 0, 0]  # the x axis' variance (the axes are independent for NF-C)
+p_nfc = nfc.P()[:, 0, 0]  # the x axis' variance per tick (the axes are independent for NF-C)
 
 R_d = ADAPTIVE_GAINS.label_variance()[0]  # per-sample label variance [N^2] (hmac_mini.control.gains)
 R = R_d * dt  # the continuous-time intensity of eqs. 7-8 [N^2 s]
@@ -338,7 +338,7 @@ split_corr = {part: [float(np.corrcoef(est[keep, i], true[keep, i])[0, 1]) for i
 for part, c in split_corr.items():
     print(f"correlation of the {part:10s} part of the estimate with the simulator's {part} force (x, z): "
           f"{np.round(c, 2)}")
-P_end = np.array(hmac.P[-1])
+P_end = hmac.P()[-1]
 coupling = P_end / np.sqrt(np.outer(np.diag(P_end), np.diag(P_end)))
 print(f"largest |correlation| between an a_m and an a_r coefficient in P at the end: "
       f"{np.abs(coupling[m_part, r_part]).max():.2f}")
@@ -530,7 +530,7 @@ with views.open_recording("05_online_adaptation", OUT) as rec:
     for name, psd in (("a_m_book", psd_m), ("a_r_book", psd_r), ("a_m_equal", psd_m_equal),
                       ("a_r_equal", psd_r_equal)):
         views.log_series(rec, f"psd/{name}", f[band], np.log10(psd[band]), names=[f"log10 PSD {name}"])
-    P_all = np.array(hmac.P)
+    P_all = hmac.P()  # P after every tick (N, 10, 10)
     views.log_series(rec, "gain/trace_P_m", log.t, np.trace(P_all[:, m_part, m_part], axis1=1, axis2=2),
                      names=["trace P_mm [N^2]"])
     views.log_series(rec, "gain/trace_P_r", log.t, np.trace(P_all[:, r_part, r_part], axis1=1, axis2=2),

@@ -119,14 +119,16 @@ def project_layers(weights, bound) -> list[np.ndarray]:
 
 # --- chapter 5 -----------------------------------------------------------------------------------
 def composite_step(a, P, phi, y, phi_s, s, block_dims, forgetting, process_noise, label_variance, dt):
-    """One predict / correct / track step of hmac_mini's CompositeAdaptation from (a, P)."""
+    """One predict / correct / track step of hmac_mini's CompositeAdaptation from (a, P), one
+    flight (the library's batch of one)."""
     from hmac_mini.control.composite import CompositeAdaptation
     ad = CompositeAdaptation(block_dims, forgetting, process_noise, [1.0] * len(block_dims),
-                             label_variance, dt, n_axes=phi.shape[0], tracking=True)
-    ad.a[:] = a
-    ad.P[:] = P
-    ad.step(np.array(phi), np.array(y), np.array(phi_s), np.array(s))
-    return ad.a.copy(), ad.P.copy()
+                             label_variance, dt, n_axes=np.shape(phi)[0], tracking=True)
+    ad.a[0] = a
+    ad.P[0] = P
+    one = lambda value: np.array(value, dtype=float)[None]  # noqa: E731 (the flight's row)
+    ad.step(one(phi), one(y), one(phi_s), one(s))
+    return ad.a[0].copy(), ad.P[0].copy()
 
 
 def control_force(p, v, p_d, v_d, a_d, cancel, Lambda=None):
@@ -143,11 +145,12 @@ def control_force(p, v, p_d, v_d, a_d, cancel, Lambda=None):
     constants = {"mass": c.mass, "K": c.K, "Lambda": c.Lambda, "gravity": gravity()}
     if Lambda is not None:
         c.Lambda = Lambda
-    c.adaptation.a[:] = cancel  # first tick: no label yet, so a^ is not stepped
+    c.adaptation.a[0] = cancel  # first tick: no label yet, so a^ is not stepped
     v_ = c.vehicle
-    meas = Measurement(0.0, np.array(p), np.array(v), 0.0, 0.0,
-                       np.full(2, v_.hover_thrust_per_rotor), c.dt)
-    u = c.force(meas, Reference(np.array(p_d), np.array(v_d), np.array(a_d)))
+    one = lambda value: np.array(value, dtype=float)[None]  # noqa: E731 (one flight: a batch of one)
+    meas = Measurement(0.0, one(p), one(v), np.zeros(1), np.zeros(1),
+                       np.full((1, 2), v_.hover_thrust_per_rotor), c.dt)
+    u = c.force(meas, Reference(one(p_d), one(v_d), one(a_d)))[0]
     return u, constants
 
 
@@ -183,7 +186,8 @@ def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
 
 # --- chapter 7 -----------------------------------------------------------------------------------
 def table_one_flight(controller, scenario: str, seed: int, duration: float):
-    """Fly ``controller`` (a PositionController) through a Table I scenario; return the log."""
+    """Fly ``controller`` (a PositionController, or one of hmac_mini's batch controllers) through
+    a Table I scenario; return the log."""
     from hmac_mini.flight.simulator import Simulator
     from hmac_mini.flight.trajectories import make_trajectory
     from hmac_mini.studies.experiment.protocol import SCENARIOS

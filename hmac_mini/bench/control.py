@@ -4,8 +4,11 @@ The HMAC step is timed with stand-in networks of the paper's sizes (Sec. IV-C), 
 6 -> 30 -> 40 -> 30 -> 3 and phi_r 6 -> 20 -> 10 -> 2, ReLU, with random fixed weights:
 the time of a forward pass does not depend on the weights' values. They are written here
 the way :class:`hmac_mini.learning.features.NumpyFeatures` evaluates a trained network (bias folded
-into the weight matrix, preallocated buffers, in-place ReLU), so the figure stands for the
-real controller without training anything or importing torch.
+into the weight matrix; a batch one matrix-vector product per row and layer), so the figure
+stands for the real controller without training anything or importing torch.
+
+The controllers are batch controllers: a step is one tick of a whole batch of flights. The
+figures are for one flight (a batch of one) and for a batch of :data:`BATCH` flights.
 
 Each step is timed on its own with ``time.perf_counter_ns``, PID and HMAC alternating on
 the same stream of measurements, so both meet the same machine conditions; the figures are
@@ -29,7 +32,8 @@ PHI_R_SIZES = (D_IN, 20, 10, 2)
 
 
 class _RandomMLP:
-    """A ReLU MLP with random fixed weights, evaluated like NumpyFeatures (one dot per layer)."""
+    """A ReLU MLP with random fixed weights, evaluated like NumpyFeatures (one dot per layer;
+    a batch row by row)."""
 
     def __init__(self, sizes: tuple[int, ...], rng: np.random.Generator):
         self._weights = [np.ascontiguousarray(rng.uniform(-1, 1, (n_out, n_in + 1)) / np.sqrt(n_in))
@@ -46,38 +50,51 @@ class _RandomMLP:
         np.dot(self._weights[-1], self._buffers[-1], out=self._out)
         return self._out.copy()
 
+    def batch(self, x: np.ndarray) -> np.ndarray:
+        h = np.asarray(x, dtype=float)
+        for k, weight in enumerate(self._weights):
+            augmented = np.ones((len(h), weight.shape[1]))
+            augmented[:, :-1] = h
+            h = np.matmul(weight, augmented[:, :, None])[:, :, 0]
+            if k < len(self._weights) - 1:
+                np.maximum(h, 0.0, out=h)
+        return h
 
-def _measurements(n: int, rng: np.random.Generator, vehicle: VehicleParams, dt: float):
-    """A hover-like stream of measurements and references with sensor-sized noise."""
+
+def _measurements(n: int, rng: np.random.Generator, vehicle: VehicleParams, dt: float, n_flights: int = 1):
+    """A hover-like stream of measurements and references with sensor-sized noise, one row per flight."""
     hover = vehicle.hover_thrust_per_rotor
-    out = []
+    out, rows = [], (n_flights, 2)
     for k in range(n):
-        meas = Measurement(t=k * dt, p=np.array([0.0, 1.0]) + 1e-3 * rng.standard_normal(2),
-                           v=5e-3 * rng.standard_normal(2), theta=float(5e-3 * rng.standard_normal()),
-                           omega=0.0, thrust_prev=hover * (1 + 0.01 * rng.standard_normal(2)), dt=dt)
-        ref = Reference(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2))
+        meas = Measurement(t=k * dt, p=np.array([0.0, 1.0]) + 1e-3 * rng.standard_normal(rows),
+                           v=5e-3 * rng.standard_normal(rows), theta=5e-3 * rng.standard_normal(n_flights),
+                           omega=np.zeros(n_flights), thrust_prev=hover * (1 + 0.01 * rng.standard_normal(rows)),
+                           dt=dt)
+        ref = Reference(np.tile([0.0, 1.0], (n_flights, 1)), np.zeros(rows), np.zeros(rows))
         out.append((meas, ref))
     return out
 
 
-def control_step_figures(n_steps: int = 5000, warmup: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
-    """Median and 95th percentile [us] of one control step, {"HMAC": {...}, "PID": {...}}.
+def control_step_figures(n_steps: int = 5000, warmup: int = 200, seed: int = 0,
+                         n_flights: int = 1) -> dict[str, dict[str, float]]:
+    """Median and 95th percentile [us] of one control step of a batch of ``n_flights``
+    flights, {"HMAC": {...}, "PID": {...}}.
 
     The HMAC step includes evaluating both feature networks, the residual measurement,
     the adaptation law with its covariance update (eqs. 7-8) and the control law (eq. 6).
     """
-    if n_steps < 20 or warmup < 0:
-        raise ValueError(f"need n_steps >= 20 and warmup >= 0, got {n_steps} and {warmup}")
+    if n_steps < 20 or warmup < 0 or n_flights < 1:
+        raise ValueError(f"need n_steps >= 20, warmup >= 0 and n_flights >= 1, got {n_steps}, {warmup}, {n_flights}")
     rng = np.random.default_rng(seed)
     vehicle, dt = VehicleParams(), RateParams().control_dt
     features = {"phi_m": _RandomMLP(PHI_M_SIZES, rng), "phi_r": _RandomMLP(PHI_R_SIZES, rng)}
     controllers = {"HMAC": make_controller("HMAC", features=features, vehicle=vehicle),
                    "PID": make_controller("PID", vehicle=vehicle)}
-    stream = _measurements(n_steps + warmup, rng, vehicle, dt)
+    stream = _measurements(n_steps + warmup, rng, vehicle, dt, n_flights)
     times = {name: np.empty(n_steps) for name in controllers}
     clock = time.perf_counter_ns
     for c in controllers.values():
-        c.reset()
+        c.reset(n_flights)
     for k, (meas, ref) in enumerate(stream):
         for name, c in controllers.items():
             start = clock()
@@ -86,16 +103,20 @@ def control_step_figures(n_steps: int = 5000, warmup: int = 200, seed: int = 0) 
             if k >= warmup:
                 times[name][k - warmup] = elapsed
     return {name: {"median_us": float(np.median(t)) / 1e3, "p95_us": float(np.percentile(t, 95)) / 1e3,
-                   "steps": n_steps} for name, t in times.items()}
+                   "steps": n_steps, "flights": n_flights} for name, t in times.items()}
 
 
 TARGET_MEDIAN_US = 30.0
 """The issue's target for the HMAC step's median (the Crazyflie runs it onboard at ~500 Hz)."""
 
+BATCH = 100
+"""The batch of flights the second set of figures times (one tick of all of them)."""
+
 
 def run(quick: bool = False) -> dict[str, float]:
     """The flat figures ``python -m hmac_mini.bench`` prints in its "control" section."""
     figures = control_step_figures(n_steps=2000 if quick else 20000)
+    batch = control_step_figures(n_steps=200 if quick else 2000, n_flights=BATCH)
     hmac, pid = figures["HMAC"], figures["PID"]
     return {
         "hmac_step_median_us": hmac["median_us"],
@@ -105,6 +126,9 @@ def run(quick: bool = False) -> dict[str, float]:
         "hmac_over_pid_median": hmac["median_us"] / pid["median_us"],
         "hmac_target_median_us": TARGET_MEDIAN_US,
         "steps_timed": hmac["steps"],
+        "hmac_batch_step_median_us": batch["HMAC"]["median_us"],
+        "pid_batch_step_median_us": batch["PID"]["median_us"],
+        "batch_flights": BATCH,
     }
 
 

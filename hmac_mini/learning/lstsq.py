@@ -13,7 +13,7 @@ Conventions (the same as Neural-Fly's code):
 * ``a`` is one matrix shared by the axes: column j holds the coefficients of axis j, so
   ``y ≈ phi @ a``. Stacking the columns gives the vector [a_x; a_y; a_z] of eq. (14), whose
   regressor blockdiag(phi, ..., phi) the controller builds
-  (:meth:`hmac_mini.control.composite.CompositeAdaptation.regressor_slots`).
+  (:meth:`hmac_mini.control.composite.CompositeAdaptation.regressor`).
 * The clip is on the **Frobenius norm** of the whole matrix (Neural-Fly's
   ``torch.norm(a, 'fro')``); the paper writes ||a*|| without naming the norm.
 

@@ -57,8 +57,8 @@ def test_filterpy_and_hmac_mini_agree_step_for_step_over_a_long_random_sequence(
         ad.step(phi, y)
         kf.predict()
         kf.update(y, H=phi)
-        worst_a = max(worst_a, float(np.max(np.abs(ad.a - kf.x))))
-        worst_p = max(worst_p, float(np.max(np.abs(ad.P - kf.P)) / np.max(np.abs(ad.P))))
+        worst_a = max(worst_a, float(np.max(np.abs(ad.a[0] - kf.x))))  # the filter's one flight
+        worst_p = max(worst_p, float(np.max(np.abs(ad.P[0] - kf.P)) / np.max(np.abs(ad.P[0]))))
     assert worst_a < 1e-13  # |a^| is of order 0.05: agreement to ~1e-12 relative or better
     assert worst_p < 1e-11
 
@@ -75,8 +75,8 @@ def test_the_tracking_term_is_filterpys_step_plus_dt_P_phi_transpose_s():
         kf.predict()
         kf.update(y, H=phi_f)
         kf.x = kf.x + DT * kf.P @ phi.T @ s  # eq. 7's last term
-    np.testing.assert_allclose(ad.a, kf.x, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(ad.P, kf.P, rtol=1e-10, atol=0)
+    np.testing.assert_allclose(ad.a[0], kf.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ad.P[0], kf.P, rtol=1e-10, atol=0)
 
 
 # --- the bounds along flights ------------------------------------------------------------------

@@ -188,16 +188,16 @@ def small_gain_margin(gains: LoopGains, phi_max: float) -> float:
 
 
 # --- the Kalman filter that composite.py is --------------------------------------------------
-def kalman_filter_like(ad: CompositeAdaptation):
+def kalman_filter_like(ad: CompositeAdaptation, flight: int = 0):
     """A ``filterpy.kalman.KalmanFilter`` with the exact discrete model of composite.py
-    (F = exp(-lambda dt), Q_d, R_d from :meth:`CompositeAdaptation.discrete_model`) and its
-    current a^, P. ``kf.predict(); kf.update(y, H=phi_f)`` is then one step of eqs. 7-8
-    with the tracking term off."""
+    (F = exp(-lambda dt), Q_d, R_d from :meth:`CompositeAdaptation.discrete_model`) and the
+    current a^, P of one of its flights. ``kf.predict(); kf.update(y, H=phi_f)`` is then one
+    step of eqs. 7-8 for that flight with the tracking term off."""
     from filterpy.kalman import KalmanFilter
 
     model = ad.discrete_model()
     kf = KalmanFilter(dim_x=ad.n, dim_z=ad.n_axes)
-    kf.x, kf.P = ad.a.copy(), ad.P.copy()
+    kf.x, kf.P = ad.a[flight].copy(), ad.P[flight].copy()
     kf.F, kf.Q, kf.R = model["F"], model["Q"], model["R"]
     return kf
 

@@ -35,11 +35,12 @@ import math
 
 import numpy as np
 
-from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, ResidualMeasurement, composite_error
+from hmac_mini.control.adaptive_controller import (CompositeAdaptiveController, ResidualMeasurement, composite_error,
+                                                  feature_rows)
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.flight.simulator import FlightLog
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
-from hmac_mini.data.residual import D_IN, network_input_row
+from hmac_mini.data.residual import network_input
 from hmac_mini.studies.stability.bounds import LoopGains, UltimateBound, loop_gains, ultimate_bound
 from hmac_mini.world.params import GRAVITY
 
@@ -82,7 +83,7 @@ class AdaptationReplay:
 
 
 def clone_adaptation(ad: CompositeAdaptation, tracking: bool | None = None) -> CompositeAdaptation:
-    """A fresh CompositeAdaptation with the same blocks and gains (optionally tracking off)."""
+    """A fresh CompositeAdaptation (one flight) with the same blocks and gains (optionally tracking off)."""
     per_block = lambda values: [float(values[o]) for o in ad.offsets]  # noqa: E731
     return CompositeAdaptation(ad.block_dims, per_block(ad.forgetting), per_block(ad.process_noise),
                                per_block(ad.prior_variance), ad.label_variance, ad.dt, n_axes=ad.n_axes,
@@ -97,10 +98,11 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     The same steps as :meth:`CompositeAdaptiveController.force` (features of x_k with the
     previous rotor commands, the causal label of the last interval with its filtered
     regressor, then predict, correct, track), with fresh copies of its filter and label
-    measurement, so that P^-, P and G of every tick are available. With the controller's
-    gains and start, the replayed a^ equals the flown one bit for bit (the tests check).
-    ``a0`` and ``P0`` start a^ and P elsewhere than (0, the prior), as the flight did;
-    ``tracking=False`` drops the tracking term.
+    measurement flying this one flight as a batch of one, so that P^-, P and G of every tick
+    are available. The features of the whole log are evaluated at once: a row's features do
+    not depend on the rows beside it. With the controller's gains and start, the replayed
+    a^ equals the flown one bit for bit (the tests check). ``a0`` and ``P0`` start a^ and P
+    elsewhere than (0, the prior), as the flight did; ``tracking=False`` drops the tracking term.
     """
     ad = clone_adaptation(controller.adaptation, tracking)
     if a0 is not None:
@@ -110,7 +112,6 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     residual = ResidualMeasurement(controller.vehicle, controller.dt, gains.filter_cutoff_hz)
     if residual.alpha != controller.residual.alpha:
         raise ValueError("the controller's label filter differs from gains.filter_cutoff_hz: pass its gains")
-    hover = controller.vehicle.hover_thrust_per_rotor
     lam, alpha = controller.Lambda, residual.alpha
     n, big_n = ad.n, len(log)
     out = {key: np.full(shape, np.nan) for key, shape in (
@@ -119,31 +120,24 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     labelled = np.zeros(big_n, dtype=bool)
     v_m, th_m, thrust = log.v_meas, log.theta_meas, log.thrust_prev
     _, s_meas = tracking_errors(log, lam, measured=True)  # eq. 6.1 with the measured state
-    phi_f, previous, started = ad.new_regressor(), None, False
-    x = np.empty(D_IN)
+    x = network_input(v_m, th_m, thrust, controller.vehicle)  # x_k of every tick (N, 6)
+    phi_all = ad.regressor([feature_rows(feature, x) for feature in controller.features])  # (N, 2, n)
+    phi_f, previous = None, None
     for k in range(big_n):
-        theta = float(th_m[k])
-        x[:] = network_input_row(float(v_m[k, 0]), float(v_m[k, 1]), theta, float(thrust[k, 0]),
-                                 float(thrust[k, 1]), hover)
-        phi = ad.regressor([feature(x) for feature in controller.features])
-        if residual.update(float(v_m[k, 0]), float(v_m[k, 1]), theta, float(thrust[k, 0] + thrust[k, 1])):
-            if started:  # phi_f <- alpha phi_f + (1 - alpha) phi_{k-1}, in the controller's order
-                phi_f -= previous
-                phi_f *= alpha
-                phi_f += previous
-            else:
-                phi_f[:] = previous
-                started = True
-            y = np.array(residual.label)
+        tick = slice(k, k + 1)  # this tick as a batch of one flight
+        phi = phi_all[tick]
+        if residual.update(v_m[tick], th_m[tick], thrust[tick, 0] + thrust[tick, 1]):
+            # phi_f <- alpha phi_f + (1 - alpha) phi_{k-1}, in the controller's order
+            phi_f = previous if phi_f is None else previous + alpha * (phi_f - previous)
             ad.predict()
-            out["P_prior"][k] = ad.P
-            S = phi_f @ ad.P @ phi_f.T + np.diag(ad.label_variance)
-            out["gain"][k] = ad.P @ phi_f.T @ np.linalg.inv(S)
-            ad.correct(phi_f, y)
-            ad.track(phi, s_meas[k])
-            out["phi_f"][k], out["label"][k], labelled[k] = phi_f, y, True
+            out["P_prior"][k] = ad.P[0]
+            S = phi_f[0] @ ad.P[0] @ phi_f[0].T + np.diag(ad.label_variance)
+            out["gain"][k] = ad.P[0] @ phi_f[0].T @ np.linalg.inv(S)
+            ad.correct(phi_f, residual.label)
+            ad.track(phi, s_meas[tick])
+            out["phi_f"][k], out["label"][k], labelled[k] = phi_f[0], residual.label[0], True
         previous = phi
-        out["a_hat"][k], out["P"][k], out["phi"][k], out["s_meas"][k] = ad.a, ad.P, phi, s_meas[k]
+        out["a_hat"][k], out["P"][k], out["phi"][k], out["s_meas"][k] = ad.a[0], ad.P[0], phi[0], s_meas[k]
     return AdaptationReplay(t=log.t.copy(), labelled=labelled, **out)
 
 
