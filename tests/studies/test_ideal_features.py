@@ -115,3 +115,33 @@ def test_ideal_features_span_each_designed_worlds_latent_force_in_still_air(name
         coefficients, *_ = np.linalg.lstsq(rows, forces, rcond=None)
         residual = forces - rows @ coefficients
         assert np.all(np.sqrt((residual**2).mean(axis=0)) < 0.02 * np.sqrt((forces**2).mean(axis=0)))
+
+
+def _varied_inputs(n: int, seed: int) -> np.ndarray:
+    """n network inputs over the flight envelope, each row its own (v, attitude, thrusts)."""
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-0.6, 0.6, n)
+    return np.column_stack([rng.uniform(-1.5, 1.5, (n, 2)), np.cos(theta), np.sin(theta),
+                            rng.uniform(0.5, 1.5, (n, 2))])
+
+
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_ideal_features_batch_rows_are_the_single_inputs_rows_bit_for_bit(name):
+    """batch(X) for N inputs gives, row by row, exactly what each input gives alone (the
+    controllers evaluate a batch of flights at once), for phi_m*, phi_r* with the world's extra
+    shapes, the two joined (NF5-ideal), and the regime map's synthetic shape."""
+    from hmac_mini.studies.headroom.representation import Joined
+    from hmac_mini.studies.regime.regime_map import ShapeFeature
+
+    features = ideal_features(world(name))
+    features["joined"] = Joined(features["phi_m"], features["phi_r"])
+    features["shaped"] = LatentFeatures(extra=(ShapeFeature(0.3),))
+    x = _varied_inputs(41, seed=7)
+    for key, phi in features.items():
+        rows = phi.batch(x)
+        assert rows.shape == (len(x), len(phi(x[0]))), key
+        np.testing.assert_array_equal(rows, np.array([phi(row) for row in x]), err_msg=key)
+        for n in (1, 2, 5):  # a row does not depend on the batch it is in
+            np.testing.assert_array_equal(phi.batch(x[-n:].copy()), rows[-n:], err_msg=key)
+    shape = ShapeFeature(0.3)
+    np.testing.assert_array_equal(shape.batch(x), np.array([shape(row) for row in x]))

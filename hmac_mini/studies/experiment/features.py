@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.data.residual import D_IN
-from hmac_mini.studies.headroom.ideal_features import Concatenated, ideal_features
+from hmac_mini.studies.headroom.ideal_features import ideal_features
+from hmac_mini.studies.headroom.representation import Joined
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
 
 FEATURE_SOURCES = ("book", "ideal")
@@ -72,7 +73,7 @@ class IdealFeatures:
         ideal = ideal_features(lookup_world(self.world))
         phi_m, phi_r = ideal["phi_m"], ideal["phi_r"]
         return {"NF": {"phi_m": phi_m}, "HMAC": {"phi_m": phi_m, "phi_r": phi_r},
-                "NF5": {"phi_m": Concatenated(phi_m, phi_r)}, "HMAC-phi_m": {"phi_m": phi_m}}
+                "NF5": {"phi_m": Joined(phi_m, phi_r)}, "HMAC-phi_m": {"phi_m": phi_m}}
 
     def describe(self) -> dict:
         return {"source": "hmac_mini.studies.headroom.ideal_features.ideal_features", "world": self.world}

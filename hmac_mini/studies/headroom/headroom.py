@@ -44,7 +44,8 @@ from hmac_mini.flight.simulator import Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
-from hmac_mini.studies.headroom.ideal_features import Concatenated, ideal_features
+from hmac_mini.studies.headroom.ideal_features import ideal_features
+from hmac_mini.studies.headroom.representation import Joined
 from hmac_mini.studies.seed_statistics import paired_ratio
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.latent import air_plate
@@ -86,7 +87,7 @@ def ideal_controller(structure: str, features: dict, gains: AdaptiveGains,
     if structure == "NF-ideal":
         blocks, gain_blocks = [phi_m], [gains.manageable]
     elif structure == "NF5-ideal":
-        blocks, gain_blocks = [Concatenated(phi_m, phi_r)], [gains.manageable]
+        blocks, gain_blocks = [Joined(phi_m, phi_r)], [gains.manageable]
     elif structure == "HMAC-ideal":
         blocks, gain_blocks = [phi_m, phi_r], [gains.manageable, gains.latent]
     else:

@@ -29,6 +29,11 @@ part of v_n is small where the plate is level: the jets blow horizontally). The 
 further latent effects add their own shapes (:func:`latent_shapes`). The draft's extra
 drag lies in phi_m*'s span (it is the same drag law in a slightly different wind) and is
 left to phi_m*.
+
+Every feature here is elementwise arithmetic on the input's columns: called with one input x
+(6,) it gives one row (dim,), with N inputs (N, 6) the N rows (N, dim), each exactly the row its
+input gives alone; ``batch`` is the same call (the controllers evaluate a batch of flights at
+once, :func:`hmac_mini.control.adaptive_controller.feature_rows`).
 """
 
 from __future__ import annotations
@@ -46,13 +51,16 @@ ANISOTROPY = ROTOR_DRAG_V / ROTOR_DRAG_H
 PHI_M_NAMES = ("one", "v_x", "v_z", "tau_exx", "tau_exz", "tau_ezz", "tau_Mv_x", "tau_Mv_z")
 
 
-def _unpack(x: np.ndarray) -> tuple[float, float, float, float, float]:
-    vx, vz, c, s, tl, tr = (float(value) for value in x)
+def _unpack(x: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(v_x, v_z, c, s, tau) of one input x (6,) (scalars) or of N inputs (N, 6) (columns)."""
+    x = np.asarray(x, dtype=float)
+    vx, vz, c, s, tl, tr = (x[..., i] for i in range(6))
     return vx, vz, c, s, 0.5 * (tl + tr)
 
 
 class ManageableFeatures:
-    """phi_m*(x) (8,): the manageable force's shapes (module docstring). Picklable."""
+    """phi_m*(x): the manageable force's shapes (module docstring), (8,) for one input x (6,),
+    (N, 8) for N inputs. Picklable."""
 
     dim = len(PHI_M_NAMES)
 
@@ -60,8 +68,12 @@ class ManageableFeatures:
         vx, vz, c, s, tau = _unpack(x)
         r = ANISOTROPY
         mxx, mxz, mzz = c * c + r * s * s, (1.0 - r) * c * s, s * s + r * c * c  # R diag(1, r) R^T
-        return np.array((1.0, vx, vz, tau * mxx, tau * mxz, tau * mzz,
-                         tau * (mxx * vx + mxz * vz), tau * (mxz * vx + mzz * vz)))
+        return np.stack((np.ones_like(vx), vx, vz, tau * mxx, tau * mxz, tau * mzz,
+                         tau * (mxx * vx + mxz * vz), tau * (mxz * vx + mzz * vz)), axis=-1)
+
+    def batch(self, x: np.ndarray) -> np.ndarray:
+        """phi_m* of N inputs (N, 6) -> (N, 8): the same elementwise call."""
+        return self(x)
 
 
 def manageable_coefficients(wind: tuple[float, float], vehicle: VehicleParams = VehicleParams()) -> np.ndarray:
@@ -86,12 +98,14 @@ def manageable_coefficients(wind: tuple[float, float], vehicle: VehicleParams = 
 
 
 class LatentFeatures:
-    """phi_r*(x): the thrust error tau (s, c), the plate's normal drag and ``extra`` shapes.
+    """phi_r*(x): the thrust error tau (s, c), the plate's normal drag and ``extra`` shapes;
+    (dim,) for one input x (6,), (N, dim) for N inputs.
 
     Args:
         plate_drag: include the square-mounted plate's drag shape n v_n |v_n| (2 entries).
-        extra: further shape functions of x, each returning a tuple of floats (a world's
-            own latent effects, :func:`latent_shapes`).
+        extra: further shape functions of x, each returning a tuple of entries, elementwise:
+            floats for one input, columns (N,) for N inputs (a world's own latent effects,
+            :data:`LATENT_SHAPES`).
     """
 
     def __init__(self, plate_drag: bool = True, extra: tuple = ()):
@@ -102,27 +116,21 @@ class LatentFeatures:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         vx, vz, c, s, tau = _unpack(x)
-        row = [tau * s, tau * c]
+        entries = [tau * s, tau * c]
         if self.plate_drag:
             vn = -s * vx + c * vz  # velocity across the plate, normal b = (-s, c)
-            q = vn * abs(vn)
-            row += [-s * q, c * q]
+            q = vn * np.abs(vn)
+            entries += [-s * q, c * q]
         for shape in self.extra:
-            row += list(shape(x))
-        return np.array(row)
+            entries += list(shape(x))
+        return np.stack(entries, axis=-1)
+
+    def batch(self, x: np.ndarray) -> np.ndarray:
+        """phi_r* of N inputs (N, 6) -> (N, dim): the same elementwise call."""
+        return self(x)
 
 
-class Concatenated:
-    """phi(x) = [phi_a(x), phi_b(x)]: two blocks flown as one (NF5-ideal). Picklable."""
-
-    def __init__(self, first, second):
-        self.first, self.second = first, second
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.concatenate((self.first(x), self.second(x)))
-
-
-def thrust_curve_shapes(x: np.ndarray) -> tuple[float, ...]:
+def thrust_curve_shapes(x: np.ndarray) -> tuple[np.ndarray, ...]:
     """The battery's thrust curve (:meth:`hmac_mini.world.latent.LatentDisturbance.thrust_curve`):
     (kappa g(tau) - 1) tau along b, expanded about hover to second order in d = tau - 1, is
     tau b (already in phi_r*), tau d b and tau d^2 b with slowly drifting coefficients."""
@@ -131,14 +139,14 @@ def thrust_curve_shapes(x: np.ndarray) -> tuple[float, ...]:
     return (tau * d * s, tau * d * c, tau * d * d * s, tau * d * d * c)
 
 
-def tilted_plate_shapes(x: np.ndarray) -> tuple[float, ...]:
+def tilted_plate_shapes(x: np.ndarray) -> tuple[np.ndarray, ...]:
     """A plate mounted at a small unknown angle alpha: n_alpha v_n |v_n| to first order in alpha
     is b q - alpha (e q + 2 b p), q = v_b |v_b|, p = v_e |v_b| (v_b, v_e: velocity along the
     body axes b and e); with per-axis coefficients the rows -s q, c q (the level plate's) and
     s p, c p span it."""
     vx, vz, c, s, tau = _unpack(x)
     vb, ve = -s * vx + c * vz, c * vx + s * vz
-    q, p = vb * abs(vb), ve * abs(vb)
+    q, p = vb * np.abs(vb), ve * np.abs(vb)
     return (s * p, c * p)
 
 

@@ -41,6 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from hmac_mini.control.adaptive_controller import feature_rows
 from hmac_mini.data.subdataset import SubDataset
 
 WINDOW = 200
@@ -49,14 +50,6 @@ over which a_r is meant to be nearly constant."""
 
 WINDOWS = {"2 s": WINDOW, "flight": None}
 """The reported windows: ``None`` is the whole flight."""
-
-
-def feature_rows(phi: Callable, x: np.ndarray) -> np.ndarray:
-    """phi evaluated on every row of x: (N, dim). Uses a batched ``phi.batch`` where there is one."""
-    batch = getattr(phi, "batch", None)
-    if batch is not None:
-        return np.asarray(batch(x), dtype=float)
-    return np.array([np.asarray(phi(row), dtype=float) for row in x])
 
 
 def windowed_residual(features: np.ndarray, force: np.ndarray, window: int | None = WINDOW) -> np.ndarray:
@@ -109,8 +102,10 @@ def windowed_r2(flights: Sequence[SubDataset], phi: Callable, target: str, windo
 
 
 class Joined:
-    """phi(x) = [phi_1(x), phi_2(x), ...]: several feature sets as one (e.g. HMAC's [phi_m, phi_r]),
-    with a batched :meth:`batch` that uses each part's own (:func:`feature_rows`)."""
+    """phi(x) = [phi_1(x), phi_2(x), ...]: several feature sets as one, e.g. HMAC's [phi_m, phi_r]
+    for the R² of both, or two blocks flown as one (NF5-ideal), with a batched :meth:`batch`
+    that uses each part's own (:func:`~hmac_mini.control.adaptive_controller.feature_rows`).
+    Picklable when its parts are."""
 
     def __init__(self, *parts: Callable):
         if not parts:

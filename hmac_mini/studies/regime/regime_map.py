@@ -30,6 +30,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
 from hmac_mini.studies.headroom.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_structure, prepare_study,
@@ -47,13 +49,19 @@ QUICK_AXES = {"size": (0.0, 0.1), "beta": (0.0, 1.0), "time_scale": (3.0, 1000.0
 
 
 class ShapeFeature:
-    """phi_r*'s extra entries for the synthetic force: psi_beta of the measured velocity. Picklable."""
+    """phi_r*'s extra entries for the synthetic force: psi_beta of the measured velocity, a pair
+    of floats for one input x (6,), of columns (N,) for N inputs (N, 6). Picklable."""
 
     def __init__(self, beta: float):
         self.beta = float(beta)
 
-    def __call__(self, x) -> tuple[float, float]:
-        return shape(self.beta, float(x[0]), float(x[1]))
+    def __call__(self, x) -> tuple:
+        x = np.asarray(x, dtype=float)
+        return shape(self.beta, x[..., 0], x[..., 1])
+
+    def batch(self, x: np.ndarray) -> np.ndarray:
+        """The two entries of N inputs (N, 6) side by side, (N, 2)."""
+        return np.stack(self(x), axis=-1)
 
 
 def latent_gains(force: ShapedForce) -> AdaptiveGains:
