@@ -215,6 +215,24 @@ def test_make_controller_errors_say_what_is_missing_or_valid():
         make_controller("NF", features={"phi_m": lambda x: np.ones((2, 3))})
     with pytest.raises(TypeError, match="must be a function"):
         make_controller("NF", features={"phi_m": np.ones(3)})
+
+    class Batched:  # a feature function with a batch(X) that is wrong in one way or another
+        def __init__(self, batch):
+            self._batch = batch
+
+        def __call__(self, x):
+            return np.array([1.0, x[0], x[1]])
+
+        def batch(self, x):
+            return self._batch(x)
+
+    bad = {r"batch\(X\) must return one row per input, \(N, 3\) = \(1, 3\).*got shape \(3,\)": lambda x: np.ones(3),
+           r"batch\(X\) disagrees with phi\(x\) at hover": lambda x: np.zeros((len(x), 3)),
+           r"batch\(X\) failed on the hover input X of shape \(1, 6\)": lambda x: x[7]}
+    for message, batch in bad.items():
+        with pytest.raises(ValueError, match=message):
+            make_controller("NF", features={"phi_m": Batched(batch)})
+    make_controller("NF", features={"phi_m": Batched(lambda x: np.column_stack([np.ones(len(x)), x[:, :2]]))})
     with pytest.raises(TypeError, match="TruthProbe"):
         Oracle(truth=lambda: np.zeros(2))
 
