@@ -24,7 +24,7 @@ from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains, FeedbackGains
 from hmac_mini.control.rows import check_rows
 from hmac_mini.world.params import GRAVITY, RateParams, SensorParams, VehicleParams
-from hmac_mini.data.residual import D_IN, network_input, residual_force_row, rotor_force_row
+from hmac_mini.data.residual import D_IN, network_input, residual_force_row, rotor_force_row, side_by_side
 from hmac_mini.flight.signals import BatchController, Measurement, Reference
 
 FeatureFunction = Callable[[np.ndarray], np.ndarray]
@@ -104,23 +104,17 @@ class ResidualMeasurement:
             return False
         v_last, theta_last = previous
         acceleration = (v - v_last) / self.dt
-        force = _pairs(*rotor_force_row(0.5 * (theta + theta_last), thrust))
+        force = side_by_side(rotor_force_row(0.5 * (theta + theta_last), thrust))
         if self.ready:
             k = self.alpha
             acceleration = k * self.acceleration + (1 - k) * acceleration
             force = k * self.rotor_force + (1 - k) * force
         self.ready = True
         self.acceleration, self.rotor_force = acceleration, force
-        self.label = _pairs(*residual_force_row(self.mass, acceleration[:, 0], acceleration[:, 1],
-                                                force[:, 0], force[:, 1]))
+        self.label = side_by_side(residual_force_row(self.mass, acceleration[:, 0], acceleration[:, 1],
+                                                     force[:, 0], force[:, 1]))
         return True
 
-
-def _pairs(x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Each flight's (x, z) from the columns x and z (n,): (n, 2)."""
-    out = np.empty((len(x), 2))
-    out[:, 0], out[:, 1] = x, z
-    return out
 
 
 def _flight_index(flight: int | None, n_flights: int, what: str) -> int:

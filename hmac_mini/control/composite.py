@@ -167,8 +167,8 @@ class CompositeAdaptation:
         """The Kalman correction with each flight's label y (n_flights, n_axes) and regressor
         phi (n_flights, n_axes, n)."""
         PHt = self.P @ _transpose(phi)                      # P^- Phi^T
-        S = phi @ PHt                                       # Phi P^- Phi^T (R_d added in the inverse)
-        G = PHt @ _inverse_plus_diagonal(S, self.label_variance)  # G = P^- Phi^T (Phi P^- Phi^T + R_d)^-1
+        S = phi @ PHt + self._Rd                            # Phi P^- Phi^T + R_d
+        G = PHt @ _small_inverse(S)                         # G = P^- Phi^T S^-1
         self.a += np.matvec(G, y - np.matvec(phi, self.a))  # a^ = a^- + G (y - Phi a^-)
         # P = P^- - G S G^T = P^- - G (P^- Phi^T)^T, with the subtracted matrix symmetrised so
         # that P stays exactly symmetric (chapter 5).
@@ -196,20 +196,19 @@ class CompositeAdaptation:
             self.track(phi if phi_s is None else phi_s, s)
 
 
-def _inverse_plus_diagonal(S: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """(S + diag(r))^-1 for every flight's small innovation covariance S (..., k, k): closed
-    form, elementwise over the flights, for k = 1 and 2 (np.linalg.inv costs more than the
-    whole rest of the correction at this size, and a singular row gives inf or NaN in its own
-    row instead of an error for all); np.linalg.inv for larger k."""
+def _small_inverse(S: np.ndarray) -> np.ndarray:
+    """S^-1 for every flight's small innovation covariance S (..., k, k): closed form,
+    elementwise over the flights, for k = 1 and 2 (np.linalg.inv costs more than the whole
+    rest of the correction at this size, and a singular row gives inf or NaN in its own row
+    instead of an error for all); np.linalg.inv for larger k."""
     k = S.shape[-1]
     if k == 1:
-        return 1.0 / (S + r[0])
-    M = S + np.diag(r)
+        return 1.0 / S
     if k == 2:  # [[a, b], [c, d]]^-1 = [[d, -b], [-c, a]] / (a d - b c)
-        det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
-        adjugate = _transpose(M[..., ::-1, ::-1]) * _ADJUGATE_SIGNS
+        det = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
+        adjugate = _transpose(S[..., ::-1, ::-1]) * _ADJUGATE_SIGNS
         return adjugate / det[..., None, None]
-    return np.linalg.inv(M)
+    return np.linalg.inv(S)
 
 
 _ADJUGATE_SIGNS = np.array([[1.0, -1.0], [-1.0, 1.0]])

@@ -37,6 +37,15 @@ def residual_force_row(mass: float, ax, az, fx, fz) -> tuple:
 
 
 # --- the (..., 2) layouts: one sample, a batch of flights, logged flights -------------------------
+def side_by_side(terms: tuple) -> np.ndarray:
+    """An equation's terms (each of the samples' shape) along a new last axis, (..., len(terms)):
+    np.stack(terms, axis=-1), for less than half its cost on a batch of one flight."""
+    out = np.empty(np.shape(terms[0]) + (len(terms),))
+    for i, term in enumerate(terms):
+        out[..., i] = term
+    return out
+
+
 def network_input(v: np.ndarray, theta: np.ndarray, thrust_prev: np.ndarray,
                   vehicle: VehicleParams = VehicleParams()) -> np.ndarray:
     """x (:func:`network_input_row`) for one sample (v (2,), theta scalar, thrust (2,)) or
@@ -45,14 +54,14 @@ def network_input(v: np.ndarray, theta: np.ndarray, thrust_prev: np.ndarray,
     thrust = np.asarray(thrust_prev, dtype=float)
     terms = network_input_row(v[..., 0], v[..., 1], np.asarray(theta, dtype=float), thrust[..., 0],
                               thrust[..., 1], vehicle.hover_thrust_per_rotor)
-    return np.stack(terms, axis=-1)
+    return side_by_side(terms)
 
 
 def rotor_force(theta: np.ndarray, thrust_total: np.ndarray) -> np.ndarray:
     """R f_u (:func:`rotor_force_row`) per sample, (..., 2) [N]."""
     theta = np.asarray(theta, dtype=float)
     thrust_total = np.broadcast_to(np.asarray(thrust_total, dtype=float), theta.shape)
-    return np.stack(rotor_force_row(theta, thrust_total), axis=-1)
+    return side_by_side(rotor_force_row(theta, thrust_total))
 
 
 def residual_force(acceleration: np.ndarray, theta: np.ndarray, thrust_total: np.ndarray,
@@ -60,8 +69,8 @@ def residual_force(acceleration: np.ndarray, theta: np.ndarray, thrust_total: np
     """y (:func:`residual_force_row`) per sample, (..., 2) [N]."""
     acceleration = np.asarray(acceleration, dtype=float)
     force = rotor_force(theta, thrust_total)
-    return np.stack(residual_force_row(vehicle.mass, acceleration[..., 0], acceleration[..., 1],
-                                       force[..., 0], force[..., 1]), axis=-1)
+    return side_by_side(residual_force_row(vehicle.mass, acceleration[..., 0], acceleration[..., 1],
+                                            force[..., 0], force[..., 1]))
 
 
 def stencil_labels(t: np.ndarray, v_meas: np.ndarray, theta_meas: np.ndarray,
