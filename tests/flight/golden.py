@@ -110,16 +110,19 @@ def vehicle_of(flight: GoldenFlight):
 
 
 class NaNAfterOneSecond:
-    """PID that returns NaN from t = 1 s: a controller fault the simulator must end as a crash."""
+    """PID that returns NaN from t = 1 s: a controller fault the simulator must end as a crash.
+    A plain one-flight controller (as a student's is) around the library's batch PID."""
 
     def __init__(self, pid):
         self.pid, self.name = pid, "NaN-after-1s"
 
-    def reset(self, *args):
-        self.pid.reset(*args)
+    def reset(self):
+        self.pid.reset(1)
 
     def force(self, meas, ref):
-        u = np.array(self.pid.force(meas, ref), dtype=float)
+        rows = type(meas)(meas.t, meas.p[None], meas.v[None], np.array([meas.theta]), np.array([meas.omega]),
+                          meas.thrust_prev[None], meas.dt)
+        u = np.array(self.pid.force(rows, type(ref)(ref.p[None], ref.v[None], ref.a[None]))[0], dtype=float)
         return u * math.nan if meas.t >= 1.0 else u
 
 

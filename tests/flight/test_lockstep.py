@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -90,6 +91,21 @@ class _SharedPID(BatchController):
         e, de = ref.p - meas.p, ref.v - meas.v
         self.integral = np.minimum(np.maximum(self.integral + e * meas.dt, -1.0), 1.0)
         return 0.041 * (ref.a + self.kp * e + self.kd * de + self.ki * self.integral + np.array([0.0, 9.81]))
+
+
+@pytest.mark.parametrize("name", ["PID", "INDI", "NF-C", "HMAC", "oracle", "HMAC-ideal"])
+def test_one_library_controller_flies_a_group_row_by_row(name):
+    """One controller object for twelve flights of two paths and two worlds: each flight's log is
+    its flight alone, bit for bit (the rows of a batch controller are independent)."""
+    sim = Simulator()
+    kinds = [golden.GoldenFlight(f"{name}-{k}", name, world=("benign", "crooked-plate")[k % 2],
+                                 trajectory=("figure8", "wave")[k // 2 % 2], seed=k, duration=3.0) for k in range(12)]
+    shared = golden.build(kinds[0], sim)[1].controller
+    together = sim.fly_batch([replace(golden.build(k, sim)[1], controller=shared) for k in kinds])
+    for kind, result in zip(kinds, together):
+        alone_sim, alone = golden.build(kind)
+        alone = replace(alone, controller=golden.build(kinds[0], alone_sim)[1].controller)
+        assert np.array_equal(result.log.data, alone_sim.fly_batch([alone])[0].log.data), kind.name
 
 
 def test_one_controller_object_flies_a_group_row_by_row():

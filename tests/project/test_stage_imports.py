@@ -84,7 +84,7 @@ def test_the_scan_sees_the_package():
     stages = {stage_of(module_name(p)) for p in PACKAGE.rglob("*.py")}
     assert set(RANK) <= stages
     edges = {(module_name(p), m) for p in PACKAGE.rglob("*.py") for _, m in imported_modules(p)}
-    assert ("hmac_mini.views.draw", "hmac_mini.flight.simulator") in edges
+    assert ("hmac_mini.views.draw", "hmac_mini.flight.records") in edges
     assert ("hmac_mini.studies.experiment.protocol", "hmac_mini.studies.book.datasets") in edges
 
 
