@@ -33,6 +33,7 @@ COLUMNS = (
     "pdx", "pdz", "vdx", "vdz", "adx", "adz",  # reference
     "fmx", "fmz", "frx", "frz",  # true manageable and latent disturbance force
     "wx", "wz", "draftx", "draftz", "kappa",  # the environment's hidden state
+    "estx", "estz",  # the force the controller cancelled (its estimate), NaN if it reports none
 )
 
 
@@ -79,6 +80,7 @@ class FlightLog:
     wind = property(lambda s: s._pair("wx", "wz"))
     draft = property(lambda s: s._pair("draftx", "draftz"))
     kappa = property(lambda s: s._col("kappa"))
+    estimate = property(lambda s: s._pair("estx", "estz"))
 
     @property
     def f_true(self) -> np.ndarray:

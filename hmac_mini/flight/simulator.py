@@ -282,7 +282,7 @@ class _Batch:
                 reference[rows] = trajectory.state(t)
             self._controls(meas, reference, u, estimate)
             thrust, theta_d = decompose_force(u[:, 0], u[:, 1], meas.theta, sim.vehicle, sim.attitude)
-            self._log(k, t, state, meas, thrust_prev, u, thrust, theta_d, reference)
+            self._log(k, t, state, meas, thrust_prev, u, thrust, theta_d, reference, estimate)
             self._summarise(t, state, reference, estimate)
             with np.errstate(invalid="ignore"):
                 bad = self.flying & ~np.isfinite(u).all(axis=1)
@@ -334,7 +334,7 @@ class _Batch:
                 estimate[rows] = cancelled
                 self.has_estimate[rows] = True
 
-    def _log(self, k, t, state, meas, thrust_prev, u, thrust, theta_d, reference) -> None:
+    def _log(self, k, t, state, meas, thrust_prev, u, thrust, theta_d, reference, estimate) -> None:
         if not len(self.keep):
             return
         row, env = self.row, self.env
@@ -346,6 +346,7 @@ class _Batch:
         row[:, 25:27], row[:, 27:29], row[:, 29:31] = env.truth_m, env.truth_r, env.wind_now
         row[:, 31], row[:, 32] = env.latent.draft()
         row[:, 33] = env.latent.kappa
+        row[:, 34:36] = estimate
         flying = self.flying[self.keep]
         self.logs[k, flying] = row[self.keep[flying]]
 

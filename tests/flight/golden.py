@@ -19,6 +19,7 @@ import numpy as np
 
 FIXTURE = Path(__file__).with_name("golden_flights.json")
 TRANSIENT, STRIDE = 2.0, 25
+RECORDED = 34  # the fixture's columns: the first 34 of hmac_mini.flight.records.COLUMNS
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ def record(log) -> dict:
     mse = float((error**2).sum(axis=1).mean()) if not log.status.crashed and keep.any() else None
     return {"crashed": log.status.crashed, "reason": log.status.reason,
             "time": None if not log.status.crashed else float(log.status.time),
-            "ticks": len(log), "mse_m2": mse, "rows": rows, "data": log.data[rows].tolist()}
+            "ticks": len(log), "mse_m2": mse, "rows": rows, "data": log.data[rows, :RECORDED].tolist()}
 
 
 def build(flight: GoldenFlight, sim=None):
