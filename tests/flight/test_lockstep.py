@@ -105,7 +105,7 @@ def test_one_library_controller_flies_a_group_row_by_row(name):
     for kind, result in zip(kinds, together):
         alone_sim, alone = golden.build(kind)
         alone = replace(alone, controller=golden.build(kinds[0], alone_sim)[1].controller)
-        assert np.array_equal(result.log.data, alone_sim.fly_batch([alone])[0].log.data), kind.name
+        assert np.array_equal(result.log.data, alone_sim.fly_batch([alone])[0].log.data, equal_nan=True), kind.name
 
 
 def test_one_controller_object_flies_a_group_row_by_row():
@@ -115,7 +115,7 @@ def test_one_controller_object_flies_a_group_row_by_row():
     together = sim.fly_batch([Flight(shared, path, 3.0, seed, keep_log=True) for seed in range(5)])
     for seed, result in enumerate(together):
         alone = sim.fly(_SharedPID(), path, 3.0, seed)
-        assert np.array_equal(result.log.data, alone.data)
+        assert np.array_equal(result.log.data, alone.data, equal_nan=True)
 
 
 def test_the_summary_is_the_log_reduced():
