@@ -76,8 +76,8 @@ def test_same_seed_same_flight_other_seed_other_flight():
     a = fly(PID(), make_trajectory("figure8"), Scenario("wind3"), duration=5.0, seed=11)
     b = fly(PID(), make_trajectory("figure8"), Scenario("wind3"), duration=5.0, seed=11)
     c = fly(PID(), make_trajectory("figure8"), Scenario("wind3"), duration=5.0, seed=12)
-    assert np.array_equal(a.data, b.data)
-    assert not np.allclose(a.data, c.data)
+    assert np.array_equal(a.data, b.data, equal_nan=True)
+    assert not np.allclose(a.data, c.data, equal_nan=True)
 
 
 def test_common_random_numbers_across_controllers():
