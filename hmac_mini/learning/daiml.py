@@ -261,6 +261,84 @@ def meta_loss(phi: FeatureNet, draws, config: DAIMLConfig) -> float:
     return float(np.mean(losses))
 
 
+@dataclass
+class DAIMLStart:
+    """What a DAIML run derives from its arguments before its first step (:func:`start_daiml`).
+
+    Attributes:
+        phi, discriminator: the networks to train (given or new), phi projected onto the
+            spectral-norm bound.
+        labels: the classes of h, in the order of its outputs; flight_class: each flight's.
+        rng: the run's generator, after the pools were drawn from it (flight order, batches
+            and the discriminator's coin come next).
+        pools: per flight, its (adaptation pool, training pool) of sample indices.
+        scale: the RMS the targets are divided by (1.0 if not normalised).
+        xs_t, ys_t: per flight, the inputs and the scaled targets as float64 tensors.
+        validation_draws, training_draws: the fixed draws of the checks (None: no validation).
+    """
+
+    phi: FeatureNet
+    discriminator: FeatureNet
+    labels: list[int]
+    flight_class: list[int]
+    rng: np.random.Generator
+    pools: list[tuple[np.ndarray, np.ndarray]]
+    scale: float
+    xs_t: list[torch.Tensor]
+    ys_t: list[torch.Tensor]
+    validation_draws: list | None
+    training_draws: list | None
+
+
+def start_daiml(
+    datasets: Sequence[SubDataset],
+    config: DAIMLConfig,
+    *,
+    targets: Sequence[np.ndarray] | None = None,
+    phi: FeatureNet | None = None,
+    discriminator: FeatureNet | None = None,
+    validation: Sequence[SubDataset] | None = None,
+    validation_targets: Sequence[np.ndarray] | None = None,
+    seed: int = 0,
+) -> DAIMLStart:
+    """The start of :func:`train_daiml`'s run (same arguments): checks, classes, pools, scale,
+    tensors, validation draws and networks, drawn from the seed in the run's order."""
+    targets = _checked_targets(datasets, targets)
+    if config.classes == "condition":
+        labels = sorted({ds.condition_index for ds in datasets})
+        flight_class = [labels.index(ds.condition_index) for ds in datasets]
+    else:
+        labels = list(range(len(datasets)))
+        flight_class = labels
+    rng = np.random.default_rng(seed)
+    pools = [split_pools(len(ds), config, rng) for ds in datasets]
+    scale = _pooled_rms(targets) if config.normalise_targets else 1.0
+    xs_t = [torch.as_tensor(ds.x, dtype=torch.float64) for ds in datasets]
+    ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
+    validation_draws = training_draws = None
+    if validation is not None:
+        validation_targets = _checked_targets(validation, validation_targets)
+        validation_draws = fixed_draws(validation, validation_targets, scale, config, seed)
+        training_draws = fixed_draws(datasets, targets, scale, config, seed)
+
+    d_in = datasets[0].d_in
+    if phi is None:
+        phi = FeatureNet(d_in, config.phi_hidden, config.dim_a, seed=seed,
+                         constant_feature=config.constant_feature)
+    if discriminator is None:
+        discriminator = FeatureNet(
+            phi.dim_a, config.discriminator_hidden, len(labels), seed=seed + 1
+        )
+    if phi.d_in != d_in or discriminator.d_in != phi.dim_a or discriminator.dim_a != len(labels):
+        raise ValueError(
+            f"networks do not fit the data: phi {phi.architecture()}, discriminator "
+            f"{discriminator.architecture()}, data d_in={d_in}, {len(labels)} classes."
+        )
+    project_spectral_norm_(phi, config.spectral_bound)  # the constraint holds from the start
+    return DAIMLStart(phi, discriminator, labels, flight_class, rng, pools, scale, xs_t, ys_t,
+                      validation_draws, training_draws)
+
+
 def train_daiml(
     datasets: Sequence[SubDataset],
     config: DAIMLConfig = DAIMLConfig(),
@@ -292,37 +370,11 @@ def train_daiml(
     Returns:
         a :class:`DAIMLResult`.
     """
-    targets = _checked_targets(datasets, targets)
-    if config.classes == "condition":
-        labels = sorted({ds.condition_index for ds in datasets})
-        flight_class = [labels.index(ds.condition_index) for ds in datasets]
-    else:
-        labels = list(range(len(datasets)))
-        flight_class = labels
-    rng = np.random.default_rng(seed)
-    pools = [split_pools(len(ds), config, rng) for ds in datasets]
-    scale = _pooled_rms(targets) if config.normalise_targets else 1.0
-    xs_t = [torch.as_tensor(ds.x, dtype=torch.float64) for ds in datasets]
-    ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
-    if validation is not None:
-        validation_targets = _checked_targets(validation, validation_targets)
-        validation_draws = fixed_draws(validation, validation_targets, scale, config, seed)
-        training_draws = fixed_draws(datasets, targets, scale, config, seed)
-
-    d_in = datasets[0].d_in
-    if phi is None:
-        phi = FeatureNet(d_in, config.phi_hidden, config.dim_a, seed=seed,
-                         constant_feature=config.constant_feature)
-    if discriminator is None:
-        discriminator = FeatureNet(
-            phi.dim_a, config.discriminator_hidden, len(labels), seed=seed + 1
-        )
-    if phi.d_in != d_in or discriminator.d_in != phi.dim_a or discriminator.dim_a != len(labels):
-        raise ValueError(
-            f"networks do not fit the data: phi {phi.architecture()}, discriminator "
-            f"{discriminator.architecture()}, data d_in={d_in}, {len(labels)} classes."
-        )
-    project_spectral_norm_(phi, config.spectral_bound)  # the constraint holds from the start
+    start = start_daiml(datasets, config, targets=targets, phi=phi, discriminator=discriminator,
+                        validation=validation, validation_targets=validation_targets, seed=seed)
+    phi, discriminator, labels, flight_class = start.phi, start.discriminator, start.labels, start.flight_class
+    rng, pools, scale, xs_t, ys_t = start.rng, start.pools, start.scale, start.xs_t, start.ys_t
+    validation_draws, training_draws = start.validation_draws, start.training_draws
     opt_phi = torch.optim.Adam(phi.parameters(), lr=config.lr_phi)
     opt_h = torch.optim.Adam(discriminator.parameters(), lr=config.lr_h)
     history = DAIMLHistory()

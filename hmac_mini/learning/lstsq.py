@@ -133,8 +133,14 @@ def fit_coefficients_torch(
     _check_shapes(tuple(phi.shape), tuple(y.shape))
     n = phi.shape[-2]
     phi_t = phi.transpose(-1, -2)
-    gram = phi_t @ phi / n
-    cross = phi_t @ y / n
+    return fit_from_moments_torch(phi_t @ phi / n, phi_t @ y / n, ridge, gamma)
+
+
+def fit_from_moments_torch(
+    gram: torch.Tensor, cross: torch.Tensor, ridge: float = DEFAULT_RIDGE, gamma: float | None = None
+) -> torch.Tensor:
+    """:func:`fit_from_moments` in torch, differentiable (the second half of
+    :func:`fit_coefficients_torch`, for callers that form the moments themselves)."""
     a = torch.linalg.solve(gram + ridge * _ridge_diagonal_torch(gram), cross)  # Alg. 1 line 11
     if gamma is None:
         return a

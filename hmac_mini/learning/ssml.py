@@ -157,27 +157,32 @@ def _parameter_distance(params: Sequence[torch.Tensor], anchor: Sequence[torch.T
     return float(sum(torch.sum((p.detach() - q) ** 2) for p, q in zip(params, anchor)) ** 0.5)
 
 
-def train_ssml(
+@dataclass
+class SSMLStart:
+    """What an SSML run derives from its arguments before its first step (:func:`start_ssml`):
+    the network to train (projected onto the bound), the flights' lengths, the targets' scale,
+    the zero-padded inputs and scaled targets (K, N_max, d), the window positions of a pass and
+    the generator of the adaptation/training splits."""
+
+    phi: FeatureNet
+    lengths: np.ndarray
+    scale: float
+    x_pad: torch.Tensor
+    y_pad: torch.Tensor
+    starts: np.ndarray
+    generator: torch.Generator
+
+
+def start_ssml(
     datasets: Sequence[SubDataset],
-    config: SSMLConfig = SSMLConfig(),
+    config: SSMLConfig,
     *,
     targets: Sequence[np.ndarray] | None = None,
     phi: FeatureNet | None = None,
     seed: int = 0,
-    first_iteration: int = 0,
-    progress: bool = True,
-) -> SSMLResult:
-    """Train phi_r with SSML (Algorithm 1) on the flights as sequences.
-
-    Args:
-        datasets: the flights; each one is a sequence D_r,k of Alg. 1 (conditions are not used).
-        config: hyperparameters (:class:`SSMLConfig`).
-        targets: per-flight targets replacing ``ds.y``: the hierarchical loop's y_r.
-        phi: a network to continue training; a new one with the config's sizes if ``None``.
-        seed: seeds the initial weights and the random adaptation/training splits.
-        first_iteration: where the W schedule starts (to continue an earlier call's).
-        progress: show a tqdm bar with the current data loss and w.
-    """
+) -> SSMLStart:
+    """The start of :func:`train_ssml`'s run (same arguments): checks, scale, padded data,
+    network and generator."""
     if len(datasets) == 0:
         raise ValueError("no sub-datasets given: pass a non-empty list of SubDataset.")
     ys = [ds.y for ds in datasets] if targets is None else list(targets)
@@ -208,11 +213,38 @@ def train_ssml(
     if phi.d_in != datasets[0].d_in:
         raise ValueError(f"phi expects {phi.d_in} inputs, the flights have {datasets[0].d_in}.")
     project_spectral_norm_(phi, config.spectral_bound)
+    generator = torch.Generator().manual_seed(int(seed))
+    starts = np.arange(0, lengths.max() - config.window + 1, config.stride)  # Alg. 1 line 5 (0-based)
+    return SSMLStart(phi, lengths, scale, x_pad, y_pad, starts, generator)
+
+
+def train_ssml(
+    datasets: Sequence[SubDataset],
+    config: SSMLConfig = SSMLConfig(),
+    *,
+    targets: Sequence[np.ndarray] | None = None,
+    phi: FeatureNet | None = None,
+    seed: int = 0,
+    first_iteration: int = 0,
+    progress: bool = True,
+) -> SSMLResult:
+    """Train phi_r with SSML (Algorithm 1) on the flights as sequences.
+
+    Args:
+        datasets: the flights; each one is a sequence D_r,k of Alg. 1 (conditions are not used).
+        config: hyperparameters (:class:`SSMLConfig`).
+        targets: per-flight targets replacing ``ds.y``: the hierarchical loop's y_r.
+        phi: a network to continue training; a new one with the config's sizes if ``None``.
+        seed: seeds the initial weights and the random adaptation/training splits.
+        first_iteration: where the W schedule starts (to continue an earlier call's).
+        progress: show a tqdm bar with the current data loss and w.
+    """
+    start = start_ssml(datasets, config, targets=targets, phi=phi, seed=seed)
+    phi, lengths, scale, x_pad, y_pad = start.phi, start.lengths, start.scale, start.x_pad, start.y_pad
+    generator, starts = start.generator, start.starts
     params = list(phi.parameters())
     optimizer = torch.optim.SGD(params, lr=config.lr)
-    generator = torch.Generator().manual_seed(int(seed))
     b, c = config.window, config.adapt_points
-    starts = np.arange(0, lengths.max() - b + 1, config.stride)  # Alg. 1 line 5 (0-based)
     history = SSMLHistory()
     iteration = first_iteration
 
