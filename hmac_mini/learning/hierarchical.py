@@ -42,11 +42,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from tqdm import tqdm  # the text bar: a widget bar would be lost in the static book
 
-from hmac_mini.learning.daiml import DAIMLConfig, DAIMLHistory, group_by_condition, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, DAIMLHistory, DAIMLResult, group_by_condition, train_daiml
 from hmac_mini.learning.features import FeatureNet
+from hmac_mini.learning.lockstep import DAIMLTask, SSMLTask, train_daiml_lockstep, train_ssml_lockstep
 from hmac_mini.learning.lstsq import fit_coefficients, rolling_fits
 from hmac_mini.learning.model_io import save_networks
-from hmac_mini.learning.ssml import SSMLConfig, SSMLHistory, train_ssml
+from hmac_mini.learning.ssml import SSMLConfig, SSMLHistory, SSMLResult, train_ssml
 from hmac_mini.data.subdataset import SubDataset
 
 
@@ -134,6 +135,16 @@ def _rms(arrays: Sequence[np.ndarray]) -> float:
     return float(np.sqrt(np.mean(np.concatenate([a.ravel() for a in arrays]) ** 2)))
 
 
+@dataclass
+class HierarchicalTask:
+    """One model of :func:`train_hierarchical_lockstep`: :func:`train_hierarchical`'s arguments
+    but the config."""
+
+    datasets: Sequence[SubDataset]
+    validation: Sequence[SubDataset] | None = None
+    seed: int = 0
+
+
 def train_hierarchical(
     datasets: Sequence[SubDataset],
     config: HierarchicalConfig = HierarchicalConfig(),
@@ -151,64 +162,90 @@ def train_hierarchical(
         seed: one seed for the whole run (each learner call derives its own from it).
         progress: show progress bars with the current losses.
     """
-    run = train_daiml(  # step 1
-        datasets, replace(config.daiml, epochs=config.initial_epochs), validation=validation,
-        seed=seed, progress=progress
-    )
-    result = HierarchicalResult(
-        phi_m=run.phi,
-        phi_r=FeatureNet(
-            datasets[0].d_in, config.ssml.phi_hidden, config.ssml.dim_a, seed=seed + 1
-        ),
-        discriminator=run.discriminator,
-        config=config,
-        initial_daiml=run.history,
-        condition_indices=run.condition_indices,
-    )
-    y_m = [ds.y for ds in datasets]
-    y_m_validation = None if validation is None else [ds.y for ds in validation]
-    gamma_m = config.daiml.gamma * run.target_scale  # the training clip, in the labels' units
+    return _train([HierarchicalTask(datasets, validation, seed)], config, lockstep=False, progress=progress)[0]
+
+
+def train_hierarchical_lockstep(tasks: Sequence[HierarchicalTask], config: HierarchicalConfig = HierarchicalConfig(),
+                                progress: bool = False) -> list[HierarchicalResult]:
+    """:func:`train_hierarchical` for every task, each DAIML and SSML call of the schedule made
+    for all tasks at once (:mod:`hmac_mini.learning.lockstep`): the same results, in order.
+    The tasks' flights must have the shapes lockstep training needs (that module's docstring)."""
+    return _train(tasks, config, lockstep=True, progress=progress)
+
+
+def _daiml_calls(calls: list[DAIMLTask], config: DAIMLConfig, lockstep: bool, progress: bool) -> list[DAIMLResult]:
+    if lockstep:
+        return train_daiml_lockstep(calls, config, progress)
+    return [train_daiml(c.datasets, config, targets=c.targets, phi=c.phi, discriminator=c.discriminator,
+                        validation=c.validation, validation_targets=c.validation_targets, seed=c.seed,
+                        progress=progress) for c in calls]
+
+
+def _ssml_calls(calls: list[SSMLTask], config: SSMLConfig, lockstep: bool, progress: bool) -> list[SSMLResult]:
+    if lockstep:
+        return train_ssml_lockstep(calls, config, progress)
+    return [train_ssml(c.datasets, config, targets=c.targets, phi=c.phi, seed=c.seed,
+                       first_iteration=c.first_iteration, progress=progress) for c in calls]
+
+
+def _train(tasks: Sequence[HierarchicalTask], config: HierarchicalConfig, lockstep: bool,
+           progress: bool) -> list[HierarchicalResult]:
+    """Fig. 3 for every task; each learner call of a step is made for all tasks together."""
+    runs = _daiml_calls(  # step 1
+        [DAIMLTask(t.datasets, validation=t.validation, seed=t.seed) for t in tasks],
+        replace(config.daiml, epochs=config.initial_epochs), lockstep, progress)
+    results = [
+        HierarchicalResult(
+            phi_m=run.phi,
+            phi_r=FeatureNet(t.datasets[0].d_in, config.ssml.phi_hidden, config.ssml.dim_a, seed=t.seed + 1),
+            discriminator=run.discriminator,
+            config=config,
+            initial_daiml=run.history,
+            condition_indices=run.condition_indices,
+        )
+        for t, run in zip(tasks, runs)
+    ]
+    y_m = [[ds.y for ds in t.datasets] for t in tasks]
+    y_m_validation = [None if t.validation is None else [ds.y for ds in t.validation] for t in tasks]
+    gamma_m = [config.daiml.gamma * run.target_scale for run in runs]  # the training clip, in the labels' units
     iteration = 0
     bar = tqdm(range(config.rounds), desc="hierarchical", disable=not progress, leave=False)
     for round_index in bar:
         # (a) D_r,k: subtract the manageable part explained by phi_m.
-        a_m = manageable_coefficients(result.phi_m, datasets, y_m, gamma_m)
-        y_r = [ds.y - result.phi_m.features(ds.x) @ a_m[ds.condition_index] for ds in datasets]
+        y_r = []
+        for t, result, ym, gm in zip(tasks, results, y_m, gamma_m):
+            a_m = manageable_coefficients(result.phi_m, t.datasets, ym, gm)
+            y_r.append([ds.y - result.phi_m.features(ds.x) @ a_m[ds.condition_index] for ds in t.datasets])
         # (b) SSML on the latent residual.
-        ssml_run = train_ssml(
-            datasets,
-            replace(config.ssml, passes=config.passes_per_round),
-            targets=y_r,
-            phi=result.phi_r,
-            seed=seed + 100 * (round_index + 1),
-            first_iteration=iteration,
-            progress=progress,
-        )
-        iteration = ssml_run.iterations
-        # (c) D_m,k: subtract the latent part explained by phi_r with its windowed a_r.
-        gamma_r = config.ssml.gamma * ssml_run.target_scale
-        latent = []
-        for ds, yr in zip(datasets, y_r):
-            a_r = latent_coefficients(result.phi_r, ds, yr, config.ssml.window, gamma_r)
-            latent.append(np.einsum("nd,nda->na", result.phi_r.features(ds.x), a_r))
-        y_m = [ds.y - part for ds, part in zip(datasets, latent)]
-        if validation is not None:
-            y_m_validation = _manageable_targets(result, validation, y_m_validation, config,
-                                                 gamma_m, gamma_r)
-        # (d) DAIML continues on the manageable target.
-        daiml_run = train_daiml(
-            datasets,
-            replace(config.daiml, epochs=config.epochs_per_round),
-            targets=y_m,
-            phi=result.phi_m,
-            discriminator=result.discriminator,
-            validation=validation,
-            validation_targets=y_m_validation,
-            seed=seed + 100 * (round_index + 1) + 1,
-            progress=progress,
-        )
-        before, after = _rms(y_r), _rms([yr - part for yr, part in zip(y_r, latent)])
-        result.rounds.append(RoundHistory(ssml_run.history, daiml_run.history, before, after))
-        bar.set_postfix(y_r_rms=f"{before:.4f}", after_phi_r=f"{after:.4f}")
+        ssml_runs = _ssml_calls(
+            [SSMLTask(t.datasets, targets=yr, phi=result.phi_r, seed=t.seed + 100 * (round_index + 1),
+                      first_iteration=iteration) for t, result, yr in zip(tasks, results, y_r)],
+            replace(config.ssml, passes=config.passes_per_round), lockstep, progress)
+        iteration = ssml_runs[0].iterations
+        daiml_calls, latents = [], []
+        for i, (t, result, ssml_run) in enumerate(zip(tasks, results, ssml_runs)):
+            # (c) D_m,k: subtract the latent part explained by phi_r with its windowed a_r.
+            gamma_r = config.ssml.gamma * ssml_run.target_scale
+            latent = []
+            for ds, yr in zip(t.datasets, y_r[i]):
+                a_r = latent_coefficients(result.phi_r, ds, yr, config.ssml.window, gamma_r)
+                latent.append(np.einsum("nd,nda->na", result.phi_r.features(ds.x), a_r))
+            latents.append(latent)
+            y_m[i] = [ds.y - part for ds, part in zip(t.datasets, latent)]
+            if t.validation is not None:
+                y_m_validation[i] = _manageable_targets(result, t.validation, y_m_validation[i], config,
+                                                        gamma_m[i], gamma_r)
+            # (d) DAIML continues on the manageable target.
+            daiml_calls.append(DAIMLTask(t.datasets, targets=y_m[i], phi=result.phi_m,
+                                         discriminator=result.discriminator, validation=t.validation,
+                                         validation_targets=y_m_validation[i],
+                                         seed=t.seed + 100 * (round_index + 1) + 1))
+        daiml_runs = _daiml_calls(daiml_calls, replace(config.daiml, epochs=config.epochs_per_round), lockstep,
+                                  progress)
+        for result, yr, latent, ssml_run, daiml_run in zip(results, y_r, latents, ssml_runs, daiml_runs):
+            before, after = _rms(yr), _rms([r - part for r, part in zip(yr, latent)])
+            result.rounds.append(RoundHistory(ssml_run.history, daiml_run.history, before, after))
+        first = results[0].rounds[-1]
+        bar.set_postfix(y_r_rms=f"{first.residual_rms_before:.4f}", after_phi_r=f"{first.residual_rms_after:.4f}")
     bar.close()
-    return result
+    return results
