@@ -14,6 +14,7 @@ import torch
 
 from chapter_runner import run_chapter
 from hmac_mini.studies.book import models as bm
+from hmac_mini.studies.book.recipe import normalised, train_model
 from hmac_mini.learning.daiml import DAIMLConfig
 from hmac_mini.learning.hierarchical import HierarchicalConfig
 from hmac_mini.learning.ssml import SSMLConfig
@@ -376,6 +377,28 @@ def test_book_models_are_deterministic_and_normalised(tiny_flights, tmp_path, mo
     # phi_m carries Neural-Fly's constant feature, phi_r none
     assert np.all(a["NF"].features()["phi_m"].batch(x)[:, -1] == 1.0)
     assert not a["HMAC"].networks["phi_r"].constant_feature
+
+
+def test_book_models_weights_depend_on_neither_jobs_nor_lockstep(tiny_flights, tmp_path):
+    """Several sets train in lockstep groups over worker processes; every saved file is the one
+    that training the model alone (recipe.train_model, one torch thread) would give."""
+    sets = [("benign", 0), ("benign", 1), ("benign", 2)]
+    by_jobs = {jobs: bm.trained_sets(True, tmp_path / f"jobs{jobs}", sets, config=_tiny_config(),
+                                     training=tiny_flights, jobs=jobs) for jobs in (1, 2)}
+    alone = bm.book_models(True, tmp_path / "alone", config=_tiny_config(seed=1), training=tiny_flights, jobs=1)
+    fit, validation = bm.validation_split(tiny_flights)
+    for key in sets:
+        for name in bm.MODEL_NAMES:
+            assert by_jobs[1][key][name].path.read_bytes() == by_jobs[2][key][name].path.read_bytes()
+    for name in bm.MODEL_NAMES:
+        assert alone[name].path.read_bytes() == by_jobs[2][("benign", 1)][name].path.read_bytes()
+        with bm.single_thread():
+            raw, history = train_model(name, fit, validation, _tiny_config(seed=1), progress=False)
+        assert history == alone[name].history
+        for key, net in raw.items():
+            expected, _ = normalised(net, np.concatenate([d.x for d in fit]))
+            for p, q in zip(expected.parameters(), alone[name].networks[key].parameters(), strict=True):
+                assert torch.equal(p, q)
 
 
 def test_book_models_cache_is_reused_and_refuses_mismatched_files(tiny_flights, tmp_path):

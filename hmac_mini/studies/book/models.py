@@ -135,21 +135,22 @@ def _load_checked(path: Path, name: str, expected_config: dict, digest: str) -> 
 def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
                 config: BookModelsConfig | None = None,
                 training: Sequence[SubDataset] | None = None,
-                world: str = DEFAULT_WORLD, seed: int | None = None, jobs: int = 1) -> dict[str, BookModel]:
+                world: str = DEFAULT_WORLD, seed: int | None = None, jobs: int | None = None) -> dict[str, BookModel]:
     """The book's trained models {"NF": ..., "HMAC": ..., "NF5": ...}, from the cache or trained.
 
     Args:
         quick: quick mode; picks the dataset and :data:`QUICK`.
         out_dir: the output folder; the model cache is its ``models/`` folder.
-        progress: show the training progress bars (with ``jobs == 1``).
+        progress: show the training progress bars (where the models train in this process).
         config: override the configuration (tests and exercises); default FULL or QUICK.
         training: override the training flights (default ``book_dataset("training", quick, out_dir,
             world=world)``); :func:`validation_split` takes the validation flights out of them.
         world: the named world whose training flights train the models (:mod:`hmac_mini.world.worlds`).
         seed: the training seed (default the configuration's, :data:`SEED`): weights, batches,
             discriminator coins and SSML splits all follow it.
-        jobs: train the missing models in this many processes (at most one per model); the
-            weights do not depend on it.
+        jobs: train the missing models in up to this many processes (default
+            :func:`hmac_mini.parallel.default_jobs`, the machine's cores); the weights do not
+            depend on it.
 
     Returns:
         one :class:`BookModel` per name of :data:`MODEL_NAMES`, trained on the same data.
@@ -165,11 +166,13 @@ def book_models(quick: bool, out_dir: Path, progress: bool = False, *,
 def trained_sets(quick: bool, out_dir: Path, sets: Sequence[tuple[str, int | None]], *,
                  progress: bool = False, config: BookModelsConfig | None = None,
                  training: Sequence[SubDataset] | None = None,
-                 jobs: int = 1) -> dict[tuple[str, int | None], dict[str, BookModel]]:
+                 jobs: int | None = None) -> dict[tuple[str, int | None], dict[str, BookModel]]:
     """Several sets of the book's models, one per (world, training seed), trained in one pool.
 
     What :func:`book_models` gives for each pair, with every missing model of every set trained
-    side by side in up to ``jobs`` processes (the training-seed study of chapter 7 trains 30).
+    in one go (:func:`hmac_mini.studies.book.training.train_missing`: the same model of several
+    sets in lockstep, over up to ``jobs`` processes, default the machine's cores; the training-seed
+    study of chapter 7 trains them all this way).
     """
     from hmac_mini.studies.book.datasets import book_dataset  # late: book_data imports the simulator
 

@@ -3,7 +3,8 @@
 The configurations :data:`FULL` and :data:`QUICK` with their reasons, the validation split, the
 training of one model by name (:func:`train_model`), the output normalisation
 (:func:`normalised`), the configuration stored beside the weights and the digest of the
-training data. Caching and loading the trained models is :mod:`hmac_mini.studies.book.models`;
+training data, and the training of several of one model at once (:func:`train_models_lockstep`,
+the same weights). Caching and loading the trained models is :mod:`hmac_mini.studies.book.models`;
 training many in worker processes, :mod:`hmac_mini.studies.book.training`.
 """
 
@@ -23,7 +24,9 @@ import torch
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.features import FeatureNet
-from hmac_mini.learning.hierarchical import HierarchicalConfig, train_hierarchical
+from hmac_mini.learning.hierarchical import (HierarchicalConfig, HierarchicalTask, train_hierarchical,
+                                             train_hierarchical_lockstep)
+from hmac_mini.learning.lockstep import DAIMLTask, train_daiml_lockstep
 from hmac_mini.learning.ssml import SSMLConfig
 
 
@@ -163,26 +166,51 @@ def _daiml_history(history) -> dict:
             for key, values in history.as_dict().items()}
 
 
+def _hierarchical_history(run) -> dict:
+    return {
+        "initial_daiml": _daiml_history(run.initial_daiml),
+        "rounds": [
+            {"ssml": {k: [float(v) for v in vals] for k, vals in r.ssml.as_dict().items()},
+             "daiml": _daiml_history(r.daiml),
+             "residual_rms_before": float(r.residual_rms_before),
+             "residual_rms_after": float(r.residual_rms_after)}
+            for r in run.rounds
+        ],
+    }
+
+
+def _daiml_config(name: str, config: BookModelsConfig) -> DAIMLConfig:
+    return config.daiml_alone if name == "NF" else config.daiml_wide
+
+
 def train_model(name: str, training: Sequence[SubDataset], validation: Sequence[SubDataset],
                config: BookModelsConfig, progress: bool) -> tuple[dict[str, FeatureNet], dict]:
     """Train model ``name``; returns its raw networks and its history."""
     if name == "HMAC":
         run = train_hierarchical(training, config.hierarchical, validation=validation,
                                  seed=config.seed, progress=progress)
-        history = {
-            "initial_daiml": _daiml_history(run.initial_daiml),
-            "rounds": [
-                {"ssml": {k: [float(v) for v in vals] for k, vals in r.ssml.as_dict().items()},
-                 "daiml": _daiml_history(r.daiml),
-                 "residual_rms_before": float(r.residual_rms_before),
-                 "residual_rms_after": float(r.residual_rms_after)}
-                for r in run.rounds
-            ],
-        }
-        return {"phi_m": run.phi_m, "phi_r": run.phi_r}, history
-    daiml = config.daiml_alone if name == "NF" else config.daiml_wide
-    run = train_daiml(training, daiml, validation=validation, seed=config.seed, progress=progress)
+        return {"phi_m": run.phi_m, "phi_r": run.phi_r}, _hierarchical_history(run)
+    run = train_daiml(training, _daiml_config(name, config), validation=validation, seed=config.seed,
+                      progress=progress)
     return {"phi_m": run.phi}, {"daiml": _daiml_history(run.history)}
+
+
+def train_models_lockstep(name: str, trainings: Sequence[Sequence[SubDataset]],
+                          validations: Sequence[Sequence[SubDataset]], configs: Sequence[BookModelsConfig],
+                          progress: bool = False) -> list[tuple[dict[str, FeatureNet], dict]]:
+    """:func:`train_model` for several trainings of model ``name`` at once (the same
+    configuration but the seed, flights of the same shapes), in lockstep
+    (:mod:`hmac_mini.learning.lockstep`): the same networks and histories, in order."""
+    if len({replace(c, seed=0) for c in configs}) > 1:
+        raise ValueError("lockstep training needs one configuration for all models, the seed aside.")
+    seeds = [c.seed for c in configs]
+    if name == "HMAC":
+        tasks = [HierarchicalTask(t, v, s) for t, v, s in zip(trainings, validations, seeds)]
+        runs = train_hierarchical_lockstep(tasks, configs[0].hierarchical, progress=progress)
+        return [({"phi_m": r.phi_m, "phi_r": r.phi_r}, _hierarchical_history(r)) for r in runs]
+    tasks = [DAIMLTask(t, validation=v, seed=s) for t, v, s in zip(trainings, validations, seeds)]
+    runs = train_daiml_lockstep(tasks, _daiml_config(name, configs[0]), progress=progress)
+    return [({"phi_m": r.phi}, {"daiml": _daiml_history(r.history)}) for r in runs]
 
 
 def stored_config(name: str, config: BookModelsConfig) -> dict:

@@ -1,16 +1,19 @@
-"""Training the book's models in worker processes (:func:`hmac_mini.studies.book.models.trained_sets`; one model: :mod:`.recipe`).
+"""Training the book's models: several at once, in worker processes (:func:`hmac_mini.studies.book.models.trained_sets`; one model: :mod:`.recipe`).
 
 One request is one model to train and cache. :func:`train_missing` trains the requests whose
-cache file is missing, alone or in fresh worker interpreters that receive their requests on
-stdin (``python -m hmac_mini.studies.book.training``); the weights do not depend on which.
+cache file is missing. The same model of several training seeds (or worlds) trains in
+*lockstep*, k at a time on stacked tensors (:mod:`hmac_mini.learning.lockstep`), which costs far
+less per model than one at a time; the lockstep groups go to :func:`hmac_mini.parallel.run_tasks`'s
+worker processes, and each worker saves the models it trained under their cache names.
+
+Every model's weights are exactly those of training it alone (:func:`hmac_mini.studies.book.recipe.train_model`,
+one torch thread, its own seed): lockstep training reproduces one-at-a-time training bit for
+bit, so neither ``jobs`` nor which models happen to train together changes a weight
+(``tests/learning/test_lockstep.py``, ``tests/chapters/test_chapters_3_4.py``).
 """
 
 from __future__ import annotations
 
-import pickle
-import subprocess
-import sys
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -19,8 +22,12 @@ import numpy as np
 
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.model_io import save_networks
+from hmac_mini.parallel import default_jobs, run_tasks
 from hmac_mini.studies.book.recipe import (BookModelsConfig, data_digest, normalised, single_thread, stored_config,
-                                           train_model, validation_split)
+                                           train_models_lockstep, validation_split)
+
+LOCKSTEP_MODELS = 10
+"""The most models one lockstep group trains (more gain little per model: ``python -m hmac_mini.bench``)."""
 
 
 @dataclass(frozen=True)
@@ -34,59 +41,80 @@ class TrainingRequest:
     progress: bool
 
 
-def train_and_save(request: TrainingRequest) -> None:
-    """Train one model on one torch thread, normalise it and save it under its cache name."""
-    training = list(request.training)
-    digest = data_digest(training)
-    fit, validation = validation_split(training)
-    x_train = np.concatenate([ds.x for ds in fit])
+def _shape(request: TrainingRequest) -> tuple:
+    """What models trained in lockstep must share: the model, its configuration but the seed,
+    and the shapes of the fit and validation flights (:mod:`hmac_mini.learning.lockstep`)."""
+    fit, validation = validation_split(list(request.training))
+    flights = tuple((len(d), d.d_in, d.n_axes) for d in fit), tuple((len(d), d.d_in, d.n_axes) for d in validation)
+    conditions = len({d.condition_index for d in request.training})
+    return request.name, replace(request.config, seed=0), flights, conditions
+
+
+def lockstep_groups(requests: Sequence[TrainingRequest], size: int = LOCKSTEP_MODELS) -> list[tuple[TrainingRequest, ...]]:
+    """The requests in lockstep groups: those of one :func:`_shape`, in their order, cut into
+    as few groups of at most ``size`` as will do, of near-equal sizes; HMAC's groups (the longest
+    trainings) first."""
+    buckets: dict[tuple, list[TrainingRequest]] = {}
+    for request in requests:
+        buckets.setdefault(_shape(request), []).append(request)
+    groups = []
+    for members in buckets.values():
+        start = 0
+        for n in group_sizes(len(members), size):
+            groups.append(tuple(members[start:start + n]))
+            start += n
+    return sorted(groups, key=lambda g: g[0].name != "HMAC")
+
+
+def group_sizes(n_models: int, size: int = LOCKSTEP_MODELS) -> list[int]:
+    """How :func:`lockstep_groups` cuts ``n_models`` models that may step together: as few
+    groups of at most ``size`` as will do, the larger ones first, no two differing by more than one."""
+    if n_models == 0:
+        return []
+    n_groups = -(-n_models // size)
+    small, extra = divmod(n_models, n_groups)
+    return [small + (g < extra) for g in range(n_groups)]
+
+
+def train_and_save(group: Sequence[TrainingRequest]) -> list[str]:
+    """Train a lockstep group on one torch thread, normalise each model and save it under its
+    cache name; returns the names of the files written."""
+    fits, validations, digests = [], [], []
+    for request in group:
+        training = list(request.training)
+        digests.append(data_digest(training))
+        fit, validation = validation_split(training)
+        fits.append(fit)
+        validations.append(validation)
+    first = group[0]
     with single_thread():
-        raw, history = train_model(request.name, fit, validation, request.config, request.progress)
-    networks, rms = {}, {}
-    for key, net in raw.items():
-        networks[key], rms[key] = normalised(net, x_train)
-    try:
-        save_networks(request.path, networks, config=stored_config(request.name, request.config),
-                      metadata={"data_digest": digest, "output_rms": rms, "history": history,
-                                "condition_indices": sorted({d.condition_index for d in training})})
-    except FileExistsError:
-        pass  # another process saved it meanwhile: the caller's check decides
+        trained = train_models_lockstep(first.name, fits, validations, [r.config for r in group],
+                                        progress=first.progress)
+    written = []
+    for request, fit, digest, (raw, history) in zip(group, fits, digests, trained):
+        x_train = np.concatenate([ds.x for ds in fit])
+        networks, rms = {}, {}
+        for key, net in raw.items():
+            networks[key], rms[key] = normalised(net, x_train)
+        try:
+            save_networks(request.path, networks, config=stored_config(request.name, request.config),
+                          metadata={"data_digest": digest, "output_rms": rms, "history": history,
+                                    "condition_indices": sorted({d.condition_index for d in request.training})})
+            written.append(request.path.name)
+        except FileExistsError:
+            pass  # another process saved it meanwhile: the caller's check decides
+    return written
 
 
-def train_missing(requests: Sequence[TrainingRequest], jobs: int) -> None:
-    """Train every request whose cache file is missing, in up to ``jobs`` worker processes.
-
-    Each model is trained alone on one thread from its own seed, so its weights do not depend
-    on ``jobs`` or on what else trains beside it. The workers are fresh interpreters
-    (``python -m hmac_mini.studies.book.training``, handed their requests on stdin), not forks:
-    a process forked after torch has run a parallel region inherits OpenMP's thread pool in a
-    state that can deadlock the child's first matrix product. The slowest (HMAC) start first,
-    dealt out in turn so that every worker gets a like share."""
-    todo = sorted((r for r in requests if not r.path.exists()), key=lambda r: r.name != "HMAC")
-    if jobs <= 1 or len(todo) <= 1:
-        for request in todo:
-            train_and_save(request)
+def train_missing(requests: Sequence[TrainingRequest], jobs: int | None = None) -> None:
+    """Train every request whose cache file is missing: in lockstep groups (:func:`lockstep_groups`),
+    spread over ``jobs`` worker processes (default :func:`hmac_mini.parallel.default_jobs`, the
+    machine's cores). The weights depend on neither (module docstring)."""
+    todo = [r for r in requests if not r.path.exists()]
+    if not todo:
         return
-    shares = [todo[i::jobs] for i in range(min(jobs, len(todo)))]
-    workers = []
-    for share in shares:
-        log = tempfile.TemporaryFile()
-        worker = subprocess.Popen([sys.executable, "-m", "hmac_mini.studies.book.training"],
-                                  stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
-        worker.stdin.write(pickle.dumps([replace(r, progress=False) for r in share]))
-        worker.stdin.close()
-        workers.append((worker, log))
-    failures = []
-    for worker, log in workers:
-        worker.wait()
-        log.seek(0)
-        if worker.returncode != 0:
-            failures.append(log.read().decode(errors="replace")[-3000:])
-        log.close()
-    if failures:
-        raise RuntimeError(f"training in a worker process failed:\n{failures[0]}")
-
-
-if __name__ == "__main__":  # a worker of train_missing: its requests arrive on stdin
-    for _request in pickle.loads(sys.stdin.buffer.read()):
-        train_and_save(_request)
+    jobs = default_jobs() if jobs is None else jobs
+    groups = lockstep_groups(todo)
+    if jobs > 1 and len(groups) > 1:  # progress bars from several processes would interleave
+        groups = [tuple(replace(r, progress=False) for r in g) for g in groups]
+    run_tasks(train_and_save, groups, jobs)

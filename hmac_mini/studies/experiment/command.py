@@ -64,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OutputFolderError as error:
         parser.error(f"--out: {error}")
     features = (IdealFeatures(args.world) if args.features == "ideal"
-                else BookFeatures(config.quick, output_dir(), world=args.world, jobs=min(args.jobs, 2)))
+                else BookFeatures(config.quick, output_dir(), world=args.world, jobs=args.jobs))
     print(f"world {args.world}, {args.features} features")
     print(f"{'quick' if config.quick else 'full'} mode: {len(args.controllers)} controllers x "
           f"{len(args.scenarios)} scenarios x {len(config.seeds)} seeds, {config.duration:g} s flights "

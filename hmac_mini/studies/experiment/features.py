@@ -32,16 +32,17 @@ class BookFeatures:
         out_dir: the book's output folder, whose ``models/`` holds the cached models.
         world: the world whose training flights trained the models.
         seed: the training seed (default the book's, :data:`hmac_mini.studies.book.models.SEED`).
-        jobs: processes for training missing models (the weights do not depend on it).
+        jobs: processes for training missing models (default the machine's cores,
+            :func:`hmac_mini.parallel.default_jobs`; the weights do not depend on it).
     """
 
     def __init__(self, quick: bool, out_dir: Path, world: str = DEFAULT_WORLD, seed: int | None = None,
-                 jobs: int = 1):
+                 jobs: int | None = None):
         self.quick = bool(quick)
         self.out_dir = Path(out_dir)
         self.world = lookup_world(world).name
         self.seed = seed
-        self.jobs = int(jobs)
+        self.jobs = None if jobs is None else int(jobs)
 
     def load(self) -> dict[str, dict]:
         # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
