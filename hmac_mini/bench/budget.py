@@ -28,8 +28,10 @@ the training-seed study's ideal flights (the experiment's laws on the ideal feat
 costed as the headroom's NF-ideal, NF5-ideal and HMAC-ideal, which are the same laws on the
 same features.
 
-A training costs what its epochs and passes cost. Both are measured on short runs (the best of two)
-(:func:`training_unit_costs`) with the book's full-mode learner settings
+A training costs what its epochs and passes cost. The book trains the same model of all its
+sets together, :data:`hmac_mini.studies.book.training.LOCKSTEP_MODELS` at a time in lockstep
+(:mod:`hmac_mini.learning.lockstep`), so both are measured per model of such a group, on short
+runs (the best of two) (:func:`training_unit_costs`) with the book's full-mode learner settings
 (:data:`hmac_mini.studies.book.models.FULL`), one torch thread as the book trains, on
 synthetic flights (:mod:`hmac_mini.data.synthetic`) of the full training set's shape: as
 many flights, split by the same validation rule, at the book's 100 Hz:
@@ -48,9 +50,12 @@ scaling with quick mode's settings (``training_unit_costs(quick=True)``, ``model
 config=QUICK)``) can be held against a real quick-mode training of one set, which is short.
 
 **Wall time** spreads a study over the machine's worker processes (at most 2: every study's
-pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share,
-trainings as the longest-first greedy schedule that :func:`hmac_mini.studies.book.models.trained_sets`
-follows (HMAC first). Everything here is an estimate from this run's unit costs on this
+pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share;
+trainings over :func:`hmac_mini.parallel.run_tasks`'s processes (the machine's cores), their
+lockstep groups as the longest-first greedy schedule that
+:func:`hmac_mini.studies.book.training.train_missing` follows (HMAC first). ``book_plan(training_seeds=10)``
+counts the book with the training-seed study at 10 seeds per world (the figures
+``..._at_10_seeds``). Everything here is an estimate from this run's unit costs on this
 machine: a busy machine inflates every figure, the ratios between studies less so.
 """
 
@@ -61,8 +66,8 @@ import time
 from dataclasses import replace
 
 from hmac_mini.control.factory import CONTROLLER_NAMES
-from hmac_mini.learning.daiml import train_daiml
-from hmac_mini.learning.ssml import train_ssml
+from hmac_mini.learning.lockstep import DAIMLTask, SSMLTask, train_daiml_lockstep, train_ssml_lockstep
+from hmac_mini.parallel import default_jobs
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.regime import regime_map as regime
 from hmac_mini.studies.experiment import training_seeds
@@ -71,6 +76,7 @@ from hmac_mini.studies.book.models import (FULL, MODEL_NAMES, QUICK, SAMPLE_RATE
 from hmac_mini.studies.experiment.protocol import ALL_CONTROLLERS, SCENARIO_NAMES, TABLE_I_WORLD, default_config
 from hmac_mini.studies.headroom.headroom import PATHS as HEADROOM_PATHS
 from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig
+from hmac_mini.studies.book.training import LOCKSTEP_MODELS, group_sizes
 from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 TABLE_I_PLAN = {"benign": ALL_CONTROLLERS, TABLE_I_WORLD: CONTROLLER_NAMES + ("NF5",)}
@@ -110,10 +116,11 @@ def training_shape(quick: bool = False) -> dict:
             "samples_per_flight": samples, "fit_flights": len(fit), "validation_flights": len(validation)}
 
 
-def book_plan() -> dict:
-    """The full-mode book's work (module docstring): the trainings and every study's flights."""
+def book_plan(training_seeds_per_world: int | None = None) -> dict:
+    """The full-mode book's work (module docstring): the trainings and every study's flights
+    (with ``training_seeds_per_world`` in the training-seed study instead of its own number)."""
     worlds = training_seeds.WORLD_NAMES
-    seed_settings = training_seeds.study_settings(quick=False)
+    seed_settings = training_seeds.study_settings(quick=False, training_seeds=training_seeds_per_world)
     n_training_seeds = len(seed_settings["training_seeds"])
 
     datasets = []
@@ -154,39 +161,54 @@ def _synthetic(n_conditions: int, per_condition: int, duration_s: float):
                                             duration_s=duration_s, dt=1.0 / SAMPLE_RATE_HZ))
 
 
-def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = False, repeats: int = 2) -> dict:
-    """Seconds per DAIML epoch (NF's and NF5's networks) and per SSML step (HMAC's phi_r), on a
-    short run with the full-mode settings and the full training set's shape (module docstring),
-    the best of ``repeats`` runs; ``quick``: quick mode's settings and shape instead."""
+def synthetic_training_set(quick: bool, duration_s: float):
+    """Synthetic flights (:mod:`hmac_mini.data.synthetic`) of the training set's shape (full mode
+    unless ``quick``: as many flights, at the book's 100 Hz) but ``duration_s`` long, split by
+    the book's validation rule: (fit flights, validation flights)."""
+    shape = training_shape(quick)
+    return validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], duration_s))
+
+
+def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = False, repeats: int = 2,
+                        models_at_once: int = LOCKSTEP_MODELS) -> dict:
+    """Seconds per model per DAIML epoch (NF's and NF5's networks) and per SSML step (HMAC's
+    phi_r) when ``models_at_once`` models train in lockstep, as the book trains them
+    (:mod:`hmac_mini.studies.book.training`), on a short run with the full-mode settings and the
+    full training set's shape (module docstring), the best of ``repeats`` runs; ``quick``:
+    quick mode's settings and shape instead."""
     shape, config = training_shape(quick), QUICK if quick else FULL
     daiml = config.daiml_alone
-    if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1 or repeats < 1:
+    if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1 or repeats < 1 or models_at_once < 1:
         raise ValueError(f"epochs must be a positive multiple of {daiml.validate_every} (whole validation "
-                         f"checks), ssml_steps and repeats positive; got {epochs}, {ssml_steps}, {repeats}")
+                         f"checks), ssml_steps, repeats and models_at_once positive; got {epochs}, {ssml_steps}, "
+                         f"{repeats}, {models_at_once}")
     enough = (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ  # pools of a few batches
-    fit, validation = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], enough))
+    fit, validation = synthetic_training_set(quick, enough)
     ssml = replace(config.hierarchical.ssml, passes=1, stride=1)
-    short = (ssml.window + ssml_steps - 1) / SAMPLE_RATE_HZ
-    ssml_fit, _ = validation_split(_synthetic(shape["conditions"], shape["flights_per_condition"], short))
+    ssml_fit, _ = synthetic_training_set(quick, (ssml.window + ssml_steps - 1) / SAMPLE_RATE_HZ)
+    seeds = range(models_at_once)
     out, steps = {}, 0
     with single_thread():
-        train_daiml(fit, replace(daiml, epochs=1, patience=None), validation=validation, progress=False)  # warm-up
+        train_daiml_lockstep([DAIMLTask(fit, validation=validation)], replace(daiml, epochs=1, patience=None))  # warm-up
         for _ in range(repeats):  # best of: the least disturbed by other processes
             for key, learner in (("daiml_epoch_s", daiml), ("daiml_wide_epoch_s", config.daiml_wide)):
                 start = time.perf_counter()
-                train_daiml(fit, replace(learner, epochs=epochs, patience=None), validation=validation,
-                            progress=False)
-                out[key] = min(out.get(key, float("inf")), (time.perf_counter() - start) / epochs)
+                train_daiml_lockstep([DAIMLTask(fit, validation=validation, seed=s) for s in seeds],
+                                     replace(learner, epochs=epochs, patience=None))
+                seconds = (time.perf_counter() - start) / (epochs * models_at_once)
+                out[key] = min(out.get(key, float("inf")), seconds)
             start = time.perf_counter()
-            steps = len(train_ssml(ssml_fit, ssml, progress=False).history.step_loss)
-            out["ssml_step_s"] = min(out.get("ssml_step_s", float("inf")), (time.perf_counter() - start) / steps)
-    out.update(epochs_timed=epochs, ssml_steps_timed=steps, best_of=repeats)
+            steps = len(train_ssml_lockstep([SSMLTask(ssml_fit, seed=s) for s in seeds], ssml)[0].history.step_loss)
+            seconds = (time.perf_counter() - start) / (steps * models_at_once)
+            out["ssml_step_s"] = min(out.get("ssml_step_s", float("inf")), seconds)
+    out.update(epochs_timed=epochs, ssml_steps_timed=steps, best_of=repeats, models_at_once=models_at_once)
     return out
 
 
 def model_estimates(units: dict, shape: dict | None = None, config: BookModelsConfig = FULL) -> dict[str, float]:
     """Seconds to train each model at the caps of ``config``: NF and NF5 their DAIML epochs, HMAC
-    the schedule's DAIML epochs and its SSML passes over flights of the shape's length."""
+    the schedule's DAIML epochs and its SSML passes over flights of the shape's length (per model,
+    at the units' cost: in lockstep with ``units["models_at_once"]`` models, if measured so)."""
     shape = training_shape() if shape is None else shape
     h = config.hierarchical
     steps_per_pass = len(range(0, shape["samples_per_flight"] - h.ssml.window + 1, h.ssml.stride))
@@ -209,11 +231,21 @@ def default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
-def estimate(plan: dict, flight_cost: dict[str, float], models: dict[str, float], workers: int) -> dict:
+def training_groups(plan: dict, models: dict[str, float], size: int = LOCKSTEP_MODELS) -> list[float]:
+    """Seconds of each lockstep group the plan's trainings make (:func:`hmac_mini.studies.book.training.lockstep_groups`:
+    one model of every set, the worlds' flights having one shape, in groups of at most ``size``),
+    each the sum of its models' ``models`` seconds (per model, in lockstep)."""
+    n_sets = len(plan["trainings"]["sets"])
+    return [n * models[name] for name in plan["trainings"]["models"] for n in group_sizes(n_sets, size)]
+
+
+def estimate(plan: dict, flight_cost: dict[str, float], models: dict[str, float], workers: int,
+             training_workers: int | None = None) -> dict:
     """Per study its flights, simulated hours and estimated wall minutes; the trainings' too.
 
     ``flight_cost``: wall seconds per simulated second per controller; ``models``: seconds per
-    training of each model (:func:`model_estimates`)."""
+    model of each kind trained in lockstep (:func:`model_estimates`); the trainings' lockstep
+    groups go longest first to ``training_workers`` processes (default ``workers``)."""
     out = {}
     for name, study in plan["studies"].items():
         missing = sorted(set(study["simulated_s"]) - set(flight_cost))
@@ -222,8 +254,9 @@ def estimate(plan: dict, flight_cost: dict[str, float], models: dict[str, float]
         wall = sum(s * flight_cost[k] for k, s in study["simulated_s"].items()) / workers
         out[name] = {"flights": study["flights"], "simulated_h": sum(study["simulated_s"].values()) / 3600,
                      "wall_min": wall / 60}
-    jobs = [models[name] for _ in plan["trainings"]["sets"] for name in plan["trainings"]["models"]]
-    out["trainings"] = {"count": len(jobs), "wall_min": greedy_makespan(jobs, workers) / 60}
+    groups = training_groups(plan, models)
+    out["trainings"] = {"count": plan["trainings"]["count"], "groups": len(groups),
+                        "wall_min": greedy_makespan(groups, training_workers or workers) / 60}
     return out
 
 
@@ -238,18 +271,24 @@ def run(quick: bool = False, flight_figures: dict | None = None) -> dict:
     units = training_unit_costs(epochs=5 if quick else 20, ssml_steps=40 if quick else 200)
     shape = training_shape()
     models = model_estimates(units, shape)
-    workers = default_workers()
-    plan = book_plan()
-    est = estimate(plan, flights.seconds_per_simulated_second(flight_figures), models, workers)
-    figures = {"workers": workers, "training_fit_flights": shape["fit_flights"],
+    workers, training_workers = default_workers(), default_jobs()
+    cost = flights.seconds_per_simulated_second(flight_figures)
+    est = estimate(book_plan(), cost, models, workers, training_workers)
+    figures = {"workers": workers, "training_workers": training_workers, "training_fit_flights": shape["fit_flights"],
+               "training_models_at_once": units["models_at_once"],
                "daiml_epoch_s": units["daiml_epoch_s"], "daiml_nf5_epoch_s": units["daiml_wide_epoch_s"],
                "ssml_step_s": units["ssml_step_s"]}
     figures.update({f"train_{name}_at_caps_min": s / 60 for name, s in models.items()})
     figures["trainings"] = est["trainings"]["count"]
+    figures["training_groups"] = est["trainings"]["groups"]
     figures["trainings_wall_est_min"] = est["trainings"]["wall_min"]
     for name in STUDIES:
         figures[f"{name}_flights"] = est[name]["flights"]
         figures[f"{name}_simulated_h"] = est[name]["simulated_h"]
         figures[f"{name}_wall_est_min"] = est[name]["wall_min"]
     figures["book_wall_est_h"] = (est["trainings"]["wall_min"] + sum(est[n]["wall_min"] for n in STUDIES)) / 60
+    ten = estimate(book_plan(10), cost, models, workers, training_workers)
+    figures["trainings_at_10_seeds"] = ten["trainings"]["count"]
+    figures["trainings_wall_est_min_at_10_seeds"] = ten["trainings"]["wall_min"]
+    figures["book_wall_est_h_at_10_seeds"] = (ten["trainings"]["wall_min"] + sum(ten[n]["wall_min"] for n in STUDIES)) / 60
     return figures

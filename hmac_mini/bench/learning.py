@@ -15,19 +15,35 @@ What "per 1,000 samples·epoch" means:
   time per 1,000 *processed* samples (adaptation + training batches).
 * SSML: a pass (epoch) slides the window over every sample of every flight at stride 1, so its
   cost is proportional to the data: seconds per pass divided by (total samples / 1,000).
+
+**One model against k.** :func:`time_models_at_once` trains the book's models the three ways the
+book could: one model alone (:func:`hmac_mini.learning.daiml.train_daiml`, ``train_ssml``), k
+models at once in lockstep (:mod:`hmac_mini.learning.lockstep`, the way the book trains them)
+and k models alone in k tasks of :func:`hmac_mini.parallel.run_tasks` (the machine's cores as
+processes), with the full-mode learner settings on synthetic flights of the full training
+set's shape (:func:`hmac_mini.bench.budget.synthetic_training_set`). Each figure is the time per
+model (DAIML per epoch, SSML per window position) and its speed-up over one model alone, all
+in one run. The processes' figure is the busiest worker's training time (the sum of its tasks',
+each measured inside the worker while the others run), so it leaves the workers' start-up
+out: a real training runs minutes, not the seconds measured here.
 """
 
 from __future__ import annotations
 
+import os
 import time
+from dataclasses import replace
 
 import numpy as np
 import torch
 
+from hmac_mini.bench.budget import synthetic_training_set
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.features import NumpyFeatures, make_phi_m, make_phi_r
+from hmac_mini.learning.lockstep import DAIMLTask, SSMLTask, train_daiml_lockstep, train_ssml_lockstep
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
-from hmac_mini.studies.book.models import single_thread
+from hmac_mini.parallel import default_jobs, run_tasks
+from hmac_mini.studies.book.models import FULL, SAMPLE_RATE_HZ, single_thread
 from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 PLANAR = TwoSourceSpec(n_conditions=3, flights_per_condition=2, d_in=6, n_axes=2)
@@ -104,6 +120,68 @@ def time_feature_forward(repeats: int = 5000, seed: int = 0) -> dict:
     return out
 
 
+AT_ONCE = (2, 5, 10)
+"""The k of :func:`time_models_at_once`."""
+
+
+def _at_once_problem(kind: str, size: int):
+    """The full-mode learner and flights of one measurement: DAIML (NF's settings, ``size``
+    epochs, whole validation checks) or SSML (one pass over ``size`` window positions)."""
+    if kind == "daiml":
+        daiml = replace(FULL.daiml_alone, epochs=size, patience=None)
+        fit, validation = synthetic_training_set(False, (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ)
+        return daiml, fit, validation
+    ssml = replace(FULL.hierarchical.ssml, passes=1, stride=1)
+    fit, _ = synthetic_training_set(False, (ssml.window + size - 1) / SAMPLE_RATE_HZ)
+    return ssml, fit, None
+
+
+def _train_alone(task: tuple) -> tuple[int, float]:
+    """(process id, seconds) of training one model alone: a task of the processes' figure,
+    after a short warm-up run in the same process (a fresh worker's first steps are slower)."""
+    kind, size, seed = task
+    with single_thread():
+        for run_size in (max(1, size // 5), size):  # the warm-up, then the timed run
+            config, fit, validation = _at_once_problem(kind, run_size)
+            start = time.perf_counter()
+            if kind == "daiml":
+                train_daiml(fit, config, validation=validation, seed=seed, progress=False)
+            else:
+                train_ssml(fit, config, seed=seed, progress=False)
+        return os.getpid(), time.perf_counter() - start
+
+
+def _at_once(kind: str, size: int, k: int) -> float:
+    config, fit, validation = _at_once_problem(kind, size)
+    with single_thread():
+        start = time.perf_counter()
+        if kind == "daiml":
+            train_daiml_lockstep([DAIMLTask(fit, validation=validation, seed=s) for s in range(k)], config)
+        else:
+            train_ssml_lockstep([SSMLTask(fit, seed=s) for s in range(k)], config)
+        return time.perf_counter() - start
+
+
+def time_models_at_once(epochs: int = 10, ssml_steps: int = 100, ks=AT_ONCE, processes: bool = True) -> dict:
+    """Time per model: one alone, k at once, k processes (module docstring); the speed-ups are
+    over one model alone in the same run. ``processes=False`` skips the processes."""
+    jobs = default_jobs()
+    out = {"at_once_processes": jobs}
+    for kind, size, unit, per in (("daiml", epochs, "epoch", epochs), ("ssml", ssml_steps, "step", ssml_steps)):
+        one = min(_train_alone((kind, size, s))[1] for s in (0, 1)) / per
+        out[f"{kind}_one_model_ms_per_{unit}"] = 1e3 * one
+        for k in ks:
+            together = _at_once(kind, size, k) / (k * per)
+            out[f"{kind}_{k}_at_once_ms_per_{unit}_per_model"] = 1e3 * together
+            out[f"{kind}_{k}_at_once_speedup"] = one / together
+            if processes:  # the busiest worker's training time: the pool's, start-up left out
+                busy: dict[int, float] = {}
+                for pid, seconds in run_tasks(_train_alone, [(kind, size, s) for s in range(k)], jobs):
+                    busy[pid] = busy.get(pid, 0.0) + seconds
+                out[f"{kind}_{k}_processes_speedup"] = one * k * per / max(busy.values())
+    return out
+
+
 def run(quick: bool = False) -> dict:
     """All learning figures in one flat dict (what ``python -m hmac_mini.bench`` prints)."""
     figures = {}
@@ -111,4 +189,5 @@ def run(quick: bool = False) -> dict:
         figures.update(time_daiml(epochs=10 if quick else 50))
         figures.update(time_ssml(duration_s=4.0 if quick else 10.0))
         figures.update(time_feature_forward(repeats=1000 if quick else 5000))
+        figures.update(time_models_at_once(epochs=5 if quick else 10, ssml_steps=20 if quick else 100))
     return figures

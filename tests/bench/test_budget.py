@@ -11,6 +11,7 @@ from hmac_mini.studies.experiment import training_seeds
 from hmac_mini.studies.book.models import FULL, MODEL_NAMES, QUICK, SAMPLE_RATE_HZ
 from hmac_mini.studies.experiment.protocol import SCENARIO_NAMES, default_config
 from hmac_mini.studies.headroom.headroom import PATHS, STRUCTURES, HeadroomConfig
+from hmac_mini.studies.book.training import LOCKSTEP_MODELS, group_sizes
 
 
 @pytest.fixture(scope="module")
@@ -95,18 +96,37 @@ def test_estimate_spreads_flights_over_the_workers_and_names_a_missing_cost(plan
     est = budget.estimate(plan, cost, models, workers=2)
     for name in budget.STUDIES:
         assert est[name]["wall_min"] == pytest.approx(est[name]["simulated_h"] * 60 / 2)
-    assert est["trainings"]["wall_min"] == pytest.approx(plan["trainings"]["count"] / 2)
+    # the trainings: one lockstep group per model and at most LOCKSTEP_MODELS sets, longest first
+    groups = budget.training_groups(plan, models)
+    assert len(groups) == est["trainings"]["groups"] == 3 * len(group_sizes(len(plan["trainings"]["sets"])))
+    assert sum(groups) == pytest.approx(60.0 * plan["trainings"]["count"])
+    assert est["trainings"]["wall_min"] == pytest.approx(budget.greedy_makespan(groups, 2) / 60)
+    assert budget.estimate(plan, cost, models, workers=2, training_workers=len(groups))["trainings"][
+        "wall_min"] == pytest.approx(max(groups) / 60)
     del cost["HMAC-ideal"]
     with pytest.raises(ValueError, match="HMAC-ideal"):
         budget.estimate(plan, cost, models, workers=2)
 
 
 def test_training_unit_costs_time_whole_checks_and_the_asked_ssml_steps(one_thread):
-    units = budget.training_unit_costs(epochs=5, ssml_steps=7)
-    assert units["ssml_steps_timed"] == 7
+    units = budget.training_unit_costs(epochs=5, ssml_steps=7, models_at_once=3)
+    assert units["ssml_steps_timed"] == 7 and units["models_at_once"] == 3
     assert min(units["daiml_epoch_s"], units["daiml_wide_epoch_s"], units["ssml_step_s"]) > 0
     with pytest.raises(ValueError, match="multiple"):
         budget.training_unit_costs(epochs=3)
+
+
+def test_lockstep_groups_are_as_few_and_as_even_as_the_size_allows():
+    assert group_sizes(0) == [] and group_sizes(1) == [1]
+    assert group_sizes(LOCKSTEP_MODELS) == [LOCKSTEP_MODELS]
+    assert group_sizes(22, 10) == [8, 7, 7] and group_sizes(20, 10) == [10, 10]
+
+
+def test_the_plan_can_count_more_training_seeds(plan):
+    ten = budget.book_plan(10)
+    assert ten["trainings"]["count"] == len(training_seeds.WORLD_NAMES) * 10 * len(MODEL_NAMES)
+    assert ten["studies"]["table_I"] == plan["studies"]["table_I"]
+    assert ten["studies"]["training_seeds"]["flights"] > plan["studies"]["training_seeds"]["flights"]
 
 
 def test_the_budget_section_reports_every_study(one_thread):
@@ -117,3 +137,5 @@ def test_the_budget_section_reports_every_study(one_thread):
         assert figures[f"{name}_flights"] > 0 and figures[f"{name}_wall_est_min"] > 0
     assert figures["book_wall_est_h"] * 60 == pytest.approx(
         figures["trainings_wall_est_min"] + sum(figures[f"{n}_wall_est_min"] for n in budget.STUDIES))
+    assert figures["trainings_at_10_seeds"] == len(training_seeds.WORLD_NAMES) * 10 * len(MODEL_NAMES)
+    assert figures["trainings_wall_est_min_at_10_seeds"] >= figures["trainings_wall_est_min"]
