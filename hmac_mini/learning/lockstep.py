@@ -51,8 +51,8 @@ def _stacked(arrays: Sequence[np.ndarray]) -> torch.Tensor:
     return torch.from_numpy(np.stack(arrays))
 
 
-_DRAWS_AT_ONCE = 24
-"""Validation draws per model scored in one pass (bounds the memory of the stacked batches)."""
+_DRAWS_AT_ONCE = 8
+"""Validation draws per model scored in one pass: a few, so that the stacked batches stay in the cache."""
 
 
 def _stacked_draws(draws: Sequence[tuple[torch.Tensor, ...]]) -> tuple[torch.Tensor, ...]:

@@ -99,7 +99,7 @@ class _StackedMLP(torch.autograd.Function):
             inputs.append(h)
             z = _linear(h, weight, bias)
             if layer < n_layers - 1:
-                z = torch.relu(z)
+                z = z.relu_()  # in place: z is this layer's own new tensor
                 outputs.append(z)
             h = z
         ctx.save_for_backward(*inputs, *outputs, *params)
