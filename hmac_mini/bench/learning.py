@@ -43,7 +43,7 @@ from hmac_mini.learning.features import NumpyFeatures, make_phi_m, make_phi_r
 from hmac_mini.learning.lockstep import DAIMLTask, SSMLTask, train_daiml_lockstep, train_ssml_lockstep
 from hmac_mini.learning.ssml import SSMLConfig, train_ssml
 from hmac_mini.parallel import default_jobs, run_tasks
-from hmac_mini.studies.book.models import FULL, SAMPLE_RATE_HZ, single_thread
+from hmac_mini.studies.book.models import FULL, QUICK, SAMPLE_RATE_HZ, single_thread
 from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 PLANAR = TwoSourceSpec(n_conditions=3, flights_per_condition=2, d_in=6, n_axes=2)
@@ -124,25 +124,27 @@ AT_ONCE = (2, 5, 10)
 """The k of :func:`time_models_at_once`."""
 
 
-def _at_once_problem(kind: str, size: int):
-    """The full-mode learner and flights of one measurement: DAIML (NF's settings, ``size``
-    epochs, whole validation checks) or SSML (one pass over ``size`` window positions)."""
+def _at_once_problem(kind: str, size: int, quick: bool = False):
+    """The learner and flights of one measurement, full mode's (quick mode's if ``quick``):
+    DAIML (NF's settings, ``size`` epochs, whole validation checks) or SSML (one pass over
+    ``size`` window positions, at the mode's stride)."""
+    book = QUICK if quick else FULL
     if kind == "daiml":
-        daiml = replace(FULL.daiml_alone, epochs=size, patience=None)
-        fit, validation = synthetic_training_set(False, (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ)
+        daiml = replace(book.daiml_alone, epochs=size, patience=None)
+        fit, validation = synthetic_training_set(quick, (daiml.adapt_batch + daiml.train_batch) * 4 / SAMPLE_RATE_HZ)
         return daiml, fit, validation
-    ssml = replace(FULL.hierarchical.ssml, passes=1, stride=1)
-    fit, _ = synthetic_training_set(False, (ssml.window + size - 1) / SAMPLE_RATE_HZ)
+    ssml = replace(book.hierarchical.ssml, passes=1)
+    fit, _ = synthetic_training_set(quick, (ssml.window + (size - 1) * ssml.stride) / SAMPLE_RATE_HZ)
     return ssml, fit, None
 
 
 def _train_alone(task: tuple) -> tuple[int, float]:
     """(process id, seconds) of training one model alone: a task of the processes' figure,
     after a short warm-up run in the same process (a fresh worker's first steps are slower)."""
-    kind, size, seed = task
+    kind, size, seed, quick = task[:4]
     with single_thread():
         for run_size in (max(1, size // 5), size):  # the warm-up, then the timed run
-            config, fit, validation = _at_once_problem(kind, run_size)
+            config, fit, validation = _at_once_problem(kind, run_size, quick)
             start = time.perf_counter()
             if kind == "daiml":
                 train_daiml(fit, config, validation=validation, seed=seed, progress=False)
@@ -151,8 +153,8 @@ def _train_alone(task: tuple) -> tuple[int, float]:
         return os.getpid(), time.perf_counter() - start
 
 
-def _at_once(kind: str, size: int, k: int) -> float:
-    config, fit, validation = _at_once_problem(kind, size)
+def _at_once(kind: str, size: int, k: int, quick: bool) -> float:
+    config, fit, validation = _at_once_problem(kind, size, quick)
     with single_thread():
         start = time.perf_counter()
         if kind == "daiml":
@@ -162,23 +164,33 @@ def _at_once(kind: str, size: int, k: int) -> float:
         return time.perf_counter() - start
 
 
-def time_models_at_once(epochs: int = 10, ssml_steps: int = 100, ks=AT_ONCE, processes: bool = True) -> dict:
+def time_models_at_once(epochs: int = 10, ssml_steps: int = 100, ks=AT_ONCE, processes: bool = True,
+                        quick_mode: bool = False) -> dict:
     """Time per model: one alone, k at once, k processes (module docstring); the speed-ups are
-    over one model alone in the same run. ``processes=False`` skips the processes."""
+    over one model alone in the same run. ``processes=False`` skips the processes;
+    ``quick_mode``: quick mode's learner settings and training set instead of full mode's."""
     jobs = default_jobs()
     out = {"at_once_processes": jobs}
-    for kind, size, unit, per in (("daiml", epochs, "epoch", epochs), ("ssml", ssml_steps, "step", ssml_steps)):
-        one = min(_train_alone((kind, size, s))[1] for s in (0, 1)) / per
-        out[f"{kind}_one_model_ms_per_{unit}"] = 1e3 * one
+    measured = (("daiml", epochs, "epoch"), ("ssml", ssml_steps, "step"))
+    one = {}
+    for kind, size, unit in measured:
+        one[kind] = min(_train_alone((kind, size, s, quick_mode))[1] for s in (0, 1)) / size
+        out[f"{kind}_one_model_ms_per_{unit}"] = 1e3 * one[kind]
         for k in ks:
-            together = _at_once(kind, size, k) / (k * per)
+            together = _at_once(kind, size, k, quick_mode) / (k * size)
             out[f"{kind}_{k}_at_once_ms_per_{unit}_per_model"] = 1e3 * together
-            out[f"{kind}_{k}_at_once_speedup"] = one / together
-            if processes:  # the busiest worker's training time: the pool's, start-up left out
-                busy: dict[int, float] = {}
-                for pid, seconds in run_tasks(_train_alone, [(kind, size, s) for s in range(k)], jobs):
-                    busy[pid] = busy.get(pid, 0.0) + seconds
-                out[f"{kind}_{k}_processes_speedup"] = one * k * per / max(busy.values())
+            out[f"{kind}_{k}_at_once_speedup"] = one[kind] / together
+    if processes:
+        # every k's models alone, all tasks in one pool (one start-up); per k, the busiest
+        # worker's time on that k's tasks, each task timed inside its worker
+        tasks = [(kind, size, s, quick_mode, k) for kind, size, _ in measured for k in ks for s in range(k)]
+        busy: dict[tuple, float] = {}
+        for (kind, size, _, _, k), (pid, seconds) in zip(tasks, run_tasks(_train_alone, tasks, jobs)):
+            busy[(kind, k, pid)] = busy.get((kind, k, pid), 0.0) + seconds
+        for kind, size, _ in measured:
+            for k in ks:
+                slowest = max(v for (kd, kk, _), v in busy.items() if (kd, kk) == (kind, k))
+                out[f"{kind}_{k}_processes_speedup"] = one[kind] * k * size / slowest
     return out
 
 
