@@ -1,3 +1,4 @@
 """Learning the features: the phi networks, clipped least squares, DAIML, SSML, hierarchical
-iterative learning, adapt-then-predict evaluation and model files.
+iterative learning, the same learners for k models at once (lockstep), adapt-then-predict
+evaluation and model files.
 """
