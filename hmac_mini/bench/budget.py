@@ -176,7 +176,7 @@ def training_unit_costs(epochs: int = 20, ssml_steps: int = 200, quick: bool = F
     (:mod:`hmac_mini.studies.book.training`), on a short run with the full-mode settings and the
     full training set's shape (module docstring), the best of ``repeats`` runs; ``quick``:
     quick mode's settings and shape instead."""
-    shape, config = training_shape(quick), QUICK if quick else FULL
+    config = QUICK if quick else FULL
     daiml = config.daiml_alone
     if epochs < 1 or epochs % daiml.validate_every or ssml_steps < 1 or repeats < 1 or models_at_once < 1:
         raise ValueError(f"epochs must be a positive multiple of {daiml.validate_every} (whole validation "

@@ -20,7 +20,7 @@ lengths (the window positions) and the W schedule's iteration; the hierarchical 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import torch
