@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.command_line import OneLineParser
+from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.book.datasets import book_dataset, simulator_fingerprint
 from hmac_mini.studies.book.models import MODEL_NAMES, trained_sets
@@ -227,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"worlds, of: {', '.join(WORLDS)}")
     parser.add_argument("--training-seeds", type=int, default=None, metavar="N")
     parser.add_argument("--flight-seeds", type=int, default=None, metavar="N")
-    parser.add_argument("--jobs", type=int, default=2, metavar="N", help="processes for training and flights (at most 2)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="N",
+                        help="processes for training (default: the machine's cores) and flights (at most 2)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing training_seeds.json")
     args = parser.parse_args(argv)
