@@ -162,8 +162,12 @@ class NumpyFeatures:
             )
             for layer in net.layers
         ]
-        # Buffer k holds the input of layer k followed by a constant 1 (for the bias column).
-        sizes = [self.d_in, *net.hidden]
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """The one-input path's buffers, views into one another: buffer k holds the input of
+        layer k followed by a constant 1 (for the bias column)."""
+        sizes = [w.shape[1] - 1 for w in self._weights]
         self._buffers = [np.ones(n + 1) for n in sizes]
         self._heads = [buf[:-1] for buf in self._buffers]  # views, created once
         self._relu_steps = list(zip(self._weights[:-1], self._buffers[:-1], self._heads[1:]))
@@ -172,6 +176,17 @@ class NumpyFeatures:
         self._out = np.empty(self.dim_a)
         if self.constant_feature:
             self._out[-1] = 1.0
+
+    def __getstate__(self) -> dict:
+        """Pickled (e.g. for a worker process): the weights, not the buffers. Their views into
+        one another would come back as independent copies, and the one-input path would read a
+        stale input; :meth:`__setstate__` makes them anew."""
+        keep = ("d_in", "dim_a", "constant_feature", "n_learned", "architecture", "_weights")
+        return {key: self.__dict__[key] for key in keep}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._prepare()
 
     def evaluate_into(self, x: np.ndarray, out: np.ndarray) -> np.ndarray:
         """phi(x) for one input (d_in,) written into ``out`` (dim_a,), float64; returns out."""

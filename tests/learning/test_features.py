@@ -110,3 +110,20 @@ def test_wrong_input_size_is_named():
         make_phi_m(6)(torch.zeros(2, 11, dtype=torch.float64))
     with pytest.raises(ValueError, match=r"\(N, 6\)"):
         NumpyFeatures(make_phi_m(6)).batch(np.zeros((2, 11)))
+
+
+def test_a_pickled_numpy_network_computes_what_the_original_does():
+    """A worker process receives the features pickled: its one-input path must read each new
+    input (its buffers are views into one another, which pickling alone would turn into copies)."""
+    import pickle
+
+    from hmac_mini.learning.features import NumpyFeatures, make_phi_m, make_phi_r
+
+    rng = np.random.default_rng(4)
+    for net in (make_phi_m(6, seed=3), make_phi_r(6, seed=5)):
+        original = NumpyFeatures(net)
+        copy = pickle.loads(pickle.dumps(original))
+        for x in rng.normal(size=(4, 6)):
+            assert np.array_equal(copy(x), original(x))
+        batch = rng.normal(size=(3, 6))
+        assert np.array_equal(copy.batch(batch), original.batch(batch))
