@@ -7,13 +7,22 @@ starts inside a half-held OpenMP thread pool (a process forked after torch has r
 region can deadlock in its first matrix product), and it works the same on Linux and macOS.
 The results never depend on ``jobs``: each task carries everything it needs (seeds
 included) and the results come back in order.
+
+A spawned worker would also run the caller's ``__main__`` *script* again, top to bottom, before
+its first task (that is how spawn finds functions defined in it): a chapter run as
+``python chapters/NN.py``, or in-process by the tests, would start over in every worker. When
+the function lives in an importable module, the workers are started with that script hidden
+from them, so they import only what the tasks need.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import sys
+import types
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
 
@@ -46,4 +55,22 @@ def run_tasks(function: Callable[[Task], Result], tasks: Sequence[Task], jobs: i
     if jobs <= 1:
         return [function(task) for task in tasks]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        return list(pool.map(function, tasks))
+        with _main_script_hidden(function):
+            results = pool.map(function, tasks)  # submits every task: every worker starts here
+        return list(results)
+
+
+@contextlib.contextmanager
+def _main_script_hidden(function: Callable) -> Iterator[None]:
+    """While workers start: a ``__main__`` without a file, if the caller's is a script and
+    ``function`` is not defined in it (module docstring)."""
+    main = sys.modules.get("__main__")
+    script = main is not None and getattr(main, "__spec__", None) is None and getattr(main, "__file__", None)
+    if not script or getattr(function, "__module__", None) == "__main__":
+        yield
+        return
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        sys.modules["__main__"] = main

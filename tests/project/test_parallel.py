@@ -1,0 +1,38 @@
+"""hmac_mini.parallel.run_tasks: results in order, and a calling script is never run again."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hmac_mini.parallel import check_jobs, run_tasks
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SCRIPT = """
+print("top level ran")  # a chapter's cells: must run once, not once more per worker
+import math
+from hmac_mini.parallel import run_tasks
+print(run_tasks(math.sqrt, [1.0, 4.0, 9.0, 16.0], jobs=2))
+"""
+
+
+@pytest.mark.parametrize("how", ["script", "runpy"])
+def test_spawned_workers_do_not_run_the_calling_script_again(tmp_path, how):
+    script = tmp_path / "chapter.py"
+    script.write_text(SCRIPT)
+    command = ([sys.executable, str(script)] if how == "script" else
+               [sys.executable, "-c", f"import runpy; runpy.run_path({str(script)!r}, run_name='__main__')"])
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["top level ran", "[1.0, 2.0, 3.0, 4.0]"]
+
+
+def test_one_job_runs_here_in_order_and_jobs_are_checked():
+    assert run_tasks(abs, [-3, 2, -1], jobs=1) == [3, 2, 1]
+    assert run_tasks(abs, [], jobs=4) == []
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="jobs"):
+            check_jobs(bad)
