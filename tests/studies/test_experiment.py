@@ -248,15 +248,23 @@ def test_estimate_error_effect_predicts_the_simulated_offset():
 def test_bench_reports_the_experiment_wall_time(shared_out, monkeypatch):
     tiny = experiment.default_config(quick=True, n_seeds=1, duration=5.0)
     monkeypatch.setattr(bench_experiment, "default_config", lambda quick: tiny)
-    figures = bench_experiment.run(quick=True)
-    assert figures["flights"] == 6 * 4 and figures["experiment_wall_s"] > 0
-    assert figures["simulated_x_realtime"] == pytest.approx(24 * 5.0 / figures["experiment_wall_s"])
+    figures = bench_experiment.run(quick=True, worlds=("crooked-plate",), jobs=2)
+    assert figures["flights"] == figures["crooked-plate_flights"] == 7 * 4 and figures["experiment_wall_s"] > 0
+    assert figures["simulated_x_realtime"] == pytest.approx(28 * 5.0 / figures["experiment_wall_s"])
+    assert figures["jobs"] == 2 and figures["controllers"] == 7
 
 
 def test_ideal_features_fly_the_headroom_studys_structures(shared_out):
     """--features ideal: NF, NF5 and HMAC fly exactly the headroom study's NF-ideal, NF5-ideal and
-    HMAC-ideal (the same features, gains and flights), and the world changes the flights."""
-    from hmac_mini.studies.headroom.headroom import HeadroomConfig, fly_ideal
+    HMAC-ideal (the same features, gains and flights), and the world changes the flights.
+
+    Bit for bit against the headroom's controllers flown in the engine with the experiment's
+    transient; and to 1e-12 (relative) against the headroom study's own records, which average
+    the flight's logged errors with numpy where the engine sums them tick by tick."""
+    from hmac_mini.flight.simulator import Flight
+    from hmac_mini.control.gains import adaptive_gains
+    from hmac_mini.studies.headroom.headroom import HeadroomConfig, fly_ideal, ideal_controller
+    from hmac_mini.studies.headroom.ideal_features import ideal_features
     from hmac_mini.world.worlds import world
 
     config = experiment.default_config(quick=True, n_seeds=2, duration=6.0)
@@ -267,12 +275,59 @@ def test_ideal_features_fly_the_headroom_studys_structures(shared_out):
     headroom_config = HeadroomConfig(seeds=(0, 1), duration=6.0, transient=config.transient)
     for name, run in runs.items():
         assert run.results["config"]["features"]["source"].endswith("ideal_features")
+        the_world = world(name)
+        scenario = the_world.scenario(headroom_config.condition)
         for r in run.records:
             structure = {"NF": "NF-ideal", "NF5": "NF5-ideal", "HMAC": "HMAC-ideal"}[r["controller"]]
-            reference = fly_ideal(structure, world(name), "wave", r["seed"], headroom_config)
-            assert r["mse_m2"] == reference["mse_m2"], (name, r["controller"], r["seed"])
+            controller = ideal_controller(structure, ideal_features(the_world), adaptive_gains(name))
+            flown = Simulator(scenario).fly_batch([Flight(controller, make_trajectory("wave"), 6.0, r["seed"])],
+                                                  transient=config.transient)[0]
+            assert r["mse_m2"] == flown.summary.mse, (name, r["controller"], r["seed"])
+            reference = fly_ideal(structure, the_world, "wave", r["seed"], headroom_config)
+            assert r["mse_m2"] == pytest.approx(reference["mse_m2"], rel=1e-12, abs=0), (name, r["controller"])
         assert set(run.summary["ratios"]) >= {"HMAC/NF", "NF5/NF"}
     assert runs["benign"].records[0]["mse_m2"] != runs["crooked-plate"].records[0]["mse_m2"]
+
+
+def test_a_flight_does_not_depend_on_its_batch_or_the_jobs(shared_out):
+    """One flight alone (experiment.fly, a batch of one), the same flight among others in one
+    process and over three workers (uneven shares): the same record, bit for bit; and the records
+    reduced while flying agree with the whole logs' (the online force-error filter is lfilter's)."""
+    config = experiment.default_config(quick=True, n_seeds=3, duration=6.0)
+    features = experiment.IdealFeatures("crooked-plate")
+    subset = dict(controllers=["PID", "NF-C", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"],
+                  features=features, world="crooked-plate")
+    one = experiment.run_experiment(config, jobs=1, out_dir=shared_out / "batch1", **subset)
+    three = experiment.run_experiment(config, jobs=3, out_dir=shared_out / "batch3", recordings=False, **subset)
+    assert (shared_out / "batch1" / "results.json").read_bytes() == (shared_out / "batch3" / "results.json").read_bytes()
+    loaded = features.load()
+    for c in ("HMAC", "oracle"):
+        alone = experiment.fly(c, experiment.SCENARIOS["wave-transfer"], 2, config, loaded, world="crooked-plate")
+        assert alone.record == next(r for r in one.records if (r["controller"], r["scenario"], r["seed"])
+                                    == (c, "wave-transfer", 2))
+    for scenario, flights in one.showcase.items():
+        assert set(flights) == set(subset["controllers"])
+        for c, flight in flights.items():
+            from_log = experiment.log_record(flight.log, c, scenario, 0, config.transient, c in experiment.ADAPTIVE)
+            for key, value in flight.record.items():
+                if isinstance(value, float):
+                    assert value == pytest.approx(from_log[key], rel=1e-9), (c, scenario, key)
+                else:
+                    assert value == from_log[key], (c, scenario, key)
+            assert (flight.estimate is not None) == (c in experiment.ADAPTIVE)
+
+
+def test_bad_arguments_stop_with_one_line_naming_them(tmp_path):
+    config = experiment.default_config(True, 1, 6.0)
+    with pytest.raises(ValueError, match="jobs must be a positive integer"):
+        experiment.run_experiment(config, controllers=["PID"], jobs=0, out_dir=tmp_path)
+    for argv, expected in ((["--quick", "--duration", "-1"], "--duration must exceed"),
+                           (["--quick", "--jobs", "0"], "--jobs must be at least 1"),
+                           (["--quick", "--controllers", "LQR"], "--controllers: invalid choice: 'LQR'")):
+        proc = subprocess.run([sys.executable, "-m", "hmac_mini.experiment", *argv, "--out", str(tmp_path / "x")],
+                              cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert expected in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
 def test_unknown_world_or_features_name_the_valid_ones():

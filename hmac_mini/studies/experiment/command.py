@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,6 +13,7 @@ from hmac_mini.control.factory import CONTROLLER_NAMES
 DEFAULT_CONTROLLERS = CONTROLLER_NAMES + ("NF5",)
 """The command's default controllers: Table I's six and the NF5 diagnostic."""
 from hmac_mini.command_line import OneLineParser
+from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.experiment.protocol import run_experiment
 from hmac_mini.studies.experiment.features import FEATURE_SOURCES, BookFeatures, IdealFeatures
@@ -27,8 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--quick", action="store_true", help="3 seeds x 12 s flights (default: 20 seeds x 60 s)")
     parser.add_argument("--seeds", type=int, metavar="N", help="number of seeds, 0 .. N-1")
     parser.add_argument("--duration", type=float, metavar="S", help="flight length [s]")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
-                        help="worker processes (default: the number of CPUs; results do not depend on it)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="N",
+                        help="worker processes, each flying its share of the flights in lockstep (default: the "
+                             "machine's cores; results do not depend on it)")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default <output>/experiment_<world>[_ideal][_quick])")
     parser.add_argument("--controllers", nargs="+", choices=ALL_CONTROLLERS, default=list(DEFAULT_CONTROLLERS),
@@ -64,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OutputFolderError as error:
         parser.error(f"--out: {error}")
     features = (IdealFeatures(args.world) if args.features == "ideal"
-                else BookFeatures(config.quick, output_dir(), world=args.world, jobs=min(args.jobs, 2)))
+                else BookFeatures(config.quick, output_dir(), world=args.world, jobs=args.jobs))
     print(f"world {args.world}, {args.features} features")
     print(f"{'quick' if config.quick else 'full'} mode: {len(args.controllers)} controllers x "
           f"{len(args.scenarios)} scenarios x {len(config.seeds)} seeds, {config.duration:g} s flights "

@@ -4,7 +4,8 @@ Per flight (controller x scenario x seed): the position error e(t) = ||p(t) - p_
 the true position after the start-up transient, its mean square (Table I's "mean-square
 error"), RMSE overall and per axis, and for the adaptive controllers the error of their
 force estimate and the position error it alone causes
-(:func:`hmac_mini.studies.experiment.force_error_response.estimate_error_effect`). A crashed flight
+(:mod:`hmac_mini.studies.experiment.force_error_response`), all from the flight's summary, reduced
+tick by tick while it flew (:class:`hmac_mini.flight.records.FlightSummary`). A crashed flight
 has no numbers. Per cell, the mean over the completed seeds with a 95 % Student-t
 interval, and the paired ratios between controllers (:mod:`hmac_mini.studies.seed_statistics`).
 """
@@ -17,30 +18,61 @@ from collections.abc import Sequence
 import numpy as np
 
 from hmac_mini.flight.records import FlightLog
+from hmac_mini.flight.simulator import FlightResult
 from hmac_mini.studies.experiment.force_error_response import estimate_error_effect
+from hmac_mini.world.params import RateParams
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 
 INTERVAL_METHOD = ("mean over seeds with a 95 % Student-t interval (mean +- t_{0.975,n-1} s/sqrt(n)); "
                    "paired ratios: geometric mean of the per-seed ratios, 95 % t-interval on their logs")
 
 
-def flight_record(log: FlightLog, controller: str, scenario: str, seed: int, transient: float,
-                  estimate: np.ndarray | None = None) -> dict:
-    """The numbers of one flight (see the module docstring); None where a crash leaves none.
+def _empty_record(controller: str, scenario: str, seed: int, status) -> dict:
+    return {"controller": controller, "scenario": scenario, "seed": int(seed),
+            "crashed": bool(status.crashed), "crash_reason": status.reason or None,
+            "crash_time_s": float(status.time) if status.crashed else None,
+            "mse_m2": None, "rmse_m": None, "rmse_x_m": None, "rmse_z_m": None, "max_error_m": None,
+            "force_rmse_x_N": None, "force_rmse_z_N": None, "estimate_error_effect_m": None}
 
-    ``estimate`` (N, 2): the force Phi a^ an adaptive controller cancelled at each tick.
-    Two diagnostics of it are recorded (never seen by the controller): its RMS error against
-    the simulator's force per axis (``force_rmse_x_N``, ``force_rmse_z_N``), and the RMS of
-    the position error that this force error alone would cause (``estimate_error_effect_m``,
-    :func:`estimate_error_effect`): the feedback filters the force error, so its slow part
-    moves the vehicle and its fast part hardly does.
+
+def flight_record(result: FlightResult, controller: str, scenario: str, seed: int,
+                  estimate: bool = False) -> dict:
+    """The numbers of one flight (see the module docstring) from its
+    :class:`~hmac_mini.flight.simulator.FlightResult` (its status and its
+    :class:`~hmac_mini.flight.records.FlightSummary`, reduced while it flew after the
+    experiment's transient); None where a crash leaves none.
+
+    ``estimate``: the controller is adaptive, and two diagnostics of the force Phi a^ it
+    cancelled are recorded (never seen by the controller): its RMS error against the
+    simulator's force per axis (``force_rmse_x_N``, ``force_rmse_z_N``), and the RMS of the
+    position error that this force error alone would cause (``estimate_error_effect_m``, the
+    summary's filtered error; the experiment flies with
+    :func:`hmac_mini.studies.experiment.force_error_response.estimate_error_filter`): the
+    feedback filters the force error, so its slow part moves the vehicle and its fast part
+    hardly does.
     """
+    status, summary = result.status, result.summary
+    record = _empty_record(controller, scenario, seed, status)
+    if status.crashed:
+        return record
+    mse = summary.mse
+    record.update(mse_m2=mse, rmse_m=math.sqrt(mse), rmse_x_m=summary.rms_error(0), rmse_z_m=summary.rms_error(1),
+                  max_error_m=math.sqrt(summary.max_squared_error))
+    if estimate and summary.force_squared_error is not None:
+        record.update(force_rmse_x_N=summary.force_rms_error(0), force_rmse_z_N=summary.force_rms_error(1),
+                      estimate_error_effect_m=summary.response_rms)
+    return record
+
+
+def log_record(log: FlightLog, controller: str, scenario: str, seed: int, transient: float,
+               estimate: bool = False) -> dict:
+    """:func:`flight_record`'s numbers from a whole :class:`~hmac_mini.flight.records.FlightLog`
+    (a flight flown elsewhere, e.g. by an exercise), over its ticks with t >= ``transient``;
+    ``estimate``: also the diagnostics of the force the controller cancelled (``log.estimate``),
+    its effect through :func:`estimate_error_effect` along the whole log. numpy's means over the
+    arrays, so the last digits may differ from the flown summary's sums."""
     status = log.status
-    record = {"controller": controller, "scenario": scenario, "seed": int(seed),
-              "crashed": bool(status.crashed), "crash_reason": status.reason or None,
-              "crash_time_s": float(status.time) if status.crashed else None,
-              "mse_m2": None, "rmse_m": None, "rmse_x_m": None, "rmse_z_m": None, "max_error_m": None,
-              "force_rmse_x_N": None, "force_rmse_z_N": None, "estimate_error_effect_m": None}
+    record = _empty_record(controller, scenario, seed, status)
     if status.crashed:
         return record
     keep = log.t >= transient
@@ -51,14 +83,13 @@ def flight_record(log: FlightLog, controller: str, scenario: str, seed: int, tra
                   rmse_x_m=float(np.sqrt(np.mean(error[:, 0] ** 2))),
                   rmse_z_m=float(np.sqrt(np.mean(error[:, 1] ** 2))),
                   max_error_m=float(np.sqrt(squared.max())))
-    if estimate is not None:
-        force_error = (estimate - log.f_true)[keep]
-        effect = estimate_error_effect(estimate - log.f_true, log.meta["control_dt"])[keep]
-        record.update(force_rmse_x_N=float(np.sqrt(np.mean(force_error[:, 0] ** 2))),
-                      force_rmse_z_N=float(np.sqrt(np.mean(force_error[:, 1] ** 2))),
+    if estimate:
+        force_error = log.estimate - log.f_true
+        effect = estimate_error_effect(force_error, log.meta.get("control_dt", RateParams().control_dt))[keep]
+        record.update(force_rmse_x_N=float(np.sqrt(np.mean(force_error[keep, 0] ** 2))),
+                      force_rmse_z_N=float(np.sqrt(np.mean(force_error[keep, 1] ** 2))),
                       estimate_error_effect_m=float(np.sqrt(np.mean((effect**2).sum(axis=1)))))
     return record
-
 
 
 def summarise(records: Sequence[dict], controllers: Sequence[str], scenarios: Sequence[str]) -> dict:

@@ -52,9 +52,14 @@ makes the ratio symmetric: 0.8 and 1.25 are equally far from 1). Only seeds on w
 controllers completed enter a ratio.
 
 **Reproducibility.** Every number is a function of the seeds and the configuration:
-flights are independent tasks, run in ``--jobs N`` processes that fly the same features
-(forked copies on Linux; elsewhere spawned, each loading the parent's cache) and put back
-in a fixed order, so any N gives identical results.
+the flights are :class:`hmac_mini.studies.fleet.Plan` s (one per scenario x controller x seed,
+the features travelling in the controller recipes), flown in lockstep batches over ``--jobs N``
+spawned worker processes (:func:`hmac_mini.studies.fleet.fly_plans`: one contiguous share per
+worker, one controller object per controller in a share) and put back in a fixed order. A
+flight's random streams and controller rows are its own, so any N, and any batch it shares,
+gives identical results. Each flight's numbers are reduced while it flies
+(:class:`hmac_mini.flight.records.FlightSummary`); only the showcase seed's flights keep their
+logs, for the recordings.
 ``results.json`` holds the configuration, the simulator's fingerprint
 (:func:`hmac_mini.studies.book.datasets.simulator_fingerprint`), a fingerprint of the features
 (their outputs on fixed inputs), one record per flight and the summary; it contains no
@@ -69,8 +74,7 @@ controllers' flights of one seed (``showcase_seed``) can be compared side by sid
 Full mode: 20 seeds, 60 s flights (ten figure-8 loops, the length of the paper's data
 flights), the first 5 s skipped. Quick mode: 3 seeds, 12 s flights, 4 s skipped.
 
-**Where the pieces live.** This module is the protocol (one flight, the worker pool, the
-run); the scenarios and configuration are in :mod:`.scenarios`, the feature
+**Where the pieces live.** This module is the protocol (the flights' plans and the run); the scenarios and configuration are in :mod:`.scenarios`, the feature
 sources in :mod:`.features`, the per-flight numbers and the summary in
 :mod:`.metrics` (the statistics in :mod:`hmac_mini.studies.seed_statistics`), the force-error
 response in :mod:`.force_error_response`, ``table.md`` in :mod:`.report`, the
@@ -81,12 +85,10 @@ Their public names are importable from here too.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -96,90 +98,106 @@ from hmac_mini.control.factory import CONTROLLER_NAMES, make_controller
 from hmac_mini.control.gains import adaptive_gains
 from hmac_mini.flight.records import FlightLog
 from hmac_mini.flight.simulator import Simulator
-from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.parallel import check_jobs
 from hmac_mini.paths import OutputFolderError, prepare_folder
+from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
+from hmac_mini.world.params import RateParams, SensorParams
 from hmac_mini.studies.book.datasets import simulator_fingerprint
 from hmac_mini.studies.experiment.features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
                                                   features_fingerprint)
-from hmac_mini.studies.experiment.metrics import INTERVAL_METHOD, PAIRS, flight_record, summarise
+from hmac_mini.studies.experiment.metrics import INTERVAL_METHOD, PAIRS, flight_record, log_record, summarise
 from hmac_mini.studies.experiment.recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
 from hmac_mini.studies.experiment.report import markdown_table
 from hmac_mini.studies.experiment.scenarios import (
     ADAPTIVE, ALL_CONTROLLERS, DIAGNOSTIC_CONTROLLERS, FULL_SEEDS, LEARNED, PAPER_TABLE_I, QUICK_SEEDS, SCENARIO_NAMES,
     SCENARIOS, TABLE_I_WORLD, ExperimentConfig, ExperimentScenario, default_config, paper_ratio)
 from hmac_mini.world.worlds import DEFAULT_WORLD, world as lookup_world
-from hmac_mini.studies.experiment.force_error_response import estimate_error_effect
+from hmac_mini.studies.experiment.force_error_response import estimate_error_effect, estimate_error_filter
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 
 __all__ = [  # the experiment's public names, wherever they are defined
     "ADAPTIVE", "ALL_CONTROLLERS", "DIAGNOSTIC_CONTROLLERS", "FORMAT", "FULL_SEEDS", "INTERVAL_METHOD", "LEARNED",
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
     "SCHEMA_VERSION", "TABLE_I_WORLD", "FEATURE_SOURCES", "IdealFeatures", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
-    "FlightOutcome", "OutputFolderError", "default_config", "estimate_error_effect", "features_fingerprint", "flight_record",
-    "fly", "prepare_folder",
+    "FlightOutcome", "OutputFolderError", "build_controller", "controller_recipe", "default_config",
+    "estimate_error_effect", "estimate_error_filter", "features_fingerprint", "flight_plan", "flight_record",
+    "fly", "fly_experiment_plans", "log_record", "prepare_folder",
     "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
-    "workers_are_forked", "write_recording",
+    "write_recording",
 ]
 
 FORMAT = "hmac_mini.experiment"
 SCHEMA_VERSION = 2  # 2: the world and the plate flown are in the configuration
 
 
-# --- one flight ----------------------------------------------------------------------------------
+# --- the flights ---------------------------------------------------------------------------------
 @dataclass
 class FlightOutcome:
-    """One flight's outcome; ``log`` and ``estimate`` are kept for the showcase seed only."""
+    """One flight's outcome: its record, and its log for the showcase seed's flights only."""
 
     record: dict
     log: FlightLog | None = None
-    estimate: np.ndarray | None = None  # Phi a^ per tick (N, 2), adaptive controllers only
 
+    @property
+    def estimate(self) -> np.ndarray | None:
+        """Phi a^ per tick (N, 2) [N], the force an adaptive controller cancelled (from the log);
+        None for the other controllers and for flights that kept no log."""
+        if self.log is None or self.record["controller"] not in ADAPTIVE:
+            return None
+        return self.log.estimate
+
+
+def build_controller(simulator: Simulator, *, controller: str, world: str = DEFAULT_WORLD,
+                     sensors: SensorParams = SensorParams(), features: Mapping | None = None):
+    """The experiment's ``controller`` (a name of :data:`ALL_CONTROLLERS`), built where it flies
+    (a :class:`hmac_mini.studies.fleet.ControllerRecipe`'s ``build``): the adaptive ones with the
+    world's gains (:func:`hmac_mini.control.gains.adaptive_gains`) and the label noise of
+    ``sensors``, the learned ones on ``features``, the oracle on ``simulator``'s truth probe."""
+    law = DIAGNOSTIC_CONTROLLERS[controller][0] if controller in DIAGNOSTIC_CONTROLLERS else controller
+    options = {"sensors": sensors, "gains": adaptive_gains(world)} if controller in ADAPTIVE else {}
+    c = make_controller(law, features=features if controller in LEARNED else None,
+                        truth=simulator.truth_probe() if controller == "oracle" else None, **options)
+    c.name = controller
+    return c
+
+
+def controller_recipe(controller: str, features: Mapping[str, Mapping], world: str = DEFAULT_WORLD,
+                      sensors: SensorParams = SensorParams(), tag=None) -> ControllerRecipe:
+    """How a worker builds ``controller`` (:func:`build_controller`); a learned controller's
+    features (``features[controller]``) travel in the recipe. Flights with equal recipes fly on
+    one controller object: the group is the controller, the world, the sensors an adaptive
+    controller is told and ``tag``, which a caller flying several feature sets of one controller
+    must tell apart (the training-seed study tags each set)."""
+    options: dict = {"controller": controller, "world": world}
+    adaptive = controller in ADAPTIVE
+    if adaptive:
+        options["sensors"] = sensors
+    if controller in LEARNED:
+        options["features"] = features[controller]
+    return ControllerRecipe((tag, controller, world, sensors if adaptive else None), build_controller, options)
+
+
+def flight_plan(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
+                features: Mapping[str, Mapping], world: str = DEFAULT_WORLD, keep_log: bool = False,
+                tag=None) -> Plan:
+    """One flight of the experiment: ``controller`` through ``spec`` in ``world`` with ``seed``."""
+    return Plan(controller_recipe(controller, features, world, spec.sensors, tag), spec.trajectory,
+                spec.scenario(world), int(seed), config.duration, spec.sensors, keep_log)
+
+
+def fly_experiment_plans(plans: Sequence[Plan], config: ExperimentConfig, jobs: int = 1) -> list:
+    """:func:`hmac_mini.studies.fleet.fly_plans` with the experiment's transient and the
+    force-error filter (:func:`estimate_error_filter`): one FlightResult per plan, in order."""
+    return fly_plans(plans, jobs, transient=config.transient,
+                     error_filter=estimate_error_filter(RateParams().control_dt))
 
 
 def fly(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
         features: Mapping[str, Mapping], keep_log: bool = False, world: str = DEFAULT_WORLD) -> FlightOutcome:
-    """Fly one controller through one scenario with one seed in a world; the experiment's unit
-    of work. The adaptive controllers fly the world's gains (:func:`hmac_mini.control.gains.adaptive_gains`)."""
-    sim = Simulator(spec.scenario(world), sensors=spec.sensors)
-    adaptive = controller in ADAPTIVE
-    law = DIAGNOSTIC_CONTROLLERS[controller][0] if controller in DIAGNOSTIC_CONTROLLERS else controller
-    options = {"sensors": spec.sensors, "record": True, "gains": adaptive_gains(world)} if adaptive else {}
-    c = make_controller(law, features=features[controller] if controller in LEARNED else None,
-                        truth=sim.truth_probe() if controller == "oracle" else None, **options)
-    c.name = controller
-    log = sim.fly(c, make_trajectory(spec.trajectory), config.duration, seed)
-    estimate = c.history()["force"] if adaptive else None
-    record = flight_record(log, controller, spec.name, seed, config.transient, estimate)
-    return FlightOutcome(record, log, estimate) if keep_log else FlightOutcome(record)
-
-
-# Worker processes. On Linux they are forked: each starts as a copy of the parent, with the
-# features the parent loaded already in memory, bit for bit (nothing is pickled but the
-# tasks and the results), and without re-running the caller's script. Elsewhere they are
-# spawned: each imports hmac_mini afresh and loads the features from the cache the parent
-# wrote; the calling script must then guard its top level with `if __name__ == "__main__":`
-# (multiprocessing re-imports it), and a chapter should be run with jobs=1 there.
-_WORKER: dict = {}
-
-
-def workers_are_forked() -> bool:
-    """True where worker processes start as forked copies of this one (Linux)."""
-    return sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
-
-
-def _process_context():
-    return multiprocessing.get_context("fork" if workers_are_forked() else "spawn")
-
-
-def _worker_init(source) -> None:
-    if "features" not in _WORKER:  # a forked worker has the parent's already
-        _WORKER["features"] = source.load()
-
-
-def _worker_fly(task) -> FlightOutcome:
-    controller, spec, seed, config, keep_log, world = task
-    return fly(controller, spec, seed, config, _WORKER["features"], keep_log, world)
-
+    """One controller through one scenario with one seed in a world, flown here as a batch of
+    one: the experiment's flight alone (:func:`flight_plan`), with its record."""
+    result = fly_experiment_plans([flight_plan(controller, spec, seed, config, features, world, keep_log)], config)[0]
+    return FlightOutcome(flight_record(result, controller, spec.name, seed, controller in ADAPTIVE), result.log)
 
 
 # --- the experiment ------------------------------------------------------------------------------
@@ -247,13 +265,14 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         features: a source with ``load() -> {"NF": {...}, "HMAC": {...}, ...}`` (one features
             mapping per learned controller that flies) and ``describe()`` (default
             :class:`BookFeatures`); only used when a learned controller flies.
-        jobs: worker processes (1: in this process). Any number gives the same results.
+        jobs: worker processes (1: in this process), each flying its share of the flights as one
+            lockstep batch. Any number gives the same results.
         out_dir: where results.json, table.md (and by default the recordings) go; created if
             missing (:class:`OutputFolderError` if it cannot be). An existing results.json or
             table.md there is never replaced unless ``overwrite`` (:class:`FileExistsError`).
         recording_prefix, recording_dir: recordings are ``<recording_dir>/<prefix>_<scenario>.rrd``.
         recordings: False skips the recordings (and keeps no flight logs).
-        progress: print a line every 20 flights.
+        progress: say on stderr how many flights fly, and how long they took.
         models_dir: the book's output folder whose ``models/`` caches the trained models that the
             default :class:`BookFeatures` loads (default: ``recording_dir``, else ``out_dir``).
         world: the named world every flight is flown in (:mod:`hmac_mini.world.worlds`): its
@@ -264,8 +283,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
     controllers, specs = _check_names(controllers, scenarios)
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig (from default_config(quick)), got {config!r}")
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    check_jobs(jobs)
     out = prepare_folder(out_dir)
     folder = prepare_folder(recording_dir, "recording folder") if recordings and recording_dir is not None else out
     results_path, table_path = out / "results.json", out / "table.md"
@@ -286,22 +304,17 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         raise ValueError(f"the feature source gives no features for {', '.join(missing)}")
     model_s = time.perf_counter() - started
 
-    tasks = [(c, spec, seed, config, recordings and seed == config.showcase_seed, world)
-             for spec in specs for c in controllers for seed in config.seeds]
-    if jobs == 1:
-        flights = []
-        for k, (c, spec, seed, cfg, keep, _) in enumerate(tasks):
-            flights.append(fly(c, spec, seed, cfg, loaded, keep, world))
-            if progress and (k + 1) % 20 == 0:
-                print(f"  {k + 1}/{len(tasks)} flights", file=sys.stderr)
-    else:
-        _WORKER["features"] = loaded  # inherited by forked workers
-        try:
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=_process_context(), initializer=_worker_init,
-                                     initargs=(source,)) as pool:
-                flights = list(pool.map(_worker_fly, tasks, chunksize=max(1, len(tasks) // (8 * jobs))))
-        finally:
-            _WORKER.clear()
+    keys = [(c, spec, seed) for spec in specs for c in controllers for seed in config.seeds]
+    plans = [flight_plan(c, spec, seed, config, loaded, world, keep_log=recordings and seed == config.showcase_seed)
+             for c, spec, seed in keys]
+    if progress:
+        print(f"  {len(plans)} flights in lockstep over {min(jobs, len(plans))} worker process(es)", file=sys.stderr)
+    flown = time.perf_counter()
+    results = fly_experiment_plans(plans, config, jobs)
+    if progress:
+        print(f"  flew {len(plans)} flights in {time.perf_counter() - flown:.1f} s", file=sys.stderr)
+    flights = [FlightOutcome(flight_record(r, c, spec.name, seed, c in ADAPTIVE), r.log)
+               for (c, spec, seed), r in zip(keys, results)]
 
     records = [f.record for f in flights]
     scenario_names = [s.name for s in specs]

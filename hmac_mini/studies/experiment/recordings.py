@@ -27,7 +27,8 @@ def write_recording(folder: Path, name: str, spec: ExperimentScenario, flights: 
                     config: ExperimentConfig) -> Path:
     """One scenario, every controller's flight of the showcase seed, side by side.
 
-    ``flights``: controller -> :class:`hmac_mini.studies.experiment.protocol.FlightOutcome` with its log.
+    ``flights``: controller -> :class:`hmac_mini.studies.experiment.protocol.FlightOutcome` with its log;
+    an adaptive controller's estimate is the log's (``log.estimate``, the force it cancelled).
 
     Entities: ``/world/reference/<trajectory>``, ``/world/flights/<controller>/path`` and
     ``.../vehicle`` (animated), ``/world/magnified_50x/<controller>/path`` (the error
