@@ -24,9 +24,9 @@ class BookFeatures:
     diagnostics NF5 and HMAC's phi_m alone.
 
     The parent's :meth:`load` trains the models the first time and caches them, so training
-    happens once, in the parent, before any flight. Forked workers inherit what it loaded;
-    spawned workers (not on Linux) call :meth:`load` themselves and read that cache: the
-    object holds only the mode and the folder, so it pickles.
+    happens once, in the parent, before any flight; the loaded features travel to the workers
+    in the flights' controller recipes (:func:`hmac_mini.studies.experiment.protocol.controller_recipe`),
+    bit for bit. The object holds only the mode and the folder, so it pickles.
 
     Args:
         quick: quick mode (the quick models).

@@ -7,9 +7,12 @@ A network trained once is one draw: a difference between two trained controllers
 method *or* the draw of one training run. So in each world the book's three models
 (:mod:`hmac_mini.studies.book.models`: NF, NF5, HMAC) are trained from ``N`` training seeds
 (seed 0 is the book's model), and each set flies the figure-8 and the wave in wind3 over the
-same paired flight seeds (the experiment's flights, :func:`hmac_mini.studies.experiment.protocol.fly`,
+same paired flight seeds (the experiment's flights, :func:`hmac_mini.studies.experiment.protocol.flight_plan`,
 with the world's gains). The world's ideal features fly the same flights once
-(:class:`hmac_mini.studies.experiment.protocol.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal).
+(:class:`hmac_mini.studies.experiment.protocol.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal). All
+the flights go through :func:`hmac_mini.studies.fleet.fly_plans` at once: lockstep batches over
+``--jobs`` spawned workers (default: the machine's cores), each set of features one controller
+object per share; the records do not depend on ``--jobs``.
 
 **Two intervals for one ratio**, e.g. HMAC/NF on a path:
 
@@ -36,7 +39,6 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import sys
 import time
 from collections.abc import Sequence
@@ -45,10 +47,11 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini.command_line import OneLineParser
+from hmac_mini.parallel import check_jobs, default_jobs
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.book.datasets import book_dataset, simulator_fingerprint
 from hmac_mini.studies.book.models import MODEL_NAMES, trained_sets
-from hmac_mini.studies.experiment.protocol import SCENARIOS, default_config, fly
+from hmac_mini.studies.experiment.protocol import SCENARIOS, default_config, fly_experiment_plans, flight_plan
 from hmac_mini.studies.experiment.features import IdealFeatures
 from hmac_mini.studies.headroom.representation import WINDOWS, Joined, representation_table
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
@@ -72,19 +75,6 @@ def study_settings(quick: bool, training_seeds: int | None = None, flight_seeds:
     if n_flight < 2:
         raise ValueError(f"--flight-seeds must be at least 2 (a paired interval needs two), got {n_flight}")
     return {"quick": bool(quick), "training_seeds": list(range(n_train)), "config": default_config(quick, n_flight)}
-
-
-# Worker processes are forked copies of the parent, with every set of features already loaded.
-_FEATURES: dict = {}
-
-
-def _fly_task(task) -> dict:
-    world_name, training_seed, controller, path, flight_seed, config = task
-    outcome = fly(controller, SCENARIOS[path], flight_seed, config, _FEATURES[(world_name, training_seed)],
-                  world=world_name)
-    record = outcome.record
-    return {"world": world_name, "training_seed": training_seed, "controller": controller, "scenario": path,
-            "seed": flight_seed, "crashed": record["crashed"], "mse_m2": record["mse_m2"]}
 
 
 def _ratio_over_training_seeds(records: list[dict], numerator: tuple, denominator: tuple, path: str,
@@ -150,32 +140,33 @@ def _representation(world_name: str, models: dict, quick: bool, models_dir: Path
     return out
 
 
-def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] = WORLD_NAMES, jobs: int = 1,
-                        progress: bool = False) -> dict:
-    """Train, fly and summarise (module docstring); the JSON-ready result."""
+def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] = WORLD_NAMES,
+                        jobs: int | None = None, progress: bool = False) -> dict:
+    """Train, fly and summarise (module docstring); the JSON-ready result. ``jobs``: processes
+    for the trainings and the flights (default: the machine's cores)."""
+    jobs = default_jobs() if jobs is None else check_jobs(jobs)
     quick, seeds, config = settings["quick"], settings["training_seeds"], settings["config"]
     started = time.perf_counter()
     sets = trained_sets(quick, models_dir, [(w, s) for w in worlds for s in seeds], jobs=jobs)
     train_s = time.perf_counter() - started
     models = {w: {s: sets[(w, s)] for s in seeds} for w in worlds}
+    features = {}
     for w in worlds:
         for s in seeds:
-            _FEATURES[(w, s)] = {name: models[w][s][name].features() for name in MODEL_NAMES}
-        _FEATURES[(w, IDEAL)] = IdealFeatures(w).load()
-    tasks = [(w, s, c, path, f, config) for w in worlds for s in (*seeds, IDEAL) for c in CONTROLLERS
-             for path in PATHS for f in config.seeds]
+            features[(w, s)] = {name: models[w][s][name].features() for name in MODEL_NAMES}
+        features[(w, IDEAL)] = IdealFeatures(w).load()
+    keys = [(w, s, c, path, f) for w in worlds for s in (*seeds, IDEAL) for c in CONTROLLERS
+            for path in PATHS for f in config.seeds]
+    plans = [flight_plan(c, SCENARIOS[path], f, config, features[(w, s)], world=w, tag=s)
+             for w, s, c, path, f in keys]
     started = time.perf_counter()
-    try:
-        if jobs > 1:
-            with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
-                records = pool.map(_fly_task, tasks, chunksize=4)
-        else:
-            records = [_fly_task(t) for t in tasks]
-    finally:
-        _FEATURES.clear()
+    results = fly_experiment_plans(plans, config, jobs)
+    records = [{"world": w, "training_seed": s, "controller": c, "scenario": path, "seed": f,
+                "crashed": bool(r.status.crashed), "mse_m2": None if r.status.crashed else r.summary.mse}
+               for (w, s, c, path, f), r in zip(keys, results)]
     fly_s = time.perf_counter() - started
     if progress:
-        print(f"trained {len(sets)} sets in {train_s:.0f} s, flew {len(tasks)} flights in {fly_s:.0f} s",
+        print(f"trained {len(sets)} sets in {train_s:.0f} s, flew {len(plans)} flights in {fly_s:.0f} s",
               file=sys.stderr)
     return {
         "format": FORMAT, "simulator_fingerprint": simulator_fingerprint(),
@@ -227,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"worlds, of: {', '.join(WORLDS)}")
     parser.add_argument("--training-seeds", type=int, default=None, metavar="N")
     parser.add_argument("--flight-seeds", type=int, default=None, metavar="N")
-    parser.add_argument("--jobs", type=int, default=2, metavar="N", help="processes for training and flights (at most 2)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="N",
+                        help="processes for the trainings and the flights (default: the machine's cores)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing training_seeds.json")
     args = parser.parse_args(argv)
