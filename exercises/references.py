@@ -33,7 +33,10 @@ FORBIDDEN: dict[str, tuple[tuple[str, str], ...]] = {
     "control_law": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),),
     "lyapunov": (("hmac_mini.studies.stability.lyapunov", "lyapunov_parts"),
                  ("hmac_mini.studies.stability.lyapunov", "UltimateBound")),
-    "table_mse": (("hmac_mini.studies.experiment.protocol", "flight_record"),),
+    "table_mse": (("hmac_mini.studies.experiment.protocol", "flight_record"),
+                  ("hmac_mini.studies.experiment.protocol", "log_record"),
+                  ("hmac_mini.studies.experiment.metrics", "flight_record"),
+                  ("hmac_mini.studies.experiment.metrics", "log_record")),
     "open_adaptive_flight": (("hmac_mini.control.adaptive_controller", "CompositeAdaptiveController"),
                              ("hmac_mini.control.composite", "CompositeAdaptation"),
                              ("hmac_mini.control.factory", "make_controller"),
@@ -186,14 +189,37 @@ def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
 
 # --- chapter 7 -----------------------------------------------------------------------------------
 def table_one_flight(controller, scenario: str, seed: int, duration: float):
-    """Fly ``controller`` (a PositionController, or one of hmac_mini's batch controllers) through
-    a Table I scenario; return the log."""
-    from hmac_mini.flight.simulator import Simulator
+    """Fly ``controller`` (a one-flight PositionController, e.g. the open exercise's proxy, or one
+    of hmac_mini's batch controllers) through a Table I scenario, in the lockstep engine as a
+    batch of one; return the log."""
+    from hmac_mini.flight.simulator import Flight, Simulator
     from hmac_mini.flight.trajectories import make_trajectory
     from hmac_mini.studies.experiment.protocol import SCENARIOS
     spec = SCENARIOS[scenario]
-    return Simulator(spec.scenario(), sensors=spec.sensors).fly(
-        controller, make_trajectory(spec.trajectory), duration, seed)
+    flight = Flight(controller, make_trajectory(spec.trajectory), duration, seed, keep_log=True)
+    return Simulator(spec.scenario(), sensors=spec.sensors).fly_batch([flight])[0].log
+
+
+def _baseline(simulator, name: str):
+    """A worker's baseline controller (a fleet recipe's build): hmac_mini's own, by name."""
+    return baseline_controller(name)
+
+
+def table_one_mses(names, scenarios, seeds, duration: float, transient: float) -> list:
+    """hmac_mini's own controllers through Table I scenarios, one flight per entry of the three
+    sequences (of equal length), flown together in one lockstep batch in this process (one
+    controller object per name): each flight's Table I MSE after ``transient`` (None for a crash)."""
+    from hmac_mini.studies.experiment.protocol import SCENARIOS
+    from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
+    names, scenarios, seeds = list(names), list(scenarios), list(seeds)
+    if not len(names) == len(scenarios) == len(seeds):
+        raise ValueError(f"names, scenarios and seeds give one flight each and must be as long: got "
+                         f"{len(names)}, {len(scenarios)} and {len(seeds)}")
+    if not (duration > transient >= 0):
+        raise ValueError(f"need duration > transient >= 0, got duration {duration} and transient {transient}")
+    plans = [Plan(ControllerRecipe(name, _baseline, {"name": name}), SCENARIOS[s].trajectory, SCENARIOS[s].scenario(),
+                  int(seed), float(duration), SCENARIOS[s].sensors) for name, s, seed in zip(names, scenarios, seeds)]
+    return [None if r.status.crashed else r.summary.mse for r in fly_plans(plans, jobs=1, transient=transient)]
 
 
 def baseline_controller(name: str):
@@ -202,9 +228,9 @@ def baseline_controller(name: str):
 
 
 def flight_mse(log, transient: float) -> float | None:
-    """Table I's mean-square position error after the transient (None for a crash)."""
-    from hmac_mini.studies.experiment.protocol import flight_record
-    return flight_record(log, "", "", 0, transient)["mse_m2"]
+    """Table I's mean-square position error of a logged flight after the transient (None for a crash)."""
+    from hmac_mini.studies.experiment.protocol import log_record
+    return log_record(log, "", "", 0, transient)["mse_m2"]
 
 
 def vehicle_constants() -> dict:

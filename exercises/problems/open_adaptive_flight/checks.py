@@ -3,7 +3,8 @@
 The simulator runs here, in the grader; the student's process only receives each tick's
 measurement and reference and returns a force, so it cannot see the true disturbance or the
 tracking error, and the score comes from flights the grader flew. The baselines (PID, NF-C)
-are hmac_mini's own, flown on the same scenarios and seeds.
+are hmac_mini's own, flown on the same scenarios and seeds, all of them together in one lockstep
+batch; the student's controller is one controller of one flight, so its flights fly one at a time.
 """
 
 import functools
@@ -37,10 +38,15 @@ class _Proxy:
         return as_array(value, (2,), f"force at t = {meas.t:.2f} s", finite=False)
 
 
+BASELINES = ("PID", "NF-C")
+
+
 @functools.lru_cache(maxsize=None)
-def _baseline(name, scenario, seed, duration, transient):
-    log = ref.table_one_flight(ref.baseline_controller(name), scenario, seed, duration)
-    return ref.flight_mse(log, transient)
+def _baselines(scenarios, seeds, duration, transient):
+    """{(baseline, scenario, seed): MSE} for every baseline, scenario and seed, in one batch."""
+    keys = [(name, scenario, seed) for name in BASELINES for scenario in scenarios for seed in seeds]
+    names, flown, seeded = zip(*keys)
+    return dict(zip(keys, ref.table_one_mses(names, flown, seeded, duration, transient)))
 
 
 def table_one(calls, rng, quick):
@@ -49,16 +55,17 @@ def table_one(calls, rng, quick):
     calls.new("Controller", mass=constants["mass"], dt=constants["dt"], gravity=constants["gravity"],
               thrust_max=constants["thrust_max"])
     proxy = _Proxy(calls)
-    mine, pid, nfc = [], [], []
+    mine = []
     for scenario in protocol["scenarios"]:
         for seed in protocol["seeds"]:
             log = ref.table_one_flight(proxy, scenario, seed, protocol["duration"])
             if log.status.crashed:
                 raise Wrong(f"{scenario}, seed {seed}: the flight ended in a {log.status}")
             mine.append(ref.flight_mse(log, protocol["transient"]))
-            key = (scenario, seed, protocol["duration"], protocol["transient"])
-            pid.append(_baseline("PID", *key))
-            nfc.append(_baseline("NF-C", *key))
+    baselines = _baselines(protocol["scenarios"], protocol["seeds"], protocol["duration"], protocol["transient"])
+    flown = [(scenario, seed) for scenario in protocol["scenarios"] for seed in protocol["seeds"]]
+    pid = [baselines[("PID", *key)] for key in flown]
+    nfc = [baselines[("NF-C", *key)] for key in flown]
     mse = sum(mine) / len(mine)
     pid_flown = [(m, b) for m, b in zip(mine, pid) if b is not None]
     beats_pid = not pid_flown or sum(m for m, _ in pid_flown) < sum(b for _, b in pid_flown)
