@@ -5,16 +5,19 @@ a baseline measured in the same run, and no test asserts a time. Sections:
 
 * simulation: the closed loop (PID, wind3, plate type 1, all latent effects) as a
   multiple of real time, next to bare pymunk stepping at the same 1 kHz;
-* flights: the closed loop's real-time factor per controller (PID, INDI, NF-C, NF, HMAC,
-  NF5, the oracle and the ideal-feature controllers), one flight of the studies each, as a
-  multiple of real time and over PID's time, from :mod:`hmac_mini.bench.flights`;
+* flights: per controller (PID, INDI, NF-C, NF, HMAC, NF5, the oracle and the ideal-feature
+  controllers), side by side, flights flown one at a time against lockstep batches of 1, 10,
+  100 and 1,000 flights sharing one controller: simulated seconds per wall second per core and
+  peak memory, from :mod:`hmac_mini.bench.flights`;
 * learning: DAIML and SSML training time, the feature networks' forward pass (numpy
   against torch), from :mod:`hmac_mini.bench.learning`;
-* control: the HMAC control step against the PID step, from :mod:`hmac_mini.bench.control`;
-* experiment: the wall time of the Table I experiment, from :mod:`hmac_mini.bench.experiment`;
+* control: the HMAC control step against the PID step, for one flight and per flight of a
+  batch, from :mod:`hmac_mini.bench.control`;
+* experiment: the wall time of the Table I experiment in both worlds with the default jobs,
+  from :mod:`hmac_mini.bench.experiment`;
 * budget: the full-mode book's work (trainings, and every study's flights, counted from the
-  code's settings) times this run's unit costs (the flights section's, and short training
-  runs scaled to the book's epochs and passes): an estimated wall time per study, from
+  code's settings) times this run's unit costs (the flights section's batched rates, and short
+  training runs scaled to the book's epochs and passes): an estimated wall time per study, from
   :mod:`hmac_mini.bench.budget`.
 
 ``--json FILE`` also writes the figures; ``--quick`` shortens every measurement.
@@ -104,9 +107,17 @@ def run(quick: bool = False) -> dict:
     return figures
 
 
+# Sections printed as a table of their own: section -> (module name, function of the figures).
+_DESCRIBED = {"flights": ("hmac_mini.bench.flights", "describe")}
+
+
 def _print_table(figures: dict) -> None:
     for section, values in figures.items():
         print(f"\n[{section}]")
+        if section in _DESCRIBED:
+            module_name, function = _DESCRIBED[section]
+            print(getattr(importlib.import_module(module_name), function)(values))
+            continue
         for key, value in values.items():
             if isinstance(value, float):
                 print(f"  {key:40s} {value:12.4g}")

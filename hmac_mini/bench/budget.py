@@ -21,9 +21,12 @@ Not counted: the chapters' own smaller flights (e.g. chapter 7's velocity-noise 
 recordings, the representation tables, and the chapters' rendering.
 
 **Unit costs, measured in the same run.** A flight costs its simulated seconds times the wall
-seconds per simulated second of its controller, from :mod:`hmac_mini.bench.flights` (the
+seconds per simulated second of its controller on one core, flown in a lockstep batch as the
+studies fly it (:func:`hmac_mini.studies.fleet.fly_plans`), from :mod:`hmac_mini.bench.flights` (its
+batch of :data:`hmac_mini.bench.flights.BUDGET_BATCH` flights sharing one controller, the
 crooked-plate figure-8 in wind3; the benign world and the regime map's shaped force are taken
-to cost the same). HMAC-phi_m flies Neural-Fly's law on a 3-feature phi_m and is costed as NF;
+to cost the same). The headroom and the regime map are costed as batched too, which they are
+once they fly through the fleet runner like the Table I family. HMAC-phi_m flies Neural-Fly's law on a 3-feature phi_m and is costed as NF;
 the training-seed study's ideal flights (the experiment's laws on the ideal features) are
 costed as the headroom's NF-ideal, NF5-ideal and HMAC-ideal, which are the same laws on the
 same features.
@@ -47,8 +50,8 @@ training estimate is an upper bound, not a prediction; the bookkeeping around th
 scaling with quick mode's settings (``training_unit_costs(quick=True)``, ``model_estimates(...,
 config=QUICK)``) can be held against a real quick-mode training of one set, which is short.
 
-**Wall time** spreads a study over the machine's worker processes (at most 2: every study's
-pool takes at most 2; fewer where the machine has fewer cores): flights as a perfect share,
+**Wall time** spreads a study over the machine's worker processes (its cores, every study's
+default ``--jobs``): flights as a perfect share, one batch per worker,
 trainings as the longest-first greedy schedule that :func:`hmac_mini.studies.book.models.trained_sets`
 follows (HMAC first). Everything here is an estimate from this run's unit costs on this
 machine: a busy machine inflates every figure, the ratios between studies less so.
@@ -56,12 +59,12 @@ machine: a busy machine inflates every figure, the ratios between studies less s
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import replace
 
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.learning.daiml import train_daiml
+from hmac_mini.parallel import default_jobs
 from hmac_mini.learning.ssml import train_ssml
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.regime import regime_map as regime
@@ -205,8 +208,8 @@ def greedy_makespan(durations: list[float], workers: int) -> float:
 
 
 def default_workers() -> int:
-    """Worker processes of the studies on this machine: its cores, at most 2 (module docstring)."""
-    return max(1, min(2, os.cpu_count() or 1))
+    """Worker processes of the studies on this machine: its cores (module docstring)."""
+    return default_jobs()
 
 
 def estimate(plan: dict, flight_cost: dict[str, float], models: dict[str, float], workers: int) -> dict:
