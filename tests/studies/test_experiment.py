@@ -298,7 +298,7 @@ def test_a_flight_does_not_depend_on_its_batch_or_the_jobs(shared_out):
     subset = dict(controllers=["PID", "NF-C", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"],
                   features=features, world="crooked-plate")
     one = experiment.run_experiment(config, jobs=1, out_dir=shared_out / "batch1", **subset)
-    three = experiment.run_experiment(config, jobs=3, out_dir=shared_out / "batch3", recordings=False, **subset)
+    experiment.run_experiment(config, jobs=3, out_dir=shared_out / "batch3", recordings=False, **subset)
     assert (shared_out / "batch1" / "results.json").read_bytes() == (shared_out / "batch3" / "results.json").read_bytes()
     loaded = features.load()
     for c in ("HMAC", "oracle"):

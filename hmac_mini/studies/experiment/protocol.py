@@ -74,9 +74,10 @@ controllers' flights of one seed (``showcase_seed``) can be compared side by sid
 Full mode: 20 seeds, 60 s flights (ten figure-8 loops, the length of the paper's data
 flights), the first 5 s skipped. Quick mode: 3 seeds, 12 s flights, 4 s skipped.
 
-**Where the pieces live.** This module is the protocol (the flights' plans and the run); the scenarios and configuration are in :mod:`.scenarios`, the feature
-sources in :mod:`.features`, the per-flight numbers and the summary in
-:mod:`.metrics` (the statistics in :mod:`hmac_mini.studies.seed_statistics`), the force-error
+**Where the pieces live.** This module is the protocol (the run); the flights' plans, what a
+worker imports to fly them, are in :mod:`.plans`, the scenarios and configuration in
+:mod:`.scenarios`, the feature sources in :mod:`.features`, the per-flight numbers and the
+summary in :mod:`.metrics` (the statistics in :mod:`hmac_mini.studies.seed_statistics`), the force-error
 response in :mod:`.force_error_response`, ``table.md`` in :mod:`.report`, the
 recordings in :mod:`.recordings` and the command line in :mod:`.command`.
 Their public names are importable from here too.
@@ -94,17 +95,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hmac_mini.control.factory import CONTROLLER_NAMES, make_controller
-from hmac_mini.control.gains import adaptive_gains
+from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.flight.records import FlightLog
-from hmac_mini.flight.simulator import Simulator
 from hmac_mini.parallel import check_jobs
 from hmac_mini.paths import OutputFolderError, prepare_folder
-from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
-from hmac_mini.world.params import RateParams, SensorParams
 from hmac_mini.studies.book.datasets import simulator_fingerprint
 from hmac_mini.studies.experiment.features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
                                                   features_fingerprint)
+from hmac_mini.studies.experiment.plans import build_controller, controller_recipe, flight_plan, fly_experiment_plans
 from hmac_mini.studies.experiment.metrics import INTERVAL_METHOD, PAIRS, flight_record, log_record, summarise
 from hmac_mini.studies.experiment.recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
 from hmac_mini.studies.experiment.report import markdown_table
@@ -145,51 +143,6 @@ class FlightOutcome:
         if self.log is None or self.record["controller"] not in ADAPTIVE:
             return None
         return self.log.estimate
-
-
-def build_controller(simulator: Simulator, *, controller: str, world: str = DEFAULT_WORLD,
-                     sensors: SensorParams = SensorParams(), features: Mapping | None = None):
-    """The experiment's ``controller`` (a name of :data:`ALL_CONTROLLERS`), built where it flies
-    (a :class:`hmac_mini.studies.fleet.ControllerRecipe`'s ``build``): the adaptive ones with the
-    world's gains (:func:`hmac_mini.control.gains.adaptive_gains`) and the label noise of
-    ``sensors``, the learned ones on ``features``, the oracle on ``simulator``'s truth probe."""
-    law = DIAGNOSTIC_CONTROLLERS[controller][0] if controller in DIAGNOSTIC_CONTROLLERS else controller
-    options = {"sensors": sensors, "gains": adaptive_gains(world)} if controller in ADAPTIVE else {}
-    c = make_controller(law, features=features if controller in LEARNED else None,
-                        truth=simulator.truth_probe() if controller == "oracle" else None, **options)
-    c.name = controller
-    return c
-
-
-def controller_recipe(controller: str, features: Mapping[str, Mapping], world: str = DEFAULT_WORLD,
-                      sensors: SensorParams = SensorParams(), tag=None) -> ControllerRecipe:
-    """How a worker builds ``controller`` (:func:`build_controller`); a learned controller's
-    features (``features[controller]``) travel in the recipe. Flights with equal recipes fly on
-    one controller object: the group is the controller, the world, the sensors an adaptive
-    controller is told and ``tag``, which a caller flying several feature sets of one controller
-    must tell apart (the training-seed study tags each set)."""
-    options: dict = {"controller": controller, "world": world}
-    adaptive = controller in ADAPTIVE
-    if adaptive:
-        options["sensors"] = sensors
-    if controller in LEARNED:
-        options["features"] = features[controller]
-    return ControllerRecipe((tag, controller, world, sensors if adaptive else None), build_controller, options)
-
-
-def flight_plan(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
-                features: Mapping[str, Mapping], world: str = DEFAULT_WORLD, keep_log: bool = False,
-                tag=None) -> Plan:
-    """One flight of the experiment: ``controller`` through ``spec`` in ``world`` with ``seed``."""
-    return Plan(controller_recipe(controller, features, world, spec.sensors, tag), spec.trajectory,
-                spec.scenario(world), int(seed), config.duration, spec.sensors, keep_log)
-
-
-def fly_experiment_plans(plans: Sequence[Plan], config: ExperimentConfig, jobs: int = 1) -> list:
-    """:func:`hmac_mini.studies.fleet.fly_plans` with the experiment's transient and the
-    force-error filter (:func:`estimate_error_filter`): one FlightResult per plan, in order."""
-    return fly_plans(plans, jobs, transient=config.transient,
-                     error_filter=estimate_error_filter(RateParams().control_dt))
 
 
 def fly(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
