@@ -40,7 +40,6 @@
 # %%
 import dataclasses
 import json
-import os
 import time
 
 import numpy as np
@@ -50,16 +49,16 @@ from hmac_mini.studies.experiment import protocol as experiment
 from hmac_mini.studies.experiment import training_seeds
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
+from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.views import blueprints
 from hmac_mini.studies.seed_statistics import geometric_mean
 
 QUICK = quick_mode()
 OUT = output_dir()  # recordings, cached data and the experiment's folders go here
-# Flights run in parallel; the numbers do not depend on it. Parallel workers are forked copies
-# of this process on Linux; where processes are spawned instead (macOS, Windows) a script or
-# notebook would be re-imported by every worker, so the chapter flies in one process there.
-JOBS = (os.cpu_count() or 1) if experiment.workers_are_forked() else 1
+# Flights run in lockstep batches, one batch per worker process and core; the numbers do not
+# depend on it. The workers are fresh interpreters that import only the library, never this script.
+JOBS = default_jobs()
 config = experiment.default_config(QUICK)
 print(f"{'quick' if QUICK else 'full'} mode: {len(config.seeds)} seeds, {config.duration:g} s flights, "
       f"the first {config.transient:g} s skipped; {JOBS} worker process(es)")

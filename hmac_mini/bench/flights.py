@@ -47,7 +47,8 @@ from hmac_mini.data.residual import D_IN
 from hmac_mini.learning.features import (PHI_M_CONSTANT, PHI_M_HIDDEN, FeatureNet, NumpyFeatures,
                                          make_phi_m, make_phi_r)
 from hmac_mini.studies.book.models import FULL as BOOK_MODELS
-from hmac_mini.studies.experiment.protocol import SCENARIOS, ExperimentConfig, flight_plan, fly_experiment_plans
+from hmac_mini.studies.experiment.protocol import (SCENARIOS, ExperimentConfig, FixedFeatures, flight_plan,
+                                                  fly_experiment_plans)
 from hmac_mini.studies.fleet import ControllerRecipe, Plan
 from hmac_mini.studies.headroom.headroom import STRUCTURES, ideal_controller
 from hmac_mini.studies.headroom.ideal_features import ideal_features
@@ -105,10 +106,12 @@ def _config(duration: float) -> ExperimentConfig:
     return ExperimentConfig(quick=True, seeds=(0,), duration=duration, transient=0.0, showcase_seed=0)
 
 
-def plans(controller: str, n_flights: int, duration: float, features: dict, seed: int = 0) -> list[Plan]:
+def plans(controller: str, n_flights: int, duration: float, features, seed: int = 0) -> list[Plan]:
     """``n_flights`` flights of ``controller`` (seeds ``seed``, ``seed + 1``, ...), one recipe:
-    flown together, they share one controller object."""
+    flown together, they share one controller object. ``features``: a feature source, or the
+    mapping of :func:`untrained_features` (flown here, in this process)."""
     config = _config(duration)
+    features = FixedFeatures(features) if isinstance(features, dict) else features
     if controller in IDEAL_CONTROLLERS:
         the_world = world(WORLD)
         recipe = ControllerRecipe(("bench", controller), build_ideal,
@@ -153,7 +156,7 @@ def controller_rates(controllers=CONTROLLERS, columns: tuple[Column, ...] | None
     if unknown or not controllers:
         raise ValueError(f"unknown controller(s) {', '.join(map(repr, unknown)) or '(none given)'}; "
                          f"valid: {', '.join(CONTROLLERS)}")
-    features = untrained_features(seed)
+    features = FixedFeatures(untrained_features(seed), "untrained networks of the book's sizes")
     out: dict[str, dict[str, dict]] = {c: {} for c in controllers}
     for column in columns:  # the controllers take turns within a column
         for c in controllers:

@@ -291,18 +291,25 @@ def test_ideal_features_fly_the_headroom_studys_structures(shared_out):
 
 def test_a_flight_does_not_depend_on_its_batch_or_the_jobs(shared_out):
     """One flight alone (experiment.fly, a batch of one), the same flight among others in one
-    process and over three workers (uneven shares): the same record, bit for bit; and the records
-    reduced while flying agree with the whole logs' (the online force-error filter is lfilter's)."""
+    process and over three workers (uneven shares, in which one learned flight is a group of its
+    own): the same record, bit for bit; and the records reduced while flying agree with the
+    whole logs' (the online force-error filter is lfilter's)."""
+    from hmac_mini.studies.fleet import shares
+
     config = experiment.default_config(quick=True, n_seeds=3, duration=6.0)
-    features = experiment.IdealFeatures("crooked-plate")
     subset = dict(controllers=["PID", "NF-C", "HMAC", "oracle"], scenarios=["figure8", "wave-transfer"],
-                  features=features, world="crooked-plate")
+                  world="crooked-plate", models_dir=shared_out)
     one = experiment.run_experiment(config, jobs=1, out_dir=shared_out / "batch1", **subset)
     experiment.run_experiment(config, jobs=3, out_dir=shared_out / "batch3", recordings=False, **subset)
     assert (shared_out / "batch1" / "results.json").read_bytes() == (shared_out / "batch3" / "results.json").read_bytes()
-    loaded = features.load()
+    source = experiment.BookFeatures(True, shared_out, world="crooked-plate")
+    plans = [experiment.flight_plan(c, experiment.SCENARIOS[s], seed, config, source, "crooked-plate")
+             for s in subset["scenarios"] for c in subset["controllers"] for seed in config.seeds]
+    second = shares(plans, 3)[1]
+    assert [(p.controller.options["controller"], p.seed) for p in second].count(("HMAC", 2)) == 1
+    assert sum(p.controller.options["controller"] == "HMAC" for p in second) == 1  # HMAC alone in its share
     for c in ("HMAC", "oracle"):
-        alone = experiment.fly(c, experiment.SCENARIOS["wave-transfer"], 2, config, loaded, world="crooked-plate")
+        alone = experiment.fly(c, experiment.SCENARIOS["wave-transfer"], 2, config, source, world="crooked-plate")
         assert alone.record == next(r for r in one.records if (r["controller"], r["scenario"], r["seed"])
                                     == (c, "wave-transfer", 2))
     for scenario, flights in one.showcase.items():
@@ -317,10 +324,39 @@ def test_a_flight_does_not_depend_on_its_batch_or_the_jobs(shared_out):
             assert (flight.estimate is not None) == (c in experiment.ADAPTIVE)
 
 
+def test_feature_sources_make_the_same_features_after_the_trip_to_a_worker(shared_out):
+    """What a flight worker receives (a pickled source) gives the same features as the parent's,
+    one input at a time and in batches; the loaded functions themselves are never shipped."""
+    import pickle
+
+    x = np.column_stack([np.linspace(-1, 1, 5), np.linspace(0.5, -0.5, 5), np.cos(np.linspace(0, 0.3, 5)),
+                         np.sin(np.linspace(0, 0.3, 5)), np.linspace(0.8, 1.2, 5), np.linspace(1.1, 0.9, 5)])
+    book = experiment.BookFeatures(True, shared_out, world="crooked-plate")
+    for source in (book, experiment.ModelSetFeatures(book.load() and book.models),
+                   experiment.IdealFeatures("crooked-plate")):
+        here = source.load()
+        there = pickle.loads(pickle.dumps(source)).load()
+        assert set(here) == set(there)
+        for name in here:
+            for key, phi in here[name].items():
+                shipped = there[name][key]
+                assert phi is not shipped
+                for row in x:
+                    np.testing.assert_array_equal(np.asarray(shipped(row)), np.asarray(phi(row)))
+                if getattr(phi, "batch", None) is not None:
+                    np.testing.assert_array_equal(shipped.batch(x), phi.batch(x))
+                    np.testing.assert_array_equal(shipped.batch(x[:1]), phi.batch(x[:1]))
+
+
 def test_bad_arguments_stop_with_one_line_naming_them(tmp_path):
     config = experiment.default_config(True, 1, 6.0)
     with pytest.raises(ValueError, match="jobs must be a positive integer"):
         experiment.run_experiment(config, controllers=["PID"], jobs=0, out_dir=tmp_path)
+    # Functions that compute differently once pickled (a NumpyFeatures' buffers) never reach a worker.
+    from hmac_mini.learning.features import NumpyFeatures, make_phi_m
+    fixed = experiment.FixedFeatures({"NF": {"phi_m": NumpyFeatures(make_phi_m(6, 0))}})
+    with pytest.raises(ValueError, match="features of NF compute differently once pickled"):
+        experiment.run_experiment(config, controllers=["PID", "NF"], features=fixed, jobs=2, out_dir=tmp_path)
     for argv, expected in ((["--quick", "--duration", "-1"], "--duration must exceed"),
                            (["--quick", "--jobs", "0"], "--jobs must be at least 1"),
                            (["--quick", "--controllers", "LQR"], "--controllers: invalid choice: 'LQR'")):

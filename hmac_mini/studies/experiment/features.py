@@ -19,14 +19,60 @@ FEATURE_SOURCES = ("book", "ideal")
 """The command's ``--features`` choices: :class:`BookFeatures` and :class:`IdealFeatures`."""
 
 
-class BookFeatures:
+def model_set_features(models: Mapping) -> dict[str, dict]:
+    """The experiment's features of one set of book models {"NF": BookModel, "HMAC": ..., "NF5": ...}:
+    NF, HMAC, NF5, and HMAC's phi_m alone for the diagnostic HMAC-phi_m."""
+    features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
+    features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
+    return features
+
+
+class _Memo:
+    """A feature source that keeps what :meth:`load` made, and leaves it out when it is pickled:
+    the numpy feature functions are made again where they fly, from what the source holds (a
+    function's preallocated buffers and their views do not survive pickling as one object)."""
+
+    _loaded: dict | None = None
+
+    def load(self) -> dict[str, dict]:
+        if self._loaded is None:
+            self._loaded = self._make()
+        return self._loaded
+
+    def _make(self) -> dict[str, dict]:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_loaded", None)
+        return state
+
+
+class ModelSetFeatures(_Memo):
+    """The features of one set of trained book models (:func:`model_set_features`), e.g. one
+    training seed's set from :func:`hmac_mini.studies.book.models.trained_sets`. The models
+    themselves travel to the flight workers (their torch weights pickle exactly), and each
+    worker makes their numpy features once."""
+
+    def __init__(self, models: Mapping, description: dict | None = None):
+        self.models = dict(models)
+        self.description = dict(description or {"source": "a set of book models"})
+
+    def _make(self) -> dict[str, dict]:
+        return model_set_features(self.models)
+
+    def describe(self) -> dict:
+        return dict(self.description)
+
+
+class BookFeatures(_Memo):
     """The book's trained features (:mod:`hmac_mini.studies.book.models`): NF, HMAC, and for the
     diagnostics NF5 and HMAC's phi_m alone.
 
     The parent's :meth:`load` trains the models the first time and caches them, so training
-    happens once, in the parent, before any flight; the loaded features travel to the workers
-    in the flights' controller recipes (:func:`hmac_mini.studies.experiment.protocol.controller_recipe`),
-    bit for bit. The object holds only the mode and the folder, so it pickles.
+    happens once, in the parent, before any flight; afterwards the object holds the models it
+    loaded, which travel to the flight workers with it (pickled, bit for bit; the numpy features
+    are made again there, once per worker). Before it loads, it holds only the mode and the folder.
 
     Args:
         quick: quick mode (the quick models).
@@ -43,16 +89,16 @@ class BookFeatures:
         self.world = lookup_world(world).name
         self.seed = seed
         self.jobs = int(jobs)
+        self.models: dict | None = None
 
-    def load(self) -> dict[str, dict]:
+    def _make(self) -> dict[str, dict]:
         # book_models trains NF, HMAC and NF5 on first use and caches them; later calls, in
         # this process or another, load the cache. Its features() are book_features(name).
-        from hmac_mini.studies.book.models import book_models
+        if self.models is None:
+            from hmac_mini.studies.book.models import book_models
 
-        models = book_models(self.quick, self.out_dir, world=self.world, seed=self.seed, jobs=self.jobs)
-        features = {name: models[name].features() for name in ("NF", "HMAC", "NF5")}
-        features["HMAC-phi_m"] = {"phi_m": features["HMAC"]["phi_m"]}
-        return features
+            self.models = book_models(self.quick, self.out_dir, world=self.world, seed=self.seed, jobs=self.jobs)
+        return model_set_features(self.models)
 
     def describe(self) -> dict:
         from hmac_mini.studies.book.models import SEED
@@ -61,15 +107,16 @@ class BookFeatures:
                 "trained_in": self.world, "training_seed": SEED if self.seed is None else int(self.seed)}
 
 
-class IdealFeatures:
+class IdealFeatures(_Memo):
     """The world's ideal features (:mod:`hmac_mini.studies.headroom.ideal_features`) in the learned
     controllers' places: NF flies phi_m*, HMAC phi_m* and phi_r* (the headroom study's NF-ideal
-    and HMAC-ideal), NF5 the two in one block (NF5-ideal), HMAC-phi_m phi_m* alone."""
+    and HMAC-ideal), NF5 the two in one block (NF5-ideal), HMAC-phi_m phi_m* alone. Made from the
+    world's force laws where they are loaded (in each flight worker too)."""
 
     def __init__(self, world: str = DEFAULT_WORLD):
         self.world = lookup_world(world).name
 
-    def load(self) -> dict[str, dict]:
+    def _make(self) -> dict[str, dict]:
         ideal = ideal_features(lookup_world(self.world))
         phi_m, phi_r = ideal["phi_m"], ideal["phi_r"]
         return {"NF": {"phi_m": phi_m}, "HMAC": {"phi_m": phi_m, "phi_r": phi_r},
@@ -82,8 +129,10 @@ class IdealFeatures:
 class FixedFeatures:
     """Features given directly, {"NF": {"phi_m": f}, "HMAC": {"phi_m": f, "phi_r": g}}.
 
-    For tests and exercises. With ``jobs > 1`` the functions must be picklable (module-level
-    functions are).
+    For tests and exercises. With ``jobs > 1`` the functions travel to the workers pickled: they
+    must be picklable (module-level functions are) and compute the same after pickling (a
+    :class:`hmac_mini.learning.features.NumpyFeatures` does not: give its models through
+    :class:`ModelSetFeatures` instead).
     """
 
     def __init__(self, features: Mapping[str, Mapping], description: str = "fixed functions"):

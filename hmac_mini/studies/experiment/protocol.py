@@ -89,7 +89,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -101,8 +101,9 @@ from hmac_mini.parallel import check_jobs
 from hmac_mini.paths import OutputFolderError, prepare_folder
 from hmac_mini.studies.book.datasets import simulator_fingerprint
 from hmac_mini.studies.experiment.features import (FEATURE_SOURCES, BookFeatures, FixedFeatures, IdealFeatures,
-                                                  features_fingerprint)
-from hmac_mini.studies.experiment.plans import build_controller, controller_recipe, flight_plan, fly_experiment_plans
+                                                  ModelSetFeatures, features_fingerprint)
+from hmac_mini.studies.experiment.plans import (build_controller, check_shippable, controller_recipe, feature_source,
+                                               flight_plan, fly_experiment_plans)
 from hmac_mini.studies.experiment.metrics import INTERVAL_METHOD, PAIRS, flight_record, log_record, summarise
 from hmac_mini.studies.experiment.recordings import MAGNIFIED_GROUP, MAGNIFY, recording_name, write_recording
 from hmac_mini.studies.experiment.report import markdown_table
@@ -116,12 +117,12 @@ from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 __all__ = [  # the experiment's public names, wherever they are defined
     "ADAPTIVE", "ALL_CONTROLLERS", "DIAGNOSTIC_CONTROLLERS", "FORMAT", "FULL_SEEDS", "INTERVAL_METHOD", "LEARNED",
     "MAGNIFIED_GROUP", "MAGNIFY", "PAIRS", "PAPER_TABLE_I", "QUICK_SEEDS", "SCENARIOS", "SCENARIO_NAMES",
-    "SCHEMA_VERSION", "TABLE_I_WORLD", "FEATURE_SOURCES", "IdealFeatures", "BookFeatures", "ExperimentConfig", "ExperimentResult", "ExperimentScenario", "FixedFeatures",
-    "FlightOutcome", "OutputFolderError", "build_controller", "controller_recipe", "default_config",
-    "estimate_error_effect", "estimate_error_filter", "features_fingerprint", "flight_plan", "flight_record",
-    "fly", "fly_experiment_plans", "log_record", "prepare_folder",
-    "markdown_table", "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval",
-    "write_recording",
+    "SCHEMA_VERSION", "TABLE_I_WORLD", "FEATURE_SOURCES", "IdealFeatures", "BookFeatures", "ExperimentConfig",
+    "ExperimentResult", "ExperimentScenario", "FixedFeatures", "FlightOutcome", "ModelSetFeatures",
+    "check_shippable", "feature_source", "OutputFolderError", "build_controller", "controller_recipe",
+    "default_config", "estimate_error_effect", "estimate_error_filter", "features_fingerprint", "flight_plan",
+    "flight_record", "fly", "fly_experiment_plans", "log_record", "prepare_folder", "markdown_table",
+    "paired_ratio", "paper_ratio", "recording_name", "run_experiment", "summarise", "t_interval", "write_recording"
 ]
 
 FORMAT = "hmac_mini.experiment"
@@ -146,9 +147,10 @@ class FlightOutcome:
 
 
 def fly(controller: str, spec: ExperimentScenario, seed: int, config: ExperimentConfig,
-        features: Mapping[str, Mapping], keep_log: bool = False, world: str = DEFAULT_WORLD) -> FlightOutcome:
+        features, keep_log: bool = False, world: str = DEFAULT_WORLD) -> FlightOutcome:
     """One controller through one scenario with one seed in a world, flown here as a batch of
-    one: the experiment's flight alone (:func:`flight_plan`), with its record."""
+    one: the experiment's flight alone (:func:`flight_plan`), with its record. ``features``: the
+    loaded mapping {controller: {...}}, or a feature source."""
     result = fly_experiment_plans([flight_plan(controller, spec, seed, config, features, world, keep_log)], config)[0]
     return FlightOutcome(flight_record(result, controller, spec.name, seed, controller in ADAPTIVE), result.log)
 
@@ -255,10 +257,12 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
     missing = [c for c in learned if c not in loaded]
     if missing:
         raise ValueError(f"the feature source gives no features for {', '.join(missing)}")
+    if jobs > 1:
+        check_shippable(source, learned)
     model_s = time.perf_counter() - started
 
     keys = [(c, spec, seed) for spec in specs for c in controllers for seed in config.seeds]
-    plans = [flight_plan(c, spec, seed, config, loaded, world, keep_log=recordings and seed == config.showcase_seed)
+    plans = [flight_plan(c, spec, seed, config, source, world, keep_log=recordings and seed == config.showcase_seed)
              for c, spec, seed in keys]
     if progress:
         print(f"  {len(plans)} flights in lockstep over {min(jobs, len(plans))} worker process(es)", file=sys.stderr)

@@ -12,7 +12,8 @@ with the world's gains). The world's ideal features fly the same flights once
 (:class:`hmac_mini.studies.experiment.protocol.IdealFeatures`: NF-ideal, NF5-ideal, HMAC-ideal). All
 the flights go through :func:`hmac_mini.studies.fleet.fly_plans` at once: lockstep batches over
 ``--jobs`` spawned workers (default: the machine's cores), each set of features one controller
-object per share; the records do not depend on ``--jobs``.
+object per share (the set's models travel to the workers, which make its features); the
+records do not depend on ``--jobs``.
 
 **Two intervals for one ratio**, e.g. HMAC/NF on a path:
 
@@ -52,7 +53,7 @@ from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.book.datasets import book_dataset, simulator_fingerprint
 from hmac_mini.studies.book.models import MODEL_NAMES, trained_sets
 from hmac_mini.studies.experiment.protocol import SCENARIOS, default_config, fly_experiment_plans, flight_plan
-from hmac_mini.studies.experiment.features import IdealFeatures
+from hmac_mini.studies.experiment.features import IdealFeatures, ModelSetFeatures
 from hmac_mini.studies.headroom.representation import WINDOWS, Joined, representation_table
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 from hmac_mini.world.worlds import WORLDS
@@ -150,14 +151,14 @@ def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] 
     sets = trained_sets(quick, models_dir, [(w, s) for w in worlds for s in seeds], jobs=jobs)
     train_s = time.perf_counter() - started
     models = {w: {s: sets[(w, s)] for s in seeds} for w in worlds}
-    features = {}
+    sources = {}  # one feature source per set: its models travel to the workers, which make the features
     for w in worlds:
         for s in seeds:
-            features[(w, s)] = {name: models[w][s][name].features() for name in MODEL_NAMES}
-        features[(w, IDEAL)] = IdealFeatures(w).load()
+            sources[(w, s)] = ModelSetFeatures(models[w][s])
+        sources[(w, IDEAL)] = IdealFeatures(w)
     keys = [(w, s, c, path, f) for w in worlds for s in (*seeds, IDEAL) for c in CONTROLLERS
             for path in PATHS for f in config.seeds]
-    plans = [flight_plan(c, SCENARIOS[path], f, config, features[(w, s)], world=w, tag=s)
+    plans = [flight_plan(c, SCENARIOS[path], f, config, sources[(w, s)], world=w, tag=s)
              for w, s, c, path, f in keys]
     started = time.perf_counter()
     results = fly_experiment_plans(plans, config, jobs)
