@@ -53,8 +53,8 @@ controllers completed enter a ratio.
 
 **Reproducibility.** Every number is a function of the seeds and the configuration:
 the flights are :class:`hmac_mini.studies.fleet.Plan` s (one per scenario x controller x seed,
-the features travelling in the controller recipes), flown in lockstep batches over ``--jobs N``
-spawned worker processes (:func:`hmac_mini.studies.fleet.fly_plans`: one contiguous share per
+the features' source travelling in the controller recipes, :mod:`.plans`), flown in lockstep
+batches over ``--jobs N`` spawned worker processes (:func:`hmac_mini.studies.fleet.fly_plans`: one contiguous share per
 worker, one controller object per controller in a share) and put back in a fixed order. A
 flight's random streams and controller rows are its own, so any N, and any batch it shares,
 gives identical results. Each flight's numbers are reduced while it flies
@@ -219,7 +219,8 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
         scenarios: names from :data:`SCENARIO_NAMES`, or :class:`ExperimentScenario` objects.
         features: a source with ``load() -> {"NF": {...}, "HMAC": {...}, ...}`` (one features
             mapping per learned controller that flies) and ``describe()`` (default
-            :class:`BookFeatures`); only used when a learned controller flies.
+            :class:`BookFeatures`); only used when a learned controller flies. With ``jobs > 1`` it
+            travels to the workers, pickled, and each loads it once (:func:`check_shippable`).
         jobs: worker processes (1: in this process), each flying its share of the flights as one
             lockstep batch. Any number gives the same results.
         out_dir: where results.json, table.md (and by default the recordings) go; created if
