@@ -54,8 +54,9 @@ controllers completed enter a ratio.
 **Reproducibility.** Every number is a function of the seeds and the configuration:
 the flights are :class:`hmac_mini.studies.fleet.Plan` s (one per scenario x controller x seed,
 the features' source travelling in the controller recipes, :mod:`.plans`), flown in lockstep
-batches over ``--jobs N`` spawned worker processes (:func:`hmac_mini.studies.fleet.fly_plans`: one contiguous share per
-worker, one controller object per controller in a share) and put back in a fixed order. A
+batches over ``--jobs N`` spawned worker processes (:func:`hmac_mini.studies.fleet.fly_plans`:
+one contiguous share per worker, one controller object per controller in a share) and put
+back in a fixed order. A
 flight's random streams and controller rows are its own, so any N, and any batch it shares,
 gives identical results. Each flight's numbers are reduced while it flies
 (:class:`hmac_mini.flight.records.FlightSummary`); only the showcase seed's flights keep their
