@@ -49,15 +49,40 @@ def test_unknown_world_gets_the_valid_list(tmp_path, capsys):
 def test_frozen_headroom_files_belong_to_todays_worlds():
     # The design's numbers were committed with the worlds, frozen (issue 10, step 2): a world
     # or gain changed afterwards no longer matches the fingerprint its numbers were flown with.
-    from pathlib import Path
-
     from hmac_mini.world.worlds import world_names
 
-    folder = Path(headroom.__file__).parent / "frozen_headroom"
-    files = sorted(folder.glob("headroom_*.json"))
-    assert {f.stem.removeprefix("headroom_") for f in files} == set(world_names())
+    files = sorted(headroom.FROZEN.glob("headroom_*.json"))
+    assert {f.stem.removeprefix("headroom_") for f in files} == set(world_names()) == set(headroom.frozen_worlds())
     for file in files:
-        results = json.loads(file.read_text())
+        name = file.stem.removeprefix("headroom_")
+        results = headroom.frozen_results(name)  # the one reader: it checks the fingerprint itself
+        assert results == json.loads(file.read_text()) and results["world"] == name
         assert results["world_fingerprint"] == headroom.world_fingerprint(results["world"])
         assert len(results["seeds"]) >= 10 and results["duration_s"] == 60.0 and results["transient_s"] == 5.0
         assert results["summary"] == headroom.summarise(results["records"])
+
+
+def test_a_frozen_file_of_another_world_is_refused_with_what_to_do(tmp_path):
+    frozen = json.loads((headroom.FROZEN / "headroom_benign.json").read_text())
+    (tmp_path / "headroom_benign.json").write_text(json.dumps({**frozen, "world_fingerprint": "0123456789abcdef"}))
+    with pytest.raises(headroom.FrozenHeadroomError) as refused:
+        headroom.frozen_results("benign", tmp_path)
+    message = str(refused.value)
+    assert "0123456789abcdef" in message and headroom.world_fingerprint("benign") in message
+    assert "python -m hmac_mini.studies.headroom --world benign" in message and "README" in message
+    with pytest.raises(headroom.FrozenHeadroomError, match="no frozen headroom for world 'crooked-plate'"):
+        headroom.frozen_results("crooked-plate", tmp_path)
+
+
+def test_the_study_flies_lockstep_batches_whose_records_do_not_depend_on_jobs():
+    # One flight alone (fly_ideal) and the same flight among the study's others, in one process
+    # or over two workers, give the same record, bit for bit.
+    config = headroom.HeadroomConfig(seeds=(0, 1), duration=3.0, transient=1.0)
+    plans = headroom.headroom_plans("crooked-plate", config)
+    assert len(plans) == len(headroom.PATHS) * len(headroom.STRUCTURES) * 2
+    here, spread = headroom.fly_records(plans, config, jobs=1), headroom.fly_records(plans, config, jobs=2)
+    assert here == spread
+    from hmac_mini.world.worlds import world
+
+    alone = headroom.fly_ideal("NF5-ideal", world("crooked-plate"), "wave", 1, config)
+    assert alone in here and alone["mse_m2"] is not None

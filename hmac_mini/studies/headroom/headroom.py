@@ -22,17 +22,25 @@ are the experiment's (chapter 5): the test condition wind3, the figure-8 and the
 MSE of the true position after a start-up transient.
 
 Full mode: 10 seeds of 60 s, the first 5 s skipped; quick: 2 seeds of 12 s, 4 s skipped.
-Writes ``headroom_<world>.json`` in ``--out`` (default ``<output>/headroom``); refuses to
-replace one unless ``--overwrite``.
+Every flight of a study goes through :func:`hmac_mini.studies.fleet.fly_plans`: lockstep
+batches over ``--jobs`` worker processes (default: the machine's cores), each structure of a
+world one controller object with one row per flight; the MSE is the flight's
+:class:`~hmac_mini.flight.records.FlightSummary`, summed tick by tick. Writes
+``headroom_<world>.json`` in ``--out`` (default ``<output>/headroom``); refuses to replace one
+unless ``--overwrite``.
+
+**The frozen headroom.** Every world's headroom was flown once, before any learned controller
+flew there, and frozen in ``frozen_headroom/`` (its README lists them) with the fingerprint of
+the world and gains it was flown with (:func:`world_fingerprint`). :func:`frozen_results` is the
+one reader of those files: it refuses a file whose fingerprint is no longer today's.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
-import multiprocessing
 import sys
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -40,10 +48,11 @@ import numpy as np
 
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
 from hmac_mini.control.gains import AdaptiveGains, adaptive_gains
-from hmac_mini.flight.simulator import Simulator
-from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.flight.simulator import FlightResult
 from hmac_mini.command_line import OneLineParser
+from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
+from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
 from hmac_mini.studies.headroom.ideal_features import ideal_features
 from hmac_mini.studies.headroom.representation import Joined
 from hmac_mini.studies.seed_statistics import paired_ratio
@@ -95,25 +104,61 @@ def ideal_controller(structure: str, features: dict, gains: AdaptiveGains,
     return CompositeAdaptiveController(blocks, gain_blocks, name=structure, gains=gains, sensors=sensors)
 
 
+def build_ideal_controller(simulator, structure: str, features: dict, gains: AdaptiveGains,
+                           sensors: SensorParams = SensorParams()) -> CompositeAdaptiveController:
+    """:func:`ideal_controller` as a :class:`~hmac_mini.studies.fleet.ControllerRecipe` builds it
+    in a worker (the simulator is not needed)."""
+    return ideal_controller(structure, features, gains, sensors)
+
+
+def ideal_recipe(structure: str, features: dict, gains: AdaptiveGains, key: Hashable,
+                 sensors: SensorParams = SensorParams()) -> ControllerRecipe:
+    """The picklable recipe of one of :data:`STRUCTURES` with these features, gains and label
+    noise. ``key`` names the features and gains (a world's name, a regime point): flights with
+    the same structure and key fly with one controller object, one row each."""
+    return ControllerRecipe((structure, key), build_ideal_controller,
+                            {"structure": structure, "features": features, "gains": gains, "sensors": sensors})
+
+
+def world_recipes(the_world: World, gains: AdaptiveGains | None = None) -> dict[str, ControllerRecipe]:
+    """Per structure, its recipe in ``the_world``: the world's ideal features, and its gains
+    (:func:`~hmac_mini.control.gains.adaptive_gains`) unless ``gains`` are given."""
+    gains = adaptive_gains(the_world.name) if gains is None else gains
+    features = ideal_features(the_world)
+    return {s: ideal_recipe(s, features, gains, (the_world, gains)) for s in STRUCTURES}
+
+
+def flight_record(plan: Plan, result: FlightResult) -> dict:
+    """One flight's record: the MSE of the true position over t >= the transient the flights
+    were flown with (None if it crashed)."""
+    crashed = bool(result.status.crashed)
+    return {"controller": plan.controller.options["structure"], "scenario": plan.trajectory,
+            "seed": int(plan.seed), "crashed": crashed, "mse_m2": None if crashed else result.summary.mse}
+
+
+def fly_records(plans: Sequence[Plan], config: HeadroomConfig, jobs: int | None = None) -> list[dict]:
+    """Fly ``plans`` (:func:`~hmac_mini.studies.fleet.fly_plans`, ``config``'s transient); one
+    record each, in order."""
+    plans = list(plans)
+    return [flight_record(p, r) for p, r in zip(plans, fly_plans(plans, jobs, config.transient))]
+
+
 def fly_structure(structure: str, scenario: Scenario, features: dict, gains: AdaptiveGains, path: str,
                   seed: int, config: HeadroomConfig, sensors: SensorParams = SensorParams()) -> dict:
-    """One flight's record: MSE of the true position over t >= transient (None if it crashed)."""
-    controller = ideal_controller(structure, features, gains, sensors)
-    log = Simulator(scenario, sensors=sensors).fly(controller, make_trajectory(path), config.duration, seed)
-    record = {"controller": structure, "scenario": path, "seed": int(seed),
-              "crashed": bool(log.status.crashed), "mse_m2": None}
-    if not log.status.crashed:
-        error = (log.p - log.p_d)[log.t >= config.transient]
-        record["mse_m2"] = float((error**2).sum(axis=1).mean())
-    return record
+    """One flight's record (:func:`flight_record`), flown here: ``structure`` with these
+    features and gains along ``path`` in ``scenario``."""
+    recipe = ideal_recipe(structure, features, gains, "given", sensors)
+    return fly_records([Plan(recipe, path, scenario, seed, config.duration, sensors)], config, jobs=1)[0]
 
 
 def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: HeadroomConfig,
               gains: AdaptiveGains | None = None) -> dict:
-    """One flight of ``structure`` in ``the_world`` with its ideal features and gains."""
-    gains = adaptive_gains(the_world.name) if gains is None else gains
-    return fly_structure(structure, the_world.scenario(config.condition), ideal_features(the_world), gains,
-                         path, seed, config)
+    """One flight of ``structure`` in ``the_world`` with its ideal features and gains, flown
+    here; the record the study keeps of it, bit for bit."""
+    if structure not in STRUCTURES:
+        raise ValueError(f"unknown structure {structure!r}; valid: {', '.join(STRUCTURES)}")
+    plan = Plan(world_recipes(the_world, gains)[structure], path, the_world.scenario(config.condition), seed, config.duration)
+    return fly_records([plan], config, jobs=1)[0]
 
 
 def world_fingerprint(world_name: str) -> str:
@@ -125,24 +170,57 @@ def world_fingerprint(world_name: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _task(args) -> dict:
-    structure, world_name, path, seed, config = args
-    return fly_ideal(structure, world(world_name), path, seed, config)
-
-
-def headroom(world_name: str, config: HeadroomConfig, jobs: int = 1) -> dict:
-    """Fly every structure x path x seed in ``world_name``; the records and the paired ratios."""
+def headroom_plans(world_name: str, config: HeadroomConfig) -> list[Plan]:
+    """Every flight of a world's headroom: path x structure x seed, in that order."""
     the_world = world(world_name)
-    tasks = [(s, world_name, p, seed, config) for p in PATHS for s in STRUCTURES for seed in config.seeds]
-    if jobs > 1:
-        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
-            records = pool.map(_task, tasks, chunksize=1)
-    else:
-        records = [_task(t) for t in tasks]
+    recipes, scenario = world_recipes(the_world), the_world.scenario(config.condition)
+    return [Plan(recipes[s], path, scenario, seed, config.duration)
+            for path in PATHS for s in STRUCTURES for seed in config.seeds]
+
+
+def headroom(world_name: str, config: HeadroomConfig, jobs: int | None = None) -> dict:
+    """Fly every structure x path x seed in ``world_name`` (``jobs`` worker processes, default
+    the machine's cores; 1: here); the records and the paired ratios."""
+    the_world = world(world_name)
+    records = fly_records(headroom_plans(world_name, config), config, jobs)
     return {"format": FORMAT, "world": the_world.name, "world_summary": the_world.summary,
             "world_fingerprint": world_fingerprint(world_name),
             "condition": config.condition, "seeds": list(config.seeds), "duration_s": config.duration,
             "transient_s": config.transient, "records": records, "summary": summarise(records)}
+
+
+# --- the frozen headroom ---------------------------------------------------------------------
+FROZEN = Path(__file__).resolve().parent / "frozen_headroom"
+"""The worlds' frozen headroom files, ``headroom_<world>.json`` (README.md there)."""
+
+
+class FrozenHeadroomError(ValueError):
+    """A frozen headroom file that is missing or no longer belongs to today's world and gains."""
+
+
+def frozen_results(world_name: str, folder: Path = FROZEN) -> dict:
+    """A world's frozen headroom results (the file :func:`headroom` wrote when it was frozen),
+    checked to belong to today's world and gains: a :class:`FrozenHeadroomError` that says what
+    to do when its fingerprint is not :func:`world_fingerprint` ``(world_name)``."""
+    path = Path(folder) / f"headroom_{world_name}.json"
+    if not path.is_file():
+        raise FrozenHeadroomError(f"no frozen headroom for world {world_name!r}: {path} does not exist "
+                                  f"(frozen worlds: {', '.join(sorted(frozen_worlds(folder))) or 'none'})")
+    results = json.loads(path.read_text())
+    today = world_fingerprint(world_name)
+    if results.get("world_fingerprint") != today:
+        raise FrozenHeadroomError(
+            f"{path} was flown in world {world_name!r} with fingerprint {results.get('world_fingerprint')}, but "
+            f"today's world and gains give {today}: the world, its air plates or its gains changed after the "
+            "headroom was frozen. Undo that change, or, if it is meant, fly the headroom again and freeze it "
+            f"(python -m hmac_mini.studies.headroom --world {world_name} --seeds 10 --out {path.parent} "
+            "--overwrite) and update the table in README.md there")
+    return results
+
+
+def frozen_worlds(folder: Path = FROZEN) -> list[str]:
+    """The worlds with a frozen headroom file in ``folder``."""
+    return sorted(p.stem.removeprefix("headroom_") for p in Path(folder).glob("headroom_*.json"))
 
 
 def geometric_mean_mse(records: list[dict], structure: str, path: str) -> float | None:
@@ -207,7 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="2 seeds of 12 s (a smoke test)")
     parser.add_argument("--seeds", type=int, default=None, help="number of paired flight seeds (0..N-1)")
     parser.add_argument("--duration", type=float, default=None, help="flight length [s]")
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes (at most 2)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(),
+                        help="worker processes (default: the machine's cores, %(default)s here)")
     parser.add_argument("--out", type=Path, default=None, help="output folder")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing results file")
     args = parser.parse_args(argv)

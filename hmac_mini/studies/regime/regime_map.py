@@ -15,17 +15,19 @@ Around one base point, one axis at a time:
 
 At every point the latent block's gains are recomputed from the synthetic force's physics
 (:func:`latent_gains`), as for any world: its level is the coefficient's size, its change
-what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom.headroom`.
-Writes ``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
+what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom.headroom`,
+and so are the flights: every point's through :func:`hmac_mini.studies.fleet.fly_plans`, all in
+lockstep batches over ``--jobs`` worker processes (default: the machine's cores). Writes ``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
 :mod:`hmac_mini.studies.regime.theory`, its picture :mod:`hmac_mini.studies.regime.picture`, and
-:func:`frozen_headroom` and :func:`learned_headroom` give the two worlds' points on it.
+:func:`frozen_headroom` (from the headroom package's one reader of the frozen files,
+:func:`hmac_mini.studies.headroom.headroom.frozen_results`) and :func:`learned_headroom` give the
+two worlds' points on it.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -34,8 +36,10 @@ import numpy as np
 
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
-from hmac_mini.studies.headroom.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_structure, prepare_study,
-                                        summarise)
+from hmac_mini.parallel import default_jobs
+from hmac_mini.studies.fleet import Plan
+from hmac_mini.studies.headroom.headroom import (PATHS, STRUCTURES, HeadroomConfig, fly_records, frozen_results,
+                                                 ideal_recipe, prepare_study, summarise)
 from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
@@ -87,28 +91,29 @@ def points(quick: bool) -> list[dict]:
     return out
 
 
-def _task(args) -> dict:
-    point, structure, path, seed, config = args
+def point_plans(point: dict, config: HeadroomConfig) -> list[Plan]:
+    """Every flight at one point of the map: path x structure x seed, in that order. Its
+    structures fly the point's features, gains and sensors."""
     force = ShapedForce(point["size"], point["beta"], point["time_scale"])
     sensors = SensorParams(velocity_noise=SensorParams().velocity_noise * point["noise"])
     scenario = replace(world("benign").scenario(config.condition), shaped_force=force)
     features = {"phi_m": ManageableFeatures(), "phi_r": LatentFeatures(extra=(ShapeFeature(point["beta"]),))}
-    return fly_structure(structure, scenario, features, latent_gains(force), path, seed, config, sensors)
+    key = tuple(sorted(point.items()))
+    recipes = {s: ideal_recipe(s, features, latent_gains(force), key, sensors) for s in STRUCTURES}
+    return [Plan(recipes[s], path, scenario, seed, config.duration, sensors)
+            for path in PATHS for s in STRUCTURES for seed in config.seeds]
 
 
-def regime_map(config: HeadroomConfig, quick: bool, jobs: int = 1) -> dict:
-    """Fly every point x structure x path x seed; per point the headroom summary."""
+def regime_map(config: HeadroomConfig, quick: bool, jobs: int | None = None) -> dict:
+    """Fly every point x structure x path x seed (all of them through one
+    :func:`~hmac_mini.studies.fleet.fly_plans`, ``jobs`` worker processes, default the machine's
+    cores; 1: here); per point the headroom summary."""
     grid = points(quick)
-    tasks = [(p, s, path, seed, config) for p in grid for path in PATHS for s in STRUCTURES for seed in config.seeds]
-    if jobs > 1:
-        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
-            records = pool.map(_task, tasks, chunksize=2)
-    else:
-        records = [_task(t) for t in tasks]
-    per_point = len(PATHS) * len(STRUCTURES) * len(config.seeds)
-    results = []
-    for i, point in enumerate(grid):
-        chunk = records[i * per_point:(i + 1) * per_point]
+    per_point = [point_plans(point, config) for point in grid]
+    records = fly_records([plan for plans in per_point for plan in plans], config, jobs)
+    results, start = [], 0
+    for point, plans in zip(grid, per_point):
+        chunk, start = records[start:start + len(plans)], start + len(plans)
         results.append({"point": point, "latent_gains": latent_gains(ShapedForce(point["size"], point["beta"],
                                                                                  point["time_scale"])).latent.__dict__,
                         "records": chunk, "summary": summarise(chunk)})
@@ -127,14 +132,11 @@ def axes_of(results: dict) -> dict[str, list[int]]:
     return out
 
 
-FROZEN = Path(__file__).resolve().parents[1] / "headroom" / "frozen_headroom"
-"""The worlds' frozen headroom files (:mod:`hmac_mini.studies.headroom.headroom`, README.md there)."""
-
-
 def frozen_headroom(world_name: str) -> dict:
     """Per path, a world's frozen ideal-feature headroom: the ratio with its interval and the
-    better one-block structure."""
-    summary = json.loads((FROZEN / f"headroom_{world_name}.json").read_text())["summary"]
+    better one-block structure (read by :func:`~hmac_mini.studies.headroom.headroom.frozen_results`,
+    which checks that the file belongs to today's world and gains)."""
+    summary = frozen_results(world_name)["summary"]
     return {path: {**summary[path]["headroom"], "better": summary[path]["better_one_block"]} for path in PATHS}
 
 
@@ -171,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer points, 2 seeds of 12 s")
     parser.add_argument("--seeds", type=int, default=None)
     parser.add_argument("--duration", type=float, default=None)
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes (at most 2)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(),
+                        help="worker processes (default: the machine's cores, %(default)s here)")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--overwrite", action="store_true")
     args = parser.parse_args(argv)
