@@ -99,6 +99,30 @@ def test_the_replay_reproduces_the_flown_estimate_bit_for_bit(quick_flights):
         np.testing.assert_array_equal(analysis.replay.a_hat, ctrl.history()["a"])
 
 
+def test_flights_flown_and_replayed_as_one_batch_are_each_what_it_is_alone(quick_flights):
+    # One HMAC object flies the fixture's flights in lockstep (one row each; the second one
+    # shorter, as a crash would leave it); analyse_flights replays them together.
+    from hmac_mini.flight.simulator import Flight
+
+    alone = [(plate, seed, log, an) for name, plate, seed, _, log, an in quick_flights if name == "HMAC"]
+    ctrl = make_controller("HMAC", features=smooth_features(), record=True)
+    durations = [6.0, 3.0] + [6.0] * (len(alone) - 2)
+    flights = [Flight(ctrl, make_trajectory("figure8"), d, seed, Scenario("wind3", plate), keep_log=True)
+               for (plate, seed, *_), d in zip(alone, durations)]
+    logs = [r.log for r in Simulator().fly_batch(flights)]
+    analyses = st.analyse_flights(ctrl, logs)
+    for i, ((plate, seed, log, an), batch_log, batch_an) in enumerate(zip(alone, logs, analyses)):
+        n = len(batch_log)
+        assert n == int(round(durations[i] / DT))
+        np.testing.assert_array_equal(batch_log.data, log.data[:n])
+        np.testing.assert_array_equal(batch_an.replay.a_hat, ctrl.history(i)["a"][:n])
+        for field in ("a_hat", "P", "P_prior", "gain", "phi", "phi_f", "label", "s_meas", "labelled"):
+            np.testing.assert_array_equal(getattr(batch_an.replay, field), getattr(an.replay, field)[:n], field)
+        if n == len(log):
+            for field in ("a", "s", "V_s", "V_a", "envelope"):
+                np.testing.assert_array_equal(getattr(batch_an, field), getattr(an, field), field)
+
+
 def test_eq_6_13_is_exact_and_V_stays_under_both_envelopes(quick_flights):
     for name, plate, seed, ctrl, log, an in quick_flights:
         label = (name, plate, seed)

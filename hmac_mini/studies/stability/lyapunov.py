@@ -30,8 +30,9 @@ which hold exactly for composite.py's predict / correct / track step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,18 +94,35 @@ def clone_adaptation(ad: CompositeAdaptation, tracking: bool | None = None) -> C
 def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
                       gains: AdaptiveGains = ADAPTIVE_GAINS, a0: np.ndarray | None = None,
                       tracking: bool | None = None, P0: np.ndarray | None = None) -> AdaptationReplay:
-    """Run the controller's adaptation again on the flight's own measurements.
+    """Run the controller's adaptation again on the flight's own measurements: a batch of one
+    of :func:`replay_adaptations` (which says how)."""
+    return replay_adaptations(controller, [log], gains, a0, tracking, P0)[0]
+
+
+def replay_adaptations(controller: CompositeAdaptiveController, logs: Sequence[FlightLog],
+                       gains: AdaptiveGains = ADAPTIVE_GAINS, a0: np.ndarray | None = None,
+                       tracking: bool | None = None, P0: np.ndarray | None = None) -> list[AdaptationReplay]:
+    """Run the controller's adaptation again on each flight's own measurements, all flights at
+    once (one row each, as they flew in lockstep); one :class:`AdaptationReplay` per log.
 
     The same steps as :meth:`CompositeAdaptiveController.force` (features of x_k with the
     previous rotor commands, the causal label of the last interval with its filtered
     regressor, then predict, correct, track), with fresh copies of its filter and label
-    measurement flying this one flight as a batch of one, so that P^-, P and G of every tick
-    are available. The features of the whole log are evaluated at once: a row's features do
-    not depend on the rows beside it. With the controller's gains and start, the replayed
-    a^ equals the flown one bit for bit (the tests check). ``a0`` and ``P0`` start a^ and P
-    elsewhere than (0, the prior), as the flight did; ``tracking=False`` drops the tracking term.
+    measurement flying these flights as one batch, so that P^-, P and G of every tick are
+    available. ``controller`` is the one that flew them (its gains and features; one object may
+    have flown them all). The features of every log are evaluated at once: a row's features do
+    not depend on the rows beside it, nor a flight's replay on the flights beside it. With the
+    controller's gains and start, the replayed a^ equals the flown one bit for bit (the tests
+    check). ``a0`` (n,) or (n_flights, n) and ``P0`` (n, n) or (n_flights, n, n) start a^ and P
+    elsewhere than (0, the prior), as the flights did; ``tracking=False`` drops the tracking term.
+    Logs of different lengths (a crash) replay to their own ends.
     """
+    logs = list(logs)
+    if not logs:
+        raise ValueError("replay_adaptations needs at least one log")
     ad = clone_adaptation(controller.adaptation, tracking)
+    n_flights, lengths = len(logs), [len(log) for log in logs]
+    ad.reset(n_flights)
     if a0 is not None:
         ad.a[:] = a0
     if P0 is not None:
@@ -112,33 +130,46 @@ def replay_adaptation(controller: CompositeAdaptiveController, log: FlightLog,
     residual = ResidualMeasurement(controller.vehicle, controller.dt, gains.filter_cutoff_hz)
     if residual.alpha != controller.residual.alpha:
         raise ValueError("the controller's label filter differs from gains.filter_cutoff_hz: pass its gains")
-    lam, alpha = controller.Lambda, residual.alpha
-    n, big_n = ad.n, len(log)
-    out = {key: np.full(shape, np.nan) for key, shape in (
-        ("a_hat", (big_n, n)), ("P", (big_n, n, n)), ("P_prior", (big_n, n, n)), ("gain", (big_n, n, 2)),
-        ("phi", (big_n, 2, n)), ("phi_f", (big_n, 2, n)), ("label", (big_n, 2)), ("s_meas", (big_n, 2)))}
+    residual.reset(n_flights)
+    lam, alpha, n, big_n = controller.Lambda, residual.alpha, ad.n, max(lengths)
+
+    def ticks_by_flight(column: np.ndarray) -> np.ndarray:
+        """(sum of lengths, ...) rows, log after log -> (big_n, n_flights, ...); a shorter log
+        repeats its last row (finite numbers, replayed but never returned)."""
+        out = np.empty((big_n, n_flights) + column.shape[1:])
+        for i, rows in enumerate(np.split(column, np.cumsum(lengths)[:-1])):
+            out[: len(rows), i], out[len(rows):, i] = rows, rows[-1]
+        return out
+
+    columns = [(log.v_meas, log.theta_meas, log.thrust_prev, tracking_errors(log, lam, measured=True)[1])
+               for log in logs]  # the last: s of eq. 6.1 with the measured state
+    v_m, th_m, thrust, s_meas = (np.concatenate(column) for column in zip(*columns))
+    x = network_input(v_m, th_m, thrust, controller.vehicle)  # x_k of every tick of every log (sum N, 6)
+    phi_all = ad.regressor([feature_rows(feature, x) for feature in controller.features])
+    phi_all, v_m, th_m, thrust, s_meas = (ticks_by_flight(c) for c in (phi_all, v_m, th_m, thrust, s_meas))
+    out = {key: np.full((big_n, n_flights) + shape, np.nan) for key, shape in (
+        ("a_hat", (n,)), ("P", (n, n)), ("P_prior", (n, n)), ("gain", (n, 2)),
+        ("phi", (2, n)), ("phi_f", (2, n)), ("label", (2,)), ("s_meas", (2,)))}
     labelled = np.zeros(big_n, dtype=bool)
-    v_m, th_m, thrust = log.v_meas, log.theta_meas, log.thrust_prev
-    _, s_meas = tracking_errors(log, lam, measured=True)  # eq. 6.1 with the measured state
-    x = network_input(v_m, th_m, thrust, controller.vehicle)  # x_k of every tick (N, 6)
-    phi_all = ad.regressor([feature_rows(feature, x) for feature in controller.features])  # (N, 2, n)
+    R_d = np.diag(ad.label_variance)
     phi_f, previous = None, None
     for k in range(big_n):
-        tick = slice(k, k + 1)  # this tick as a batch of one flight
-        phi = phi_all[tick]
-        if residual.update(v_m[tick], th_m[tick], thrust[tick, 0] + thrust[tick, 1]):
+        phi = phi_all[k]
+        if residual.update(v_m[k], th_m[k], thrust[k, :, 0] + thrust[k, :, 1]):
             # phi_f <- alpha phi_f + (1 - alpha) phi_{k-1}, in the controller's order
             phi_f = previous if phi_f is None else previous + alpha * (phi_f - previous)
             ad.predict()
-            out["P_prior"][k] = ad.P[0]
-            S = phi_f[0] @ ad.P[0] @ phi_f[0].T + np.diag(ad.label_variance)
-            out["gain"][k] = ad.P[0] @ phi_f[0].T @ np.linalg.inv(S)
+            out["P_prior"][k] = ad.P
+            phi_f_t = np.swapaxes(phi_f, 1, 2)
+            out["gain"][k] = ad.P @ phi_f_t @ np.linalg.inv(phi_f @ ad.P @ phi_f_t + R_d)
             ad.correct(phi_f, residual.label)
-            ad.track(phi, s_meas[tick])
-            out["phi_f"][k], out["label"][k], labelled[k] = phi_f[0], residual.label[0], True
+            ad.track(phi, s_meas[k])
+            out["phi_f"][k], out["label"][k], labelled[k] = phi_f, residual.label, True
         previous = phi
-        out["a_hat"][k], out["P"][k], out["phi"][k], out["s_meas"][k] = ad.a[0], ad.P[0], phi[0], s_meas[k]
-    return AdaptationReplay(t=log.t.copy(), labelled=labelled, **out)
+        out["a_hat"][k], out["P"][k], out["phi"][k], out["s_meas"][k] = ad.a, ad.P, phi, s_meas[k]
+    return [AdaptationReplay(t=log.t.copy(), labelled=labelled[:size].copy(),
+                             **{key: values[:size, i].copy() for key, values in out.items()})
+            for i, (log, size) in enumerate(zip(logs, lengths))]
 
 
 # --- (6.2): the true coefficients and the representation error ------------------------------
@@ -413,9 +444,22 @@ def analyse_flight(controller: CompositeAdaptiveController, log: FlightLog, wind
     """Replay the flight's adaptation, define the true a (eq. 6.2), and compute V (eq. 6.7),
     the closed loop's residual (eq. 6.3), the step maps (eq. 6.13) and the envelope (eq. 6.14).
     ``controller`` is the one that flew (its K and Lambda as flown); ``a0``, ``P0`` its initial
-    a^ and P if it did not start from (0, the prior)."""
+    a^ and P if it did not start from (0, the prior). A batch of one of :func:`analyse_flights`."""
+    return analyse_flights(controller, [log], window, a0, P0, gains)[0]
+
+
+def analyse_flights(controller: CompositeAdaptiveController, logs: Sequence[FlightLog],
+                    window: float = TRUE_A_WINDOW, a0: np.ndarray | None = None, P0: np.ndarray | None = None,
+                    gains: AdaptiveGains = ADAPTIVE_GAINS) -> list[FlightAnalysis]:
+    """:func:`analyse_flight` for every flight ``controller`` flew (one object may have flown
+    them all, in one batch), their adaptations replayed together (:func:`replay_adaptations`);
+    one :class:`FlightAnalysis` per log, each what that flight gives alone."""
     g = loop_gains(controller)
-    replay = replay_adaptation(controller, log, gains=gains, a0=a0, P0=P0)
+    replays = replay_adaptations(controller, logs, gains=gains, a0=a0, P0=P0)
+    return [_analysis(g, replay, log, window) for replay, log in zip(replays, logs)]
+
+
+def _analysis(g: LoopGains, replay: AdaptationReplay, log: FlightLog, window: float) -> FlightAnalysis:
     a = true_coefficients(replay.phi, log.f_true, window, g.dt, g.prior_variance, g.label_variance)
     q_err, s = tracking_errors(log, g.Lambda)
     a_tilde = replay.a_hat - a
