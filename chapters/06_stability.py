@@ -50,7 +50,7 @@ from hmac_mini.studies.book.models import book_features
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.metrics import rms
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains, BlockGains
 from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
@@ -408,6 +408,11 @@ print(f"V from eq. 6.7 and |z|^2 agree to {np.max(np.abs(first.V - first.maps.V)
 # $\lVert\dot a + \lambda a\rVert$, $\lVert\varepsilon\rVert$ and $\lVert\Phi\rVert$ the flight
 # met), the realized rate $-\ln\lVert T_{k-1}\cdots T_0\rVert / t_k$ (how fast the loop
 # forgot its initial state, in the worst direction), and the bounds 6.9 on $P$.
+#
+# The flights fly at once, in lockstep (`Simulator.fly_batch`, chapter 1): one HMAC and one
+# NF-C controller, each flying all its flights with one row per flight, and
+# `analyse_flights` replays each controller's flights together, every flight exactly as it
+# would fly and replay alone.
 
 
 # %%
@@ -446,16 +451,18 @@ def check_flight(analysis, log):
     }
 
 
-flights, analyses = [], {}
-for plate in PLATES:
-    sim = Simulator(Scenario("wind3", plate))
-    for seed in SEEDS:
-        for name in ("HMAC", "NF-C"):
-            ctrl = make_controller(name, features=features if name == "HMAC" else None, record=True)
-            flight_log = sim.fly(ctrl, make_trajectory("figure8"), DURATION, seed=seed)
-            analysis = st.analyse_flight(ctrl, flight_log)
-            analyses[(name, plate, seed)] = (analysis, flight_log, ctrl)
-            flights.append({"controller": name, "plate": plate, "seed": seed, **check_flight(analysis, flight_log)})
+controllers = {"HMAC": make_controller("HMAC", features=features), "NF-C": make_controller("NF-C")}
+batch = {(name, plate, seed): Flight(controller, make_trajectory("figure8"), DURATION, seed,
+                                     Scenario("wind3", plate), keep_log=True)
+         for plate in PLATES for seed in SEEDS for name, controller in controllers.items()}
+results = dict(zip(batch, Simulator().fly_batch(batch.values())))  # in lockstep, one row per flight
+analyses = {}  # (name, plate, seed) -> (analysis, log): each controller's flights replayed together
+for name, controller in controllers.items():
+    keys = [key for key in batch if key[0] == name]
+    logs = [results[key].log for key in keys]
+    analyses.update(zip(keys, zip(st.analyse_flights(controller, logs), logs)))
+flights = [{"controller": name, "plate": plate, "seed": seed, **check_flight(*analyses[(name, plate, seed)])}
+           for name, plate, seed in batch]
 
 print(f"{'':15s} {'RMSE':>6s} {'max V':>7s} {'max E^2':>9s} {'a priori ball':>13s} "
       f"{'realized':>9s} {'alpha':>7s}  holds")
@@ -561,13 +568,15 @@ for name, sm in summaries.items():
 # adaptation at a given $(\hat a, P)$.)
 
 # %%
+normal = {name: analyses[(name, "type1", SEEDS[0])][0] for name in controllers}  # started at (0, P0)
+start_at = {name: (-an.replay.a_hat[-1], an.replay.P[-1]) for name, an in normal.items()}  # a^ flipped, its P
+start_flights = {name: Flight(StartedAt(controllers[name], *start_at[name]), make_trajectory("figure8"),
+                              DURATION, SEEDS[0], keep_log=True) for name in controllers}
+start_logs = {name: result.log for name, result in zip(start_flights, sim1.fly_batch(start_flights.values()))}
 start = {}
-for name in ("HMAC", "NF-C"):
-    base = analyses[(name, "type1", SEEDS[0])][0]
-    a0, P0 = -base.replay.a_hat[-1], base.replay.P[-1]
-    ctrl = make_controller(name, features=features if name == "HMAC" else None, record=True)
-    start_log = sim1.fly(StartedAt(ctrl, a0, P0), make_trajectory("figure8"), DURATION, seed=SEEDS[0])
-    an = st.analyse_flight(ctrl, start_log, a0=a0, P0=P0)
+for name, start_log in start_logs.items():
+    base, (a0, P0) = normal[name], start_at[name]
+    an = st.analyse_flight(controllers[name], start_log, a0=a0, P0=P0)
     k_half = int(round(0.5 / an.gains.dt))
 
     def excess(t0, t1):
@@ -623,11 +632,14 @@ for name in ("HMAC", "NF-C"):
 # %%
 bad = {}
 good_an = analyses[("HMAC", "type1", SEEDS[0])][0]
-for label, flip in (("K<0", "K"), ("paper q_r", "Lambda")):
-    ctrl = make_controller("HMAC", features=features, record=True)
-    setattr(ctrl, flip, -getattr(ctrl, flip))
-    bad_log = sim1.fly(ctrl, make_trajectory("figure8"), DURATION, seed=SEEDS[0])
-    an = st.analyse_flight(ctrl, bad_log)
+flip_K, printed_q_r = (make_controller("HMAC", features=features) for _ in range(2))
+flip_K.K, printed_q_r.Lambda = -flip_K.K, -printed_q_r.Lambda
+bad_controllers = {"K<0": flip_K, "paper q_r": printed_q_r}
+bad_flights = {label: Flight(ctrl, make_trajectory("figure8"), DURATION, SEEDS[0], keep_log=True)
+               for label, ctrl in bad_controllers.items()}
+bad_logs = {label: result.log for label, result in zip(bad_flights, sim1.fly_batch(bad_flights.values()))}
+for label, bad_log in bad_logs.items():
+    an = st.analyse_flight(bad_controllers[label], bad_log)
     rate = bounds.rate_from_gains(an.gains)
     q_norm = np.linalg.norm(an.q_err, axis=1)
     k10 = int(np.argmax(q_norm > 0.1))  # the first tick with |q~| > 10 cm
@@ -867,7 +879,7 @@ with views.open_recording("06_stability", OUT) as rec:
     views.log_reference(rec, "figure8", make_trajectory("figure8").sample(np.arange(0.0, DURATION, 0.02)))
     for plate in PLATES:
         for i, seed in enumerate(SEEDS):
-            an, flight_log, _ = analyses[("HMAC", plate, seed)]
+            an, flight_log = analyses[("HMAC", plate, seed)]
             if plate == "type1":
                 views.log_flight_path(rec, f"HMAC_{plate}_s{seed}", flight_log, color=GREENS[i % len(GREENS)])
             views.log_series(rec, f"V/{plate}/seed{seed}", an.t, log10(an.V), names=[f"log10 V, seed {seed}"],
