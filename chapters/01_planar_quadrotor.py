@@ -26,7 +26,7 @@
 import numpy as np
 
 from hmac_mini.world.environment import Scenario
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.world.params import AttitudeGains, RateParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.control.pid import PID
@@ -103,16 +103,25 @@ print(f"|u_d| = {np.linalg.norm(u_d):.3f} N: once tilted, T = u_d . b(theta_d) =
 #
 # with the gains from a triple closed-loop pole at $-3$ rad/s (see `hmac_mini/control/pid.py`).
 # It knows nothing about wind: the integrator slowly removes the *constant* part of $f$.
-# First, still air. (The latent disturbances of chapter 2, a sagging battery and the air
-# plate among them, are always on, as they are in a real lab.)
+# We fly it four times: hovering and on a figure-8, first in still air, then in the fans'
+# wind wind3. (The latent disturbances of chapter 2, a sagging battery and the air plate
+# among them, are always on, as they are in a real lab.)
+#
+# A `Flight` says what flies along which path, where, for how long and from which seed;
+# `Simulator.fly_batch` flies a list of them at once, in lockstep: tick by tick, one row per
+# flight. One PID object flies all four, with its own integrator for each row (every
+# controller of the library flies a batch like this), and each flight comes out exactly as
+# it would alone. `keep_log=True` keeps a flight's full log, every tick of its state.
 
 # %%
 figure8 = make_trajectory("figure8")
 hover = make_trajectory("hover")
+still_air, wind3 = Scenario("nowind", "type1"), Scenario("wind3", "type1")
+pid = PID()
 
 
-def fly(condition, trajectory, seed=SEED):
-    return Simulator(Scenario(condition, "type1")).fly(PID(), trajectory, DURATION, seed=seed)
+def flight(scenario, trajectory):
+    return Flight(pid, trajectory, DURATION, SEED, scenario, keep_log=True)
 
 
 def rmse_cm(log, skip=3.0):
@@ -122,12 +131,13 @@ def rmse_cm(log, skip=3.0):
 
 
 flights = {
-    "hover, still air": fly("nowind", hover),
-    "figure-8, still air": fly("nowind", figure8),
-    "hover, wind3": fly("wind3", hover),
-    "figure-8, wind3": fly("wind3", figure8),
+    "hover, still air": flight(still_air, hover),
+    "figure-8, still air": flight(still_air, figure8),
+    "hover, wind3": flight(wind3, hover),
+    "figure-8, wind3": flight(wind3, figure8),
 }
-for label, log in flights.items():
+logs = {label: result.log for label, result in zip(flights, Simulator().fly_batch(flights.values()))}
+for label, log in logs.items():
     print(f"{label:22s} {log.status!s:10s} RMSE {rmse_cm(log):5.2f} cm, "
           f"max tilt {np.degrees(np.abs(log.theta).max()):4.1f} deg")
 
@@ -141,8 +151,8 @@ for label, log in flights.items():
 # disturbance filtered by the closed loop. Let us compare the error with the force.
 
 # %%
-windy = flights["figure-8, wind3"]
-still = flights["figure-8, still air"]
+windy = logs["figure-8, wind3"]
+still = logs["figure-8, still air"]
 force = windy.f_true
 keep = windy.t >= 3.0
 corr = [np.corrcoef(force[keep, i], (windy.p - windy.p_d)[keep, i])[0, 1] for i in range(2)]
@@ -222,7 +232,7 @@ views.figure(rec.path, view="disturbance force, wind3 [N]",
 #    and how does that relate to the fans' layout?
 
 # %%
-RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed} for label, log in flights.items()}
+RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed} for label, log in logs.items()}
 RESULTS["wind_over_still"] = ratio
 RESULTS["force_error_correlation"] = corr
 RESULTS["recording"] = str(rec.path)
