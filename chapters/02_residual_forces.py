@@ -169,31 +169,36 @@ print(f"e-folding time of the FORCES (median over flights, x and z): "
 # fast as the vehicle moves. The paper's assumption is about the coefficients: the
 # manageable ones follow the wind the vehicle meets; the latent ones follow hidden
 # states that drift slowly. A sub-dataset keeps only what learning needs, but flights
-# are deterministic from their seed, so we can fly one again and read the simulator's
-# hidden states too.
+# are deterministic from their seed, so we can fly them again and read the simulator's
+# hidden states too: every training flight, in one lockstep batch (`Simulator.fly_batch`,
+# chapter 1) with three one-minute flights beside them.
 
 # %%
 from hmac_mini.world.environment import Scenario
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.control.pid import PID
 from hmac_mini.flight.trajectories import make_trajectory
 
+pid = PID()  # one PID flies every flight of the batch, one row each
 
-def refly(d):
-    """Fly the flight behind sub-dataset d again: same seed, same everything."""
+
+def data_flight(d):
+    """The flight behind sub-dataset d, to fly again: same seed, same everything."""
     seed = d.meta["flight_seed"]
-    sim = Simulator(Scenario(d.condition, d.meta["plate"]))
-    return sim.fly(PID(), make_trajectory(d.meta["trajectory"], seed=seed), d.meta["duration"], seed=seed)
+    return Flight(pid, make_trajectory(d.meta["trajectory"], seed=seed), d.meta["duration"], seed,
+                  Scenario(d.condition, d.meta["plate"]), keep_log=True)
 
 
-windy = next(d for d in training if d.condition == "wind2")
-windy_log = refly(windy)
-assert np.array_equal(windy_log.f_m[2:-2], windy.truth_m), "a re-flown flight must be identical"
 # A correlation time can only be measured on a record several times longer: quick mode's
 # short flights would cut it off, so this check always uses three one-minute flights.
-minute_flights = [Simulator(Scenario(cond, "type1")).fly(PID(), make_trajectory("random", seed=s), 60.0, seed=s)
+minute_flights = [Flight(pid, make_trajectory("random", seed=s), 60.0, s, Scenario(cond, "type1"), keep_log=True)
                   for cond, s in (("wind1", 101), ("wind2", 102), ("wind2", 103))]
-wind_logs = minute_flights
+logs = [result.log for result in Simulator().fly_batch([data_flight(d) for d in training] + minute_flights)]
+training_logs, wind_logs = logs[:len(training)], logs[len(training):]
+assert all(np.array_equal(log.f_m[2:-2], d.truth_m) for d, log in zip(training, training_logs)), \
+    "a re-flown flight must be identical"
+windy = next(d for d in training if d.condition == "wind2")
+windy_log = training_logs[training.index(windy)]
 state_time_scales = {
     "wind met by the vehicle": np.median([efolding_time(log.wind[:, 0]) for log in wind_logs]),
     "draft (x)": np.median([efolding_time(log.draft[:, 0]) for log in wind_logs]),
@@ -292,8 +297,7 @@ print(f"correlation of the per-condition fit's residual with the latent force (x
 
 # %%
 with views.open_recording("02_residual_forces", OUT) as rec:
-    for i, d in enumerate(training):
-        log = windy_log if d is windy else refly(d)
+    for i, (d, log) in enumerate(zip(training, training_logs)):
         views.log_flight_path(rec, f"{d.condition}_{i}", log, index=d.condition_index)
     views.log_series(rec, "label/y_x", windy.t, windy.y[:, 0], names=["label y_x"])
     views.log_series(rec, "label/true_x", windy.t, (windy.truth_m + windy.truth_r)[:, 0], names=["true f_x"])
