@@ -98,21 +98,29 @@ def test_chapter2_second_world_claims(chapter2):
     assert {d.meta["plate"] for d in chapter2["crooked_training"] + chapter2["crooked_heldout"]} == {"type2-refitted"}
 
 
-def test_chapter2_mount_angle_is_the_simulators(chapter2):
+def test_chapter2_mount_angle_is_the_simulators(chapter2, monkeypatch):
     """The chapter reads each flight's angle off the flight seed; the simulator flies that angle."""
     from hmac_mini.control.pid import PID
-    from hmac_mini.flight.simulator import Simulator
+    from hmac_mini.flight import simulator
     from hmac_mini.flight.trajectories import make_trajectory
 
+    environments = []  # every environment the simulator builds for its flights
+
+    class Kept(simulator.Environment):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            environments.append(self)
+
+    monkeypatch.setattr(simulator, "Environment", Kept)
     crooked = chapter2["crooked"]
     for d, angle in list(zip(chapter2["crooked_training"], chapter2["RESULTS"]["mount_angles_deg"]))[:3]:
         seed = d.meta["flight_seed"]
-        sim = Simulator(crooked.scenario(d.condition, d.meta["plate"]))
+        sim = simulator.Simulator(crooked.scenario(d.condition, d.meta["plate"]))
         seen = []
 
         class Probe(PID):
             def force(self, meas, ref):
-                seen.append(sim._env.latent.mount_angle)  # the simulator's own draw, mid-flight
+                seen.append(environments[-1].latent.mount_angle[0])  # the simulator's own draw, mid-flight
                 return super().force(meas, ref)
 
         sim.fly(Probe(), make_trajectory(d.meta["trajectory"], seed=seed), 0.05, seed=seed)
