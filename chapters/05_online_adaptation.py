@@ -43,7 +43,7 @@ from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.metrics import rms
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, MANAGEABLE, label_noise_std
 from hmac_mini.world.params import RateParams, SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
@@ -472,18 +472,17 @@ print(f"correlation of the latent part with the simulator's latent force (x, z):
 #
 # Does the latent block's prior of slowness pay off in tracking, then? Compare the two
 # gain choices on paired seeds: each seed gives both the same wind, latent realisation
-# and noise.
+# and noise. All the flights fly in one lockstep batch (chapter 1), one HMAC object per
+# gain choice; no flight keeps its log, only its summary (the sums behind its MSE).
 
 # %%
-paired = []
-for seed in PAIRED_SEEDS:
-    errors = []
-    for gains in (ADAPTIVE_GAINS, equal_gains):
-        flight = Simulator(Scenario("wind3", "type1")).fly(make_controller("HMAC", features=features, gains=gains),
-                                                           make_trajectory("figure8"), 60.0, seed=seed)
-        errors.append(np.mean(flight.position_error()[flight.t >= TRANSIENT] ** 2))
-    paired.append(errors[1] / errors[0])
-paired = np.array(paired)
+pair = {"book": make_controller("HMAC", features=features),
+        "equal": make_controller("HMAC", features=features, gains=equal_gains)}
+pair_flights = {(gains, seed): Flight(controller, make_trajectory("figure8"), 60.0, seed, Scenario("wind3", "type1"))
+                for seed in PAIRED_SEEDS for gains, controller in pair.items()}
+pair_mse = {key: result.summary.mse  # each flight's mean-square error after the transient, summed as it flies
+            for key, result in zip(pair_flights, Simulator().fly_batch(pair_flights.values(), transient=TRANSIENT))}
+paired = np.array([pair_mse[("equal", seed)] / pair_mse[("book", seed)] for seed in PAIRED_SEEDS])
 equal_over_book = float(np.exp(np.log(paired).mean()))
 print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s: per seed {paired.round(3)}, "
       f"geometric mean {equal_over_book:.3f}")
@@ -602,9 +601,6 @@ views.figure(rec.path, view="P: adaptation gain over time",
 # `hmac_mini/control/gains.py`):
 
 # %%
-import json
-from pathlib import Path
-
 from hmac_mini.control.gains import adaptive_gains
 from hmac_mini.studies.headroom import headroom as headroom_study
 from hmac_mini.studies.headroom.ideal_features import ideal_features
@@ -647,19 +643,13 @@ assert all(adaptive_gains(n).manageable == MANAGEABLE for n in world_names()), "
 # paper reports (HMAC 26 % better than Neural-Fly), i.e. $H \le 0.75$ on the figure-8 and the
 # wave with the intervals clear of it. Each candidate was flown with 10 paired seeds of 60 s
 # and frozen, with a fingerprint of its world and gains, before any learned controller flew
-# in it (commit 32b85d5, `hmac_mini/studies/headroom/frozen_headroom/`). The chapter reads those files:
+# in it (commit 32b85d5, `hmac_mini/studies/headroom/frozen_headroom/`). The chapter reads those
+# files with `frozen_results`, which refuses a file whose fingerprint is no longer that of
+# today's world and gains:
 
 # %%
-FROZEN = Path(headroom_study.__file__).parent / "frozen_headroom"
 TARGET = 0.75
 ROLES = {"benign": "original", "crooked-plate": "designed"}
-
-
-def frozen_headroom(name):
-    """A world's frozen headroom record, checked to belong to today's world and gains."""
-    results = json.loads((FROZEN / f"headroom_{name}.json").read_text())
-    assert results["world_fingerprint"] == headroom_study.world_fingerprint(name), name
-    return results
 
 
 def cell(summary):
@@ -668,7 +658,7 @@ def cell(summary):
     return f"{h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}] vs {better}"
 
 
-design = {name: frozen_headroom(name)["summary"] for name in world_names()}
+design = {name: headroom_study.frozen_results(name)["summary"] for name in world_names()}
 reaches_target = {name: all(s[p]["headroom"]["high"] <= TARGET for p in headroom_study.PATHS)
                   for name, s in design.items()}
 views.show_table([[name, ROLES.get(name, "candidate"), cell(s["figure8"]), cell(s["wave"]),
@@ -705,13 +695,14 @@ views.show_table([[name, ROLES.get(name, "candidate"), cell(s["figure8"]), cell(
 # The frozen numbers are reproducible. The chapter flies the three structures in the
 # crooked-plate world itself: 2 seeds of 12 s in quick mode (two seeds give wide intervals:
 # a smoke test), 3 seeds of 60 s in full mode, whose records are the frozen records of those
-# seeds. Quick mode also re-flies one frozen flight of 60 s.
+# seeds. Quick mode also re-flies one frozen flight of 60 s. The study flies all its flights
+# in lockstep; `jobs=1` keeps them in this process, one batch.
 
 # %%
 REPRODUCE = (headroom_study.HeadroomConfig.make(quick=True) if QUICK
              else headroom_study.HeadroomConfig.make(quick=False, n_seeds=3))
 crooked = world("crooked-plate")
-here = headroom_study.headroom(crooked.name, REPRODUCE, jobs=2)
+here = headroom_study.headroom(crooked.name, REPRODUCE, jobs=1)
 print(f"crooked-plate, {len(REPRODUCE.seeds)} seeds x {REPRODUCE.duration:.0f} s; "
       f"MSE [mm^2] NF-ideal / NF5-ideal / HMAC-ideal, then the headroom:")
 for path, s in here["summary"].items():
@@ -720,7 +711,9 @@ for path, s in here["summary"].items():
           + f"; headroom {h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}]"
           + f" vs {s['better_one_block']}")
 
-frozen_crooked = frozen_headroom(crooked.name)
+frozen_crooked = headroom_study.frozen_results(crooked.name)
+
+
 def key(record):
     return record["controller"], record["scenario"], record["seed"]
 
@@ -732,32 +725,41 @@ if QUICK:  # one frozen flight: HMAC-ideal, figure-8, seed 0, 60 s
 else:
     checked = here["records"]
 frozen_difference = max(abs(r["mse_m2"] / frozen_mse[key(r)] - 1.0) for r in checked)
+summed = round((frozen_crooked["duration_s"] - frozen_crooked["transient_s"]) / dt)  # ticks in each MSE
+frozen_tolerance = summed * np.finfo(float).eps  # what rounding a sum of that many squares can do
 print(f"{len(checked)} flight(s) of 60 s against the frozen records: largest relative difference "
-      f"{frozen_difference:.1e}")
-assert frozen_difference < 1e-12, "the frozen headroom no longer reproduces"
+      f"{frozen_difference:.1e} (rounding of {summed} summed ticks: at most about {frozen_tolerance:.1e})")
+assert frozen_difference < frozen_tolerance, "the frozen headroom no longer reproduces"
 
 # %% [markdown]
-# The records agree with the frozen ones to a relative $10^{-15}$ or so, the last bits of a
-# double, and not bit for bit: the freezing commit's own code, run on the machine this
-# section was written on, misses its frozen numbers by as much. Rounding, then, which
-# depends on the machine's floating-point arithmetic and the order of the operations. A
+# The records agree with the frozen ones to a few parts in $10^{15}$, the last bits of a
+# double, and not bit for bit. The flights are the frozen flights; their MSEs are rounded
+# differently. The frozen ones were averaged over each flight's logged ticks at once, while
+# the study now adds every tick's squared error to its flight's sum as the flight goes on
+# (the flight's `FlightSummary`), and a sum of $n$ positive terms added one at a time may
+# round by up to about $n\varepsilon$ relative: with the $n$ = 5,500 ticks after the
+# transient, $1.2\cdot 10^{-12}$, the tolerance of the check above (in practice the
+# rounding stays far below its bound). And the freezing commit's own code,
+# run on the machine this section was written on, misses its frozen numbers by about as
+# much: rounding that depends on the machine's floating-point arithmetic. A
 # changed world moves an MSE by far more (the smallest change tried, plate type 1 re-fitted
 # at $\pm 10°$, moves NF-ideal's figure-8 MSE by 2 %), and the fingerprint check above
 # catches a changed world or gain before any flight.
 #
 # The picture: the frozen headroom of every world as bars (figure-8 and wave, their
 # intervals in the labels beside them), and the position error of the three structures along
-# one crooked-plate figure-8 flight of the run above, flown again with its log kept.
+# one crooked-plate figure-8 flight of the run above, flown again (the three in one batch)
+# with their logs kept.
 
 # %%
-error_logs = {}
-for structure in headroom_study.STRUCTURES:
-    controller = headroom_study.ideal_controller(structure, ideal_features(crooked),
-                                                 adaptive_gains(crooked.name))
-    error_logs[structure] = Simulator(crooked.scenario(REPRODUCE.condition)).fly(
-        controller, make_trajectory("figure8"), REPRODUCE.duration, seed=REPRODUCE.seeds[0])
-flown_mse = {s: float(((fl.p - fl.p_d)[fl.t >= REPRODUCE.transient] ** 2).sum(axis=1).mean())
-             for s, fl in error_logs.items()}
+crooked_features, crooked_gains = ideal_features(crooked), adaptive_gains(crooked.name)
+error_flights = {s: Flight(headroom_study.ideal_controller(s, crooked_features, crooked_gains),
+                           make_trajectory("figure8"), REPRODUCE.duration, REPRODUCE.seeds[0],
+                           crooked.scenario(REPRODUCE.condition), keep_log=True)
+                 for s in headroom_study.STRUCTURES}
+error_results = dict(zip(error_flights, Simulator().fly_batch(error_flights.values(), transient=REPRODUCE.transient)))
+error_logs = {s: result.log for s, result in error_results.items()}
+flown_mse = {s: result.summary.mse for s, result in error_results.items()}
 run_mse = {r["controller"]: r["mse_m2"] for r in here["records"]
            if r["scenario"] == "figure8" and r["seed"] == REPRODUCE.seeds[0]}
 assert flown_mse == run_mse, "the logged flights are the run's flights"
@@ -864,6 +866,7 @@ RESULTS = {
         "config": dataclasses.asdict(REPRODUCE),
         "here": here["summary"], "records": here["records"],
         "frozen_checked": len(checked), "frozen_difference": frozen_difference,
+        "frozen_tolerance": frozen_tolerance,
         "flown_mse": flown_mse,
         "recording": str(headroom_rec.path),
     },

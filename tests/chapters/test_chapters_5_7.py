@@ -355,8 +355,10 @@ def test_chapter5_headroom_reproduces(chapter5):
     # "two seeds give wide intervals: a smoke test"
     for s in h["here"].values():
         assert s["headroom"]["high"] / s["headroom"]["low"] > 1.2
-    # "Quick mode also re-flies one frozen flight of 60 s": it agrees to rounding
+    # "Quick mode also re-flies one frozen flight of 60 s": it agrees to rounding, within what
+    # a tick-by-tick sum of the 5,500 squares after the transient can round ("1.2e-12")
     assert h["frozen_checked"] == 1 and h["frozen_difference"] < 1e-12
+    assert h["frozen_tolerance"] == pytest.approx(5500 * np.finfo(float).eps) == pytest.approx(1.2e-12, abs=0.05e-12)
 
 
 def test_chapter5_headroom_recording(chapter5):
