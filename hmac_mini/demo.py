@@ -1,6 +1,7 @@
 """Lecture demos: ``python -m hmac_mini.demo NAME [--save FILE.rrd] [--duration S] [--seed N]``.
 
-Each demo flies the book's controllers in one of the book's scenarios and shows the flights in
+Each demo flies the book's controllers in one of the book's scenarios, side by side in one
+lockstep batch (the same wind, latent draws and sensor noise for all), and shows the flights in
 rerun: the live viewer where a display exists, else a saved recording and how to open it.
 ``python -m hmac_mini.demo`` alone lists the demos.
 
@@ -25,7 +26,7 @@ import numpy as np
 from hmac_mini import views
 from hmac_mini.control.factory import make_controller
 from hmac_mini.flight.records import FlightLog
-from hmac_mini.flight.simulator import Simulator
+from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.paths import output_dir
 from hmac_mini.views import blueprints
@@ -95,21 +96,24 @@ def load_features(controllers) -> dict[str, dict]:
 
 
 def fly_all(demo: Demo, duration: float, seed: int) -> dict[str, DemoFlight]:
-    """Fly every controller of ``demo`` through the same wind, latent draws and sensor noise."""
+    """Fly every controller of ``demo`` through the same wind, latent draws and sensor noise,
+    all at once: one lockstep batch, one flight per controller."""
     features = load_features(demo.controllers)
-    trajectory = make_trajectory(demo.trajectory)
     sensors = SensorParams()
-    flights = {}
+    sim = Simulator(Scenario(demo.condition, demo.plate), sensors=sensors)
+    controllers = {}
     for name in demo.controllers:
-        sim = Simulator(Scenario(demo.condition, demo.plate), sensors=sensors)
         options = {"sensors": sensors, "record": True} if name in ADAPTIVE else {}
-        controller = make_controller(name, features=features.get(name),
-                                     truth=sim.truth_probe() if name == "oracle" else None, **options)
-        started = time.perf_counter()
-        log = sim.fly(controller, trajectory, duration, seed)
-        status = "crashed" if log.status.crashed else "flew"
-        print(f"  {name:7s} {status} {duration:.0f} s in {time.perf_counter() - started:.1f} s", flush=True)
-        flights[name] = DemoFlight(log, controller.history() if name in ADAPTIVE else None)
+        controllers[name] = make_controller(name, features=features.get(name),
+                                            truth=sim.truth_probe() if name == "oracle" else None, **options)
+    trajectory = make_trajectory(demo.trajectory)
+    started = time.perf_counter()
+    results = sim.fly_batch([Flight(c, trajectory, duration, seed, keep_log=True) for c in controllers.values()])
+    flights = {}
+    for (name, controller), result in zip(controllers.items(), results):
+        print(f"  {name:7s} {'crashed' if result.status.crashed else 'flew'} {duration:.0f} s", flush=True)
+        flights[name] = DemoFlight(result.log, controller.history() if name in ADAPTIVE else None)
+    print(f"  {len(flights)} flight(s) side by side in {time.perf_counter() - started:.1f} s", flush=True)
     return flights
 
 
