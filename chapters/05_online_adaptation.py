@@ -732,19 +732,19 @@ print(f"{len(checked)} flight(s) of 60 s against the frozen records: largest rel
 assert frozen_difference < frozen_tolerance, "the frozen headroom no longer reproduces"
 
 # %% [markdown]
-# The records agree with the frozen ones to a few parts in $10^{15}$, the last bits of a
-# double, and not bit for bit. The flights are the frozen flights; their MSEs are rounded
-# differently. The frozen ones were averaged over each flight's logged ticks at once, while
-# the study now adds every tick's squared error to its flight's sum as the flight goes on
-# (the flight's `FlightSummary`), and a sum of $n$ positive terms added one at a time may
-# round by up to about $n\varepsilon$ relative: with the $n$ = 5,500 ticks after the
-# transient, $1.2\cdot 10^{-12}$, the tolerance of the check above (in practice the
-# rounding stays far below its bound). And the freezing commit's own code,
-# run on the machine this section was written on, misses its frozen numbers by about as
-# much: rounding that depends on the machine's floating-point arithmetic. A
-# changed world moves an MSE by far more (the smallest change tried, plate type 1 re-fitted
-# at $\pm 10°$, moves NF-ideal's figure-8 MSE by 2 %), and the fingerprint check above
-# catches a changed world or gain before any flight.
+# The records agree with the frozen ones to a few parts in $10^{15}$ (over all 60 frozen
+# flights of this world, $9\cdot 10^{-15}$ at most), the last bits of a double, and not bit
+# for bit. The flights are the frozen flights; their MSEs are rounded differently. The frozen
+# ones were averaged over each flight's logged ticks at once, while the study now adds every
+# tick's squared error to its flight's sum as the flight goes on (the flight's
+# `FlightSummary`), and a sum of $n$ positive terms added one at a time may round by up to
+# about $n\varepsilon$ relative: with the $n$ = 5,500 ticks after the transient,
+# $1.2\cdot 10^{-12}$, the tolerance of the check above (in practice the rounding stays far
+# below its bound). And the freezing commit's own code, run on the machine this section was
+# written on, misses its frozen numbers by about as much: rounding that depends on the
+# machine's floating-point arithmetic. A changed world moves an MSE by far more (the smallest
+# change tried, plate type 1 re-fitted at $\pm 10°$, moves NF-ideal's figure-8 MSE by 2 %),
+# and the fingerprint check above catches a changed world or gain before any flight.
 #
 # The picture: the frozen headroom of every world as bars (figure-8 and wave, their
 # intervals in the labels beside them), and the position error of the three structures along

@@ -16,8 +16,9 @@ Around one base point, one axis at a time:
 At every point the latent block's gains are recomputed from the synthetic force's physics
 (:func:`latent_gains`), as for any world: its level is the coefficient's size, its change
 what the wander gives over 10 s. The headroom is that of :mod:`hmac_mini.studies.headroom.headroom`,
-and so are the flights: every point's through :func:`hmac_mini.studies.fleet.fly_plans`, all in
-lockstep batches over ``--jobs`` worker processes (default: the machine's cores). Writes ``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
+and so are the flights: every point's through one :func:`hmac_mini.studies.fleet.fly_plans`, in
+lockstep batches over ``--jobs`` worker processes (default: the machine's cores). Writes
+``regime.json`` in ``--out`` (default ``<output>/regime``). The theory beside the map is
 :mod:`hmac_mini.studies.regime.theory`, its picture :mod:`hmac_mini.studies.regime.picture`, and
 :func:`frozen_headroom` (from the headroom package's one reader of the frozen files,
 :func:`hmac_mini.studies.headroom.headroom.frozen_results`) and :func:`learned_headroom` give the
