@@ -136,7 +136,8 @@ flights = {
     "hover, wind3": flight(wind3, hover),
     "figure-8, wind3": flight(wind3, figure8),
 }
-logs = {label: result.log for label, result in zip(flights, Simulator().fly_batch(flights.values()))}
+results = Simulator().fly_batch(flights.values())  # one FlightResult per flight, in order
+logs = {label: result.log for label, result in zip(flights, results)}
 for label, log in logs.items():
     print(f"{label:22s} {log.status!s:10s} RMSE {rmse_cm(log):5.2f} cm, "
           f"max tilt {np.degrees(np.abs(log.theta).max()):4.1f} deg")
@@ -232,7 +233,8 @@ views.figure(rec.path, view="disturbance force, wind3 [N]",
 #    and how does that relate to the fans' layout?
 
 # %%
-RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed} for label, log in logs.items()}
+RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed}
+           for label, log in logs.items()}
 RESULTS["wind_over_still"] = ratio
 RESULTS["force_error_correlation"] = corr
 RESULTS["recording"] = str(rec.path)

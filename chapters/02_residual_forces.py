@@ -193,8 +193,9 @@ def data_flight(d):
 # short flights would cut it off, so this check always uses three one-minute flights.
 minute_flights = [Flight(pid, make_trajectory("random", seed=s), 60.0, s, Scenario(cond, "type1"), keep_log=True)
                   for cond, s in (("wind1", 101), ("wind2", 102), ("wind2", 103))]
-logs = [result.log for result in Simulator().fly_batch([data_flight(d) for d in training] + minute_flights)]
-training_logs, wind_logs = logs[:len(training)], logs[len(training):]
+results = Simulator().fly_batch([data_flight(d) for d in training] + minute_flights)
+training_logs = [result.log for result in results[:len(training)]]
+wind_logs = [result.log for result in results[len(training):]]
 assert all(np.array_equal(log.f_m[2:-2], d.truth_m) for d, log in zip(training, training_logs)), \
     "a re-flown flight must be identical"
 windy = next(d for d in training if d.condition == "wind2")

@@ -478,10 +478,11 @@ print(f"correlation of the latent part with the simulator's latent force (x, z):
 # %%
 pair = {"book": make_controller("HMAC", features=features),
         "equal": make_controller("HMAC", features=features, gains=equal_gains)}
-pair_flights = {(gains, seed): Flight(controller, make_trajectory("figure8"), 60.0, seed, Scenario("wind3", "type1"))
+pair_flights = {(gains, seed): Flight(controller, make_trajectory("figure8"), 60.0, seed,
+                                      Scenario("wind3", "type1"))
                 for seed in PAIRED_SEEDS for gains, controller in pair.items()}
-pair_mse = {key: result.summary.mse  # each flight's mean-square error after the transient, summed as it flies
-            for key, result in zip(pair_flights, Simulator().fly_batch(pair_flights.values(), transient=TRANSIENT))}
+results = Simulator().fly_batch(pair_flights.values(), transient=TRANSIENT)
+pair_mse = {key: result.summary.mse for key, result in zip(pair_flights, results)}  # after the transient
 paired = np.array([pair_mse[("equal", seed)] / pair_mse[("book", seed)] for seed in PAIRED_SEEDS])
 equal_over_book = float(np.exp(np.log(paired).mean()))
 print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s: per seed {paired.round(3)}, "
@@ -725,10 +726,10 @@ if QUICK:  # one frozen flight: HMAC-ideal, figure-8, seed 0, 60 s
 else:
     checked = here["records"]
 frozen_difference = max(abs(r["mse_m2"] / frozen_mse[key(r)] - 1.0) for r in checked)
-summed = round((frozen_crooked["duration_s"] - frozen_crooked["transient_s"]) / dt)  # ticks in each MSE
+summed = round((frozen_crooked["duration_s"] - frozen_crooked["transient_s"]) / dt)  # ticks per MSE
 frozen_tolerance = summed * np.finfo(float).eps  # what rounding a sum of that many squares can do
 print(f"{len(checked)} flight(s) of 60 s against the frozen records: largest relative difference "
-      f"{frozen_difference:.1e} (rounding of {summed} summed ticks: at most about {frozen_tolerance:.1e})")
+      f"{frozen_difference:.1e} (a sum of {summed} squares may round by {frozen_tolerance:.1e})")
 assert frozen_difference < frozen_tolerance, "the frozen headroom no longer reproduces"
 
 # %% [markdown]
@@ -757,9 +758,9 @@ error_flights = {s: Flight(headroom_study.ideal_controller(s, crooked_features, 
                            make_trajectory("figure8"), REPRODUCE.duration, REPRODUCE.seeds[0],
                            crooked.scenario(REPRODUCE.condition), keep_log=True)
                  for s in headroom_study.STRUCTURES}
-error_results = dict(zip(error_flights, Simulator().fly_batch(error_flights.values(), transient=REPRODUCE.transient)))
-error_logs = {s: result.log for s, result in error_results.items()}
-flown_mse = {s: result.summary.mse for s, result in error_results.items()}
+results = Simulator().fly_batch(error_flights.values(), transient=REPRODUCE.transient)
+error_logs = {s: result.log for s, result in zip(error_flights, results)}
+flown_mse = {s: result.summary.mse for s, result in zip(error_flights, results)}
 run_mse = {r["controller"]: r["mse_m2"] for r in here["records"]
            if r["scenario"] == "figure8" and r["seed"] == REPRODUCE.seeds[0]}
 assert flown_mse == run_mse, "the logged flights are the run's flights"

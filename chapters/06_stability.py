@@ -451,17 +451,19 @@ def check_flight(analysis, log):
     }
 
 
+# %%
 controllers = {"HMAC": make_controller("HMAC", features=features), "NF-C": make_controller("NF-C")}
 batch = {(name, plate, seed): Flight(controller, make_trajectory("figure8"), DURATION, seed,
                                      Scenario("wind3", plate), keep_log=True)
          for plate in PLATES for seed in SEEDS for name, controller in controllers.items()}
-results = dict(zip(batch, Simulator().fly_batch(batch.values())))  # in lockstep, one row per flight
-analyses = {}  # (name, plate, seed) -> (analysis, log): each controller's flights replayed together
+results = Simulator().fly_batch(batch.values())  # in lockstep, one row per flight
+logs = {key: result.log for key, result in zip(batch, results)}
+analyses = {}  # (name, plate, seed) -> (analysis, log); each controller's flights replayed together
 for name, controller in controllers.items():
     keys = [key for key in batch if key[0] == name]
-    logs = [results[key].log for key in keys]
-    analyses.update(zip(keys, zip(st.analyse_flights(controller, logs), logs)))
-flights = [{"controller": name, "plate": plate, "seed": seed, **check_flight(*analyses[(name, plate, seed)])}
+    for key, analysis in zip(keys, st.analyse_flights(controller, [logs[key] for key in keys])):
+        analyses[key] = (analysis, logs[key])
+flights = [{"controller": name, "plate": plate, "seed": seed, **check_flight(*analyses[name, plate, seed])}
            for name, plate, seed in batch]
 
 print(f"{'':15s} {'RMSE':>6s} {'max V':>7s} {'max E^2':>9s} {'a priori ball':>13s} "
@@ -568,11 +570,13 @@ for name, sm in summaries.items():
 # adaptation at a given $(\hat a, P)$.)
 
 # %%
+# Each controller starts from the end of its type-1 flight above: that a^, flipped, and that P.
 normal = {name: analyses[(name, "type1", SEEDS[0])][0] for name in controllers}  # started at (0, P0)
-start_at = {name: (-an.replay.a_hat[-1], an.replay.P[-1]) for name, an in normal.items()}  # a^ flipped, its P
+start_at = {name: (-an.replay.a_hat[-1], an.replay.P[-1]) for name, an in normal.items()}
 start_flights = {name: Flight(StartedAt(controllers[name], *start_at[name]), make_trajectory("figure8"),
                               DURATION, SEEDS[0], keep_log=True) for name in controllers}
-start_logs = {name: result.log for name, result in zip(start_flights, sim1.fly_batch(start_flights.values()))}
+results = sim1.fly_batch(start_flights.values())
+start_logs = {name: result.log for name, result in zip(start_flights, results)}
 start = {}
 for name, start_log in start_logs.items():
     base, (a0, P0) = normal[name], start_at[name]
@@ -637,7 +641,8 @@ flip_K.K, printed_q_r.Lambda = -flip_K.K, -printed_q_r.Lambda
 bad_controllers = {"K<0": flip_K, "paper q_r": printed_q_r}
 bad_flights = {label: Flight(ctrl, make_trajectory("figure8"), DURATION, SEEDS[0], keep_log=True)
                for label, ctrl in bad_controllers.items()}
-bad_logs = {label: result.log for label, result in zip(bad_flights, sim1.fly_batch(bad_flights.values()))}
+results = sim1.fly_batch(bad_flights.values())
+bad_logs = {label: result.log for label, result in zip(bad_flights, results)}
 for label, bad_log in bad_logs.items():
     an = st.analyse_flight(bad_controllers[label], bad_log)
     rate = bounds.rate_from_gains(an.gains)
