@@ -29,12 +29,12 @@ the force estimate (what the Kalman filter minimises).
 from __future__ import annotations
 
 import math
-import multiprocessing
 from dataclasses import asdict, replace
 
 import numpy as np
 
 from hmac_mini.flight.trajectories import make_trajectory
+from hmac_mini.parallel import run_tasks
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint, filter_errors
 from hmac_mini.studies.headroom.headroom import PATHS
 from hmac_mini.world.shaped_force import ShapedForce, shape
@@ -85,18 +85,12 @@ def _omega_row(args) -> dict:
 
 
 def theory_beside(points: list[dict], jobs: int = 1) -> list[dict]:
-    """Per regime point (same order): its theory point, the filters' errors and the ratios."""
-    if jobs > 1 and len(points) > 1:
-        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
-            return pool.map(_row, points)
-    return [_row(p) for p in points]
+    """Per regime point (same order): its theory point, the filters' errors and the ratios, over
+    ``jobs`` worker processes (:func:`hmac_mini.parallel.run_tasks`)."""
+    return run_tasks(_row, points, jobs)
 
 
 def omega_sweep(point: dict, omegas=OMEGAS, jobs: int = 1) -> list[dict]:
     """The theory at one regime point with the latent shape's frequency omega [rad/s] varied
     (how fast the shape varies along the path, which the map's paths fix), one row per omega."""
-    tasks = [(point, omega) for omega in omegas]
-    if jobs > 1 and len(tasks) > 1:
-        with multiprocessing.get_context("fork").Pool(min(jobs, 2)) as pool:
-            return pool.map(_omega_row, tasks)
-    return [_omega_row(t) for t in tasks]
+    return run_tasks(_omega_row, [(point, omega) for omega in omegas], jobs)
