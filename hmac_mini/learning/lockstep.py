@@ -10,7 +10,7 @@ would take for it alone (its flights, targets, networks, validation flights and 
 task keeps its own random generators, drawn in the order the one-model loop draws them, and
 its own early stop: a model whose validation stops improving leaves the stack and the others
 go on. The results are those of the one-model functions, weights and histories bit for bit
-(:mod:`hmac_mini.learning.stacked` says how; ``tests/learning/test_lockstep.py`` checks it).
+(:mod:`hmac_mini.learning.stacked` says how; ``tests/learning/test_training_in_lockstep.py`` checks it).
 
 What the models of one run must share, besides the configuration: DAIML, the number of training
 flights (one step each per epoch), of validation flights and of classes; SSML, the flights'

@@ -20,7 +20,7 @@ floating-point operations that training model m alone performs (:mod:`hmac_mini.
 :mod:`hmac_mini.learning.ssml`: ``nn.Linear``, autograd, ``torch.optim.Adam``), so its weights
 are identical to one-at-a-time training. Where a batched kernel rounds differently from its
 one-model counterpart, the model axis is looped instead. What was measured on torch 2.13's
-CPU kernels (``tests/learning/test_lockstep.py`` holds every choice to it):
+CPU kernels (``tests/learning/test_training_in_lockstep.py`` holds every choice to it):
 
 * ``baddbmm`` and ``bmm`` make the same sums as ``addmm`` and ``mm`` (MKL's kernels), except
   (a) below 400 multiply-adds per matrix, where ATen uses its own loop (:func:`_bmm` then

@@ -9,7 +9,7 @@ worker processes, and each worker saves the models it trained under their cache 
 Every model's weights are exactly those of training it alone (:func:`hmac_mini.studies.book.recipe.train_model`,
 one torch thread, its own seed): lockstep training reproduces one-at-a-time training bit for
 bit, so neither ``jobs`` nor which models happen to train together changes a weight
-(``tests/learning/test_lockstep.py``, ``tests/chapters/test_chapters_3_4.py``).
+(``tests/learning/test_training_in_lockstep.py``, ``tests/chapters/test_chapters_3_4.py``).
 """
 
 from __future__ import annotations
