@@ -51,8 +51,9 @@ def test_benign_world_is_the_original_world(plate, condition):
 def test_benign_flight_unchanged():
     sim = Simulator(world("benign").scenario("wind3"))
     log = sim.fly(make_controller("NF-C"), make_trajectory("figure8"), 10.0, 3)
-    assert log.data.shape == (1000, 34)
-    assert hashlib.sha256(np.round(log.data, 9).tobytes()).hexdigest()[:16] == FLIGHT_BEFORE_WORLDS
+    assert log.data.shape == (1000, 36)
+    before = log.data[:, :34]  # the columns logged then (the controller's estimate came later)
+    assert hashlib.sha256(np.round(before, 9).tobytes()).hexdigest()[:16] == FLIGHT_BEFORE_WORLDS
 
 
 def test_unknown_world_lists_the_valid_names():
