@@ -27,7 +27,7 @@
 # there, how much a perfect hierarchy could gain in it (its *headroom*). Its Table I is the
 # book's main table. The **benign** world, the book's original, whose latent force lies in the
 # manageable features' span, is the contrast, and most of the dissection below is done there.
-# Each learned model is then trained from five seeds in each world, so that a difference
+# Each learned model is then trained from several seeds in each world, so that a difference
 # between two networks can be told from the draw of one training run.
 #
 # **You will:** run the protocol (`hmac_mini/studies/experiment/protocol.py`), read our Table I beside the
@@ -397,7 +397,7 @@ transfer_hurts_all = all(v > 1.0 for v in transfer_loss.values())
 # Every number so far flew one trained network per method, each from one training seed. A
 # network is a draw: another seed gives other weights, and a difference between NF and HMAC of
 # a few per cent may be the method or the draw. So each world's three models are trained from
-# five seeds (seed 0 is the book's; `hmac_mini/studies/experiment/training_seeds.py`), and each set flies the
+# several seeds (seed 0 is the book's; `hmac_mini/studies/experiment/training_seeds.py`), and each set flies the
 # figure-8 and the wave over the same paired flight seeds. For a ratio such as HMAC/NF there
 # are then two intervals:
 #
@@ -481,45 +481,91 @@ print(f"Recording saved: {seeds_rec.path}")
 
 # %% tags=["remove-input"]
 views.figure(seeds_rec.path, view=blueprints.training_seeds_view("crooked-plate", "NF"),
-             caption="Crooked-plate world: HMAC's MSE against NF's for each training seed, first "
-                     "the figure-8's five, then the wave's (per-cent change; below zero HMAC is "
-                     "better). In the book's full-mode run seed 0, the book's networks, is the "
-                     "one that favours HMAC.",
-             alt="Ten bars of HMAC over NF per training seed, one negative per path, the rest positive.")
+             caption=f"Crooked-plate world: HMAC's MSE against NF's for each training seed, first "
+                     f"the figure-8's {len(seed_results['training_seeds'])}, then the wave's "
+                     "(per-cent change; below zero HMAC is better).",
+             alt=f"{2 * len(seed_results['training_seeds'])} bars of HMAC over NF, one per path and "
+                 "training seed.")
 
 # %% [markdown]
-# In the book's full-mode run the one-seed picture does not survive. Over the five training
-# seeds HMAC/NF is 1.12 [0.99, 1.27] on the benign figure-8 and 1.08 [0.95, 1.22] on its
-# wave, and 1.11 [0.92, 1.35] and 1.17 [0.93, 1.47] in the crooked-plate world. In each
-# world and on each path HMAC beats NF with one training seed of five and loses with the
-# other four; on average it is worse, though with five seeds the intervals still reach 1.
-# The book's own networks (seed 0) are that one seed in the crooked-plate world (0.89 and
-# 0.88 on these six flight seeds, as in Table I) and not in the benign world (1.03). The
-# flight-seed intervals are five to thirty times narrower than the training-seed ones: Table I's tight
-# intervals say how well one pair of networks was measured, not what another training run
-# would give.
-#
-# What holds over every seed: **NF5 beats HMAC**, HMAC/NF5 1.13 to 1.24 with every interval
-# above 1, on 5 of 5 training seeds in three cases and 4 of 5 in the fourth. NF5 against NF
-# is 0.90 to 1.02, better on four or five seeds of five on three paths of four, its
-# intervals reaching 1.
-#
-# **Learned against ideal.** Over the training seeds HMAC is 16 to 30 % worse than
-# HMAC-ideal, NF 0 to 13 % worse than NF-ideal and NF5 1 to 8 % worse than NF5-ideal. The
-# two-network hierarchy is the hardest of the three to learn, and learning costs it more
-# than its structure could gain: on these flights HMAC-ideal is 0.94 to 1.00 of NF-ideal
-# and 0.99 to 1.04 of NF5-ideal (chapter 5's headroom).
-#
-# **Representation** (the last table; chapter 4 defines it and shows the book's networks).
-# Over whole flights, in the book's full-mode run and averaged over the training seeds,
-# SSML's $\phi_r$ does not find the latent force's shape in either world: it spans 3 % of
-# the benign world's latent force and 20 % of the crooked plate's, where $\phi_r^*$ spans
-# 32 and 40 % and the manageable networks alone 22 to 37 %. Hierarchical learning does not
-# make $\phi_m$ cleaner either: HMAC's spans 35 and 41 % of the manageable force, NF's 37 and
-# 40 % ($\phi_m^*$: 62 and 63 %). HMAC's two networks together span about what NF5's one
-# does (the latent force: 32 and 39 % against 25 and 37 %; the manageable: 46 and 45 %
-# against 44 and 45 %). The second network adds feature shapes, not the latent force's.
-#
+# What the study found, read off the tables above (the numbers are this run's):
+
+# %% tags=["remove-input"]
+found = training_seeds.findings(seed_results)
+n_seeds, cells = found["training_seeds"], found["cells"]
+
+
+def span(r, percent=False):
+    """A ratio's range over the worlds and paths, as 'a to b' (per-cent changes if asked)."""
+    if percent:
+        return f"{100 * (r['low'] - 1):+.0f} to {100 * (r['high'] - 1):+.0f} %"
+    return f"{r['low']:.2f} to {r['high']:.2f}"
+
+
+def verdict(r):
+    """Where the intervals of a ratio lie, over the worlds and paths."""
+    if r["above_1"] == cells:
+        return "every interval above 1"
+    if r["below_1"] == cells:
+        return "every interval below 1"
+    return f"{r['above_1']} of {cells} intervals above 1, {r['below_1']} below, the others reaching 1"
+
+
+def won(r):
+    """On how many training seeds the numerator won, as a range over the worlds and paths."""
+    low, high = min(r["wins"]), max(r["wins"])
+    return f"{low} of {n_seeds}" if low == high else f"{low} to {high} of {n_seeds}"
+
+
+hmac_nf, nf5_nf, hmac_nf5 = found["HMAC/NF"], found["NF5/NF"], found["HMAC/NF5"]
+book = ", ".join(f"{w} {p} {r:.2f}" for (w, p), r in zip(found["cell_names"], found["book_model_HMAC/NF"]))
+wide = found["width_over_flight_seeds"]
+views.show_markdown(
+    f"Over the {n_seeds} training seeds per world, HMAC/NF lies between {span(hmac_nf)} on the "
+    f"{cells} world-and-path cells ({verdict(hmac_nf)}), and HMAC beats NF on {won(hmac_nf)} "
+    f"training seeds per cell. The book's own networks (training seed 0) give {book}. "
+    + (f"The interval over training seeds is {wide[0]:.0f} to {wide[1]:.0f} times as wide (in log) "
+       "as the book model's over flight seeds: Table I's intervals say how well one pair of "
+       "networks was measured, not what another training run would give.\n\n" if wide else "\n\n")
+    + f"HMAC/NF5 lies between {span(hmac_nf5)} ({verdict(hmac_nf5)}; HMAC wins on {won(hmac_nf5)} "
+    f"seeds per cell) and NF5/NF between {span(nf5_nf)} ({verdict(nf5_nf)}; NF5 wins on "
+    f"{won(nf5_nf)}).\n\n"
+    f"**Learned against ideal.** Over the training seeds HMAC is {span(found['HMAC/HMAC-ideal'], True)} "
+    f"against HMAC-ideal, NF {span(found['NF/NF-ideal'], True)} against NF-ideal and NF5 "
+    f"{span(found['NF5/NF5-ideal'], True)} against NF5-ideal; on the same flights HMAC-ideal is "
+    f"{span(found['HMAC-ideal/NF-ideal'])} of NF-ideal and {span(found['HMAC-ideal/NF5-ideal'])} of "
+    "NF5-ideal (chapter 5's headroom).")
+
+# %% tags=["remove-input"]
+def mean_r2(world, name, force):
+    """A learned feature set's whole-flight R² of a true force, mean over the training seeds."""
+    rows = seed_results["representation"][world]["per_training_seed"].values()
+    return float(np.mean([row[name]["flight"][force] for row in rows]))
+
+
+def ideal_r2(world, name, force):
+    return seed_results["representation"][world]["ideal"][name]["flight"][force]
+
+
+worlds = seed_results["worlds"]
+
+
+def both(value):
+    """One number per world, as text ('a and b')."""
+    return " and ".join(f"{100 * value(w):.0f}" for w in worlds)
+
+
+views.show_markdown(
+    f"**Representation** (the last table; chapter 4 defines it and shows the book's networks). Over "
+    f"whole flights, averaged over the training seeds, HMAC's $\\phi_r$ spans {both(lambda w: mean_r2(w, 'HMAC phi_r', 'latent'))} % "
+    f"of the latent force ({' and '.join(worlds)}), where $\\phi_r^*$ spans "
+    f"{both(lambda w: ideal_r2(w, 'phi_r*', 'latent'))} %. Of the manageable force HMAC's $\\phi_m$ spans "
+    f"{both(lambda w: mean_r2(w, 'HMAC phi_m', 'manageable'))} %, NF's {both(lambda w: mean_r2(w, 'NF phi_m', 'manageable'))} % "
+    f"($\\phi_m^*$: {both(lambda w: ideal_r2(w, 'phi_m*', 'manageable'))} %). HMAC's two networks together span "
+    f"{both(lambda w: mean_r2(w, 'HMAC [phi_m, phi_r]', 'latent'))} % of the latent force and NF5's one "
+    f"{both(lambda w: mean_r2(w, 'NF5 phi_m', 'latent'))} %.")
+
+# %% [markdown]
 # ## The flights (the paper's Fig. 7)
 #
 # One recording per scenario holds every controller's flight of seed 0, side by side:
@@ -742,14 +788,23 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
 # pay, so a learned HMAC cannot be expected to beat the better learned one-block network
 # there by its hierarchy. Where the learned ratio departs from the ideal headroom, learning
 # made the difference, not the structure; HMAC/HMAC-ideal says how far the learned HMAC is
-# from its ideal. In the book's full-mode run every learned point lies above its world's
-# ideal headroom: the learned HMAC over the better learned one-block network is 1.22 and
-# 1.13 in the benign world (against NF5 on both paths) and 1.24 (against NF5) and 1.17
-# (against NF, interval reaching 1) in the crooked-plate world, with HMAC 16 to 30 % behind
-# HMAC-ideal. On this map learning, not the structure, decides where the learned controllers
-# fall. (The frozen headroom flew 10 seeds of 60 s, the learned controllers the
-# training-seed study's flights. In quick mode the networks are trained in seconds on short
-# flights and the learned columns are not the book's numbers.)
+# from its ideal. The learned points of this run:
+
+# %% tags=["remove-input"]
+points_text = []
+for w, point in learned_points.items():
+    for p in PATHS:
+        learned, ideal = point["learned"][p], point["ideal"][p]
+        side = "above" if learned["geometric_mean"] > ideal["geometric_mean"] else "below"
+        points_text.append(f"{w} {p}: {interval(learned)} against learned {learned['better']}, {side} "
+                           f"the ideal headroom {ideal['geometric_mean']:.2f}")
+views.show_markdown("The learned HMAC over the better learned one-block network: " + "; ".join(points_text)
+                    + f"; HMAC is {span(found['HMAC/HMAC-ideal'], True)} against HMAC-ideal. (The frozen "
+                    "headroom flew 10 seeds of 60 s, the learned controllers the training-seed study's "
+                    "flights. In quick mode the networks are trained in seconds on short flights and "
+                    "the learned columns are not the book's numbers.)")
+
+# %% [markdown]
 #
 # The picture: one plot per axis, the headroom on both paths with the ends of its interval,
 # the theory's two ratios and the line at 1 (the fifth plot, omega, holds the theory alone);
@@ -791,15 +846,20 @@ views.figure(regime_rec.path, view=blueprints.regime_view_name("size", regime_va
 #   controllers more than INDI.
 # * Table I in the crooked-plate world, with the book's networks: HMAC beats NF by 6 to 12 %,
 #   the paper's direction at less than half its size; in the benign world it loses by 2 to
-#   3 %. Over five training seeds per world neither survives: HMAC beats NF with one seed of
-#   five on each path in each world and is worse on average (1.08 to 1.17). A one-seed
+#   3 %. Over several training seeds per world that comparison is a draw of one training
+#   run (the training-seed section gives this run's intervals and wins): a one-seed
 #   comparison of two trained networks measures the draw as much as the method, and the
 #   flight seeds' intervals do not show it.
-# * What survives every training seed: NF5, five DAIML features in one fast block, beats
-#   HMAC's 3 + 2 (HMAC/NF5 1.13 to 1.24). Learning costs HMAC 16 to 30 % against its ideal
-#   features, more than the hierarchy's structure could gain in either world (headroom
-#   about 1): Table I's comparison is as much five features against three as hierarchy
-#   against none.
+
+# %% tags=["remove-input"]
+views.show_markdown(
+    f"* Over the {n_seeds} training seeds per world (this run): HMAC/NF {span(hmac_nf)} "
+    f"({verdict(hmac_nf)}); HMAC/NF5 {span(hmac_nf5)} ({verdict(hmac_nf5)}), NF5 being five DAIML "
+    f"features in one fast block against HMAC's 3 + 2; learning costs HMAC "
+    f"{span(found['HMAC/HMAC-ideal'], True)} against its ideal features, NF "
+    f"{span(found['NF/NF-ideal'], True)} and NF5 {span(found['NF5/NF5-ideal'], True)}.")
+
+# %% [markdown]
 # * The new air plate costs every controller something; the learned ones lose about as
 #   much as INDI, less than NF-C and PID, more than the oracle.
 # * The regime map, with ideal features: the hierarchy's structure alone pays only where the

@@ -27,3 +27,47 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(previous)
+
+
+QUICK_SETS = (("benign", None), ("crooked-plate", None), ("benign", 1), ("crooked-plate", 1))
+"""The (world, training seed) sets of quick models the chapters use: chapters 3-6 and the demos
+fly the book's (seed 0) of each world, chapter 7's training-seed study seeds 0 and 1."""
+
+
+@pytest.fixture(scope="session")
+def quick_cache(tmp_path_factory):
+    """The quick datasets and models of both worlds, made once per test run and shared by every
+    test that runs chapters, the demos or the book build, and by the parallel test workers
+    (a file lock keeps a second worker waiting while the first makes them). The book's caches
+    are content-addressed (:mod:`hmac_mini.studies.book.models`): a model loaded from here is
+    bit for bit the one the chapter would have trained itself."""
+    from filelock import FileLock
+
+    from hmac_mini.studies.book.datasets import book_dataset
+    from hmac_mini.studies.book.models import trained_sets
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = shared / "quick_cache"
+    with FileLock(str(shared / "quick_cache.lock")):
+        if not (folder / "complete").exists():
+            for world in {w for w, _ in QUICK_SETS}:
+                for name in ("training", "heldout"):
+                    book_dataset(name, True, folder, world=world)
+            trained_sets(True, folder, list(QUICK_SETS))
+            (folder / "complete").touch()
+    return folder
+
+
+@pytest.fixture(scope="session")
+def quick_output(tmp_path_factory, quick_cache):
+    """quick_output(name): a fresh output folder whose datasets/ and models/ are the shared quick
+    cache (:func:`quick_cache`), for running chapters, the demos or the book."""
+
+    def make(name: str) -> Path:
+        out = tmp_path_factory.mktemp(name)
+        for cached in ("datasets", "models"):
+            (out / cached).symlink_to(quick_cache / cached, target_is_directory=True)
+        return out
+
+    return make

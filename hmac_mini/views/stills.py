@@ -259,6 +259,21 @@ def figure(recording: str | Path, view: str, caption: str, alt: str) -> None:
         print(f"Figure saved: {_relative(png_path)} ({caption})")
 
 
+def render_no_stills(reason: str) -> None:
+    """From now on, in this process, :func:`figure` keeps every caption and viewer link but
+    renders no still (for runs that check a chapter's numbers, not its pictures), saying
+    ``reason`` once."""
+    global _unavailable
+    _unavailable = reason
+    _stop_viewer()
+
+
+def allow_stills() -> None:
+    """Undo :func:`render_no_stills`: the next figure tries the viewer again."""
+    global _unavailable
+    _unavailable = None
+
+
 def renderer_problem() -> str | None:
     """None if headless stills work here, else why not (used by book/build.py to say it once)."""
     try:

@@ -38,9 +38,10 @@ RECORDING = "01_planar_quadrotor.rrd"
 VIEWER_TIMEOUT_S = 240  # software rendering on a loaded 2-core machine; the wait ends when it draws
 
 
-def build_env(tmp: Path) -> dict:
+def build_env(tmp: Path, out: Path | None = None) -> dict:
+    """The quick build's environment: its output folder (default ``tmp/out``) and book root."""
     env = dict(os.environ)
-    env.update(HMAC_QUICK="1", HMAC_OUT=str(tmp / "out"), HMAC_BOOK_ROOT=str(tmp / "root"),
+    env.update(HMAC_QUICK="1", HMAC_OUT=str(tmp / "out" if out is None else out), HMAC_BOOK_ROOT=str(tmp / "root"),
                MPLBACKEND="Agg")
     return env
 
@@ -68,15 +69,17 @@ class BookServer(http.server.ThreadingHTTPServer):
 
 
 @pytest.fixture(scope="module")
-def served_book(tmp_path_factory, browser_binary):
+def served_book(tmp_path_factory, browser_binary, quick_output):
     """The quick book, built once for this module, served on 127.0.0.1 (base URL)."""
     reuse = os.environ.get("HMAC_BOOK_TEST_HTML")  # a book built already (for working on this test)
     if reuse:
         html, stdout = Path(reuse), ""
     else:
         tmp = tmp_path_factory.mktemp("book")
+        # The chapters' quick datasets and models come from the run's shared cache: the build
+        # then runs every chapter as a reader's second build does, without training.
         result = subprocess.run([sys.executable, str(REPO / "book" / "build.py")], cwd=REPO,
-                                env=build_env(tmp), capture_output=True, text=True)
+                                env=build_env(tmp, quick_output("book_out")), capture_output=True, text=True)
         assert result.returncode == 0, (f"quick book build failed:\n{result.stdout[-4000:]}\n"
                                         f"{result.stderr[-2000:]}")
         html, stdout = tmp / "root" / "_build" / "html", result.stdout

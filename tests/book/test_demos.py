@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -15,15 +16,24 @@ DURATION = 4.0
 
 
 @pytest.fixture(scope="module")
-def saved(tmp_path_factory):
-    """Each demo run once with --save and a short flight: {name: path of its recording}."""
+def saved(tmp_path_factory, quick_output):
+    """Each demo run once with --save and a short flight: {name: path of its recording}. Their
+    quick models come from the run's shared cache (HMAC_OUT, as a lecturer's build folder)."""
     folder = tmp_path_factory.mktemp("demos")
     paths = {}
-    for name in demo.DEMOS:
-        path = folder / f"{name}.rrd"
-        assert demo.main([name, "--save", str(path), "--duration", str(DURATION)]) == 0
-        assert path.is_file()
-        paths[name] = path
+    before = os.environ.get("HMAC_OUT")
+    os.environ["HMAC_OUT"] = str(quick_output("demo_out"))
+    try:
+        for name in demo.DEMOS:
+            path = folder / f"{name}.rrd"
+            assert demo.main([name, "--save", str(path), "--duration", str(DURATION)]) == 0
+            assert path.is_file()
+            paths[name] = path
+    finally:
+        if before is None:
+            os.environ.pop("HMAC_OUT")
+        else:
+            os.environ["HMAC_OUT"] = before
     return paths
 
 

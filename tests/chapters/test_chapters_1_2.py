@@ -8,13 +8,13 @@ from hmac_mini.views import entity_paths, read_scalars
 
 
 @pytest.fixture(scope="module")
-def chapter1(tmp_path_factory):
-    return run_chapter("01_planar_quadrotor", tmp_path_factory.mktemp("ch1"))
+def chapter1(quick_output):
+    return run_chapter("01_planar_quadrotor", quick_output("ch1"))
 
 
 @pytest.fixture(scope="module")
-def chapter2(tmp_path_factory):
-    return run_chapter("02_residual_forces", tmp_path_factory.mktemp("ch2"))
+def chapter2(quick_output):
+    return run_chapter("02_residual_forces", quick_output("ch2"))
 
 
 def test_chapter1_claims(chapter1):

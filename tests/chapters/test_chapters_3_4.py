@@ -23,8 +23,8 @@ from hmac_mini.views import entity_paths, read_scalars
 
 
 @pytest.fixture(scope="module")
-def book_out(tmp_path_factory):
-    return tmp_path_factory.mktemp("book")
+def book_out(quick_output):
+    return quick_output("ch3_4")
 
 
 @pytest.fixture(scope="module")

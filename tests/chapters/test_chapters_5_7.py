@@ -16,8 +16,8 @@ from hmac_mini.views import entity_paths, read_scalars
 
 
 @pytest.fixture(scope="module")
-def out(tmp_path_factory):
-    return tmp_path_factory.mktemp("ch5_7")
+def out(quick_output):
+    return quick_output("ch5_7")
 
 
 @pytest.fixture(scope="module")
@@ -471,3 +471,19 @@ def test_chapter7_training_seed_recording(chapter7):
     for w in r["seed_settings"]["worlds"]:
         for other in ("NF", "NF5"):
             assert f"/plots/seeds/{w}/HMAC_{other}" in entities and f"/plots/seeds/{w}/HMAC_{other}/labels" in entities
+
+
+def test_chapter7_quotes_what_its_training_seed_tables_hold(chapter7):
+    """The training-seed findings the chapter's text quotes are the study's own numbers."""
+    from hmac_mini.studies.experiment import training_seeds
+
+    results = json.loads(Path(chapter7["seed_results_json"]).read_text())
+    found = training_seeds.findings(results)
+    cells = [results["summary"][w][p] for w in results["worlds"] for p in training_seeds.PATHS]
+    assert found["cells"] == len(cells) == 4 and found["training_seeds"] == len(results["training_seeds"])
+    for key in ("HMAC/NF", "NF5/NF", "HMAC/NF5", "HMAC/HMAC-ideal"):
+        means = [c[key]["training_seeds"]["geometric_mean"] for c in cells]
+        assert (found[key]["low"], found[key]["high"]) == (min(means), max(means))
+        assert found[key]["wins"] == [c[key]["training_seeds"]["wins"] for c in cells]
+        assert found[key]["above_1"] == sum(c[key]["training_seeds"]["low"] > 1 for c in cells)
+    assert found["book_model_HMAC/NF"] == [c["HMAC/NF"]["training_seeds"]["per_training_seed"][0] for c in cells]

@@ -250,8 +250,8 @@ def test_the_lyap_certificate_exists_exactly_up_to_the_eigenvalue_rate(k_over_m,
 
 # --- the chapter ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def chapter6(tmp_path_factory):
-    return run_chapter("06_stability", tmp_path_factory.mktemp("ch6"))
+def chapter6(quick_output):
+    return run_chapter("06_stability", quick_output("ch6"))
 
 
 def test_chapter6_derivation_claims(chapter6):

@@ -31,7 +31,7 @@ flights with the ideal flights of the same flight seed, summarised the second wa
 HMAC's phi_r, by each model's phi_m and by phi_r*, and of the true manageable force by each
 phi_m and by phi_m*, per training seed.
 
-Full mode: 5 training seeds, 6 flight seeds of 60 s (5 s skipped); quick: 2 training seeds,
+Full mode: 10 training seeds, 6 flight seeds of 60 s (5 s skipped); quick: 2 training seeds,
 2 flight seeds of 12 s (4 s skipped). Writes ``training_seeds.json`` in ``--out`` (default
 ``<output>/training_seeds``); models are cached in ``<output>/models`` as the book's are.
 """
@@ -69,7 +69,7 @@ IDEAL = "ideal"
 
 def study_settings(quick: bool, training_seeds: int | None = None, flight_seeds: int | None = None) -> dict:
     """Seeds and flight length of the study (module docstring), checked."""
-    n_train = (2 if quick else 5) if training_seeds is None else int(training_seeds)
+    n_train = (2 if quick else 10) if training_seeds is None else int(training_seeds)
     n_flight = (2 if quick else 6) if flight_seeds is None else int(flight_seeds)
     if n_train < 2:
         raise ValueError(f"--training-seeds must be at least 2 (an interval over training seeds needs two), got {n_train}")
@@ -178,6 +178,40 @@ def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] 
         "summary": {w: summarise([r for r in records if r["world"] == w], seeds) for w in worlds},
         "representation": {w: _representation(w, models[w], quick, models_dir) for w in worlds},
     }
+
+
+def findings(results: dict) -> dict:
+    """What the study's summary says, as numbers a text can quote (chapter 7 does): per ratio,
+    over every world and path, the range of its geometric means, how many of its intervals lie
+    wholly above 1 and wholly below 1, and per cell how many training seeds the numerator won;
+    the book model's (training seed 0) HMAC/NF per cell; and how much wider the interval over
+    training seeds is than the book model's over flight seeds."""
+    cells = [(w, path, results["summary"][w][path]) for w in results["worlds"] for path in PATHS]
+
+    def over(key: str, field: str | None = "training_seeds") -> dict:
+        rows = [entry[key][field] if field else entry[key] for _, _, entry in cells]
+        means = [r["geometric_mean"] for r in rows if r["geometric_mean"] is not None]
+        return {"low": min(means) if means else None, "high": max(means) if means else None,
+                "above_1": sum(r["low"] is not None and r["low"] > 1.0 for r in rows),
+                "below_1": sum(r["high"] is not None and r["high"] < 1.0 for r in rows),
+                "wins": [r.get("wins") for r in rows], "n": [r.get("n") for r in rows]}
+
+    out = {"training_seeds": len(results["training_seeds"]), "cells": len(cells),
+           "cell_names": [(w, path) for w, path, _ in cells]}
+    for a, b in LEARNED_RATIOS:
+        out[f"{a}/{b}"] = over(f"{a}/{b}")
+    for c in CONTROLLERS:
+        out[f"{c}/{c}-ideal"] = over(f"{c}/{c}-ideal")
+    for b in ("NF", "NF5"):
+        out[f"HMAC-ideal/{b}-ideal"] = over(f"HMAC-ideal/{b}-ideal", None)
+    out["book_model_HMAC/NF"] = [entry["HMAC/NF"]["training_seeds"]["per_training_seed"][0] for _, _, entry in cells]
+    widths = []
+    for _, _, entry in cells:
+        seeds, book = entry["HMAC/NF"]["training_seeds"], entry["HMAC/NF"]["flight_seeds_book_model"]
+        if None not in (seeds["low"], book["low"]) and book["high"] > book["low"]:
+            widths.append(math.log(seeds["high"] / seeds["low"]) / math.log(book["high"] / book["low"]))
+    out["width_over_flight_seeds"] = (min(widths), max(widths)) if widths else None
+    return out
 
 
 def _interval(r: dict) -> str:
