@@ -102,7 +102,7 @@ deps: venv
 	@"$(VENV)/bin/rerun" analytics disable >/dev/null 2>&1 || echo "note: could not turn rerun's analytics off"
 
 test: venv deps
-	"$(PY)" -m pytest -q tests
+	"$(PY)" -m pytest -q -n auto --dist loadfile tests
 
 book: venv deps
 	"$(PY)" book/build.py

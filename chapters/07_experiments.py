@@ -517,19 +517,19 @@ def won(r):
     return f"{low} of {n_seeds}" if low == high else f"{low} to {high} of {n_seeds}"
 
 
-hmac_nf, nf5_nf, hmac_nf5 = found["HMAC/NF"], found["NF5/NF"], found["HMAC/NF5"]
-book = ", ".join(f"{w} {p} {r:.2f}" for (w, p), r in zip(found["cell_names"], found["book_model_HMAC/NF"]))
+seeds_hmac_nf, seeds_nf5_nf, seeds_hmac_nf5 = found["HMAC/NF"], found["NF5/NF"], found["HMAC/NF5"]
+book_model = ", ".join(f"{w} {p} {r:.2f}" for (w, p), r in zip(found["cell_names"], found["book_model_HMAC/NF"]))
 wide = found["width_over_flight_seeds"]
 views.show_markdown(
-    f"Over the {n_seeds} training seeds per world, HMAC/NF lies between {span(hmac_nf)} on the "
-    f"{cells} world-and-path cells ({verdict(hmac_nf)}), and HMAC beats NF on {won(hmac_nf)} "
-    f"training seeds per cell. The book's own networks (training seed 0) give {book}. "
+    f"Over the {n_seeds} training seeds per world, HMAC/NF lies between {span(seeds_hmac_nf)} on the "
+    f"{cells} world-and-path cells ({verdict(seeds_hmac_nf)}), and HMAC beats NF on {won(seeds_hmac_nf)} "
+    f"training seeds per cell. The book's own networks (training seed 0) give {book_model}. "
     + (f"The interval over training seeds is {wide[0]:.0f} to {wide[1]:.0f} times as wide (in log) "
        "as the book model's over flight seeds: Table I's intervals say how well one pair of "
        "networks was measured, not what another training run would give.\n\n" if wide else "\n\n")
-    + f"HMAC/NF5 lies between {span(hmac_nf5)} ({verdict(hmac_nf5)}; HMAC wins on {won(hmac_nf5)} "
-    f"seeds per cell) and NF5/NF between {span(nf5_nf)} ({verdict(nf5_nf)}; NF5 wins on "
-    f"{won(nf5_nf)}).\n\n"
+    + f"HMAC/NF5 lies between {span(seeds_hmac_nf5)} ({verdict(seeds_hmac_nf5)}; HMAC wins on {won(seeds_hmac_nf5)} "
+    f"seeds per cell) and NF5/NF between {span(seeds_nf5_nf)} ({verdict(seeds_nf5_nf)}; NF5 wins on "
+    f"{won(seeds_nf5_nf)}).\n\n"
     f"**Learned against ideal.** Over the training seeds HMAC is {span(found['HMAC/HMAC-ideal'], True)} "
     f"against HMAC-ideal, NF {span(found['NF/NF-ideal'], True)} against NF-ideal and NF5 "
     f"{span(found['NF5/NF5-ideal'], True)} against NF5-ideal; on the same flights HMAC-ideal is "
@@ -791,14 +791,16 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
 # from its ideal. The learned points of this run:
 
 # %% tags=["remove-input"]
-points_text = []
-for w, point in learned_points.items():
-    for p in PATHS:
-        learned, ideal = point["learned"][p], point["ideal"][p]
-        side = "above" if learned["geometric_mean"] > ideal["geometric_mean"] else "below"
-        points_text.append(f"{w} {p}: {interval(learned)} against learned {learned['better']}, {side} "
-                           f"the ideal headroom {ideal['geometric_mean']:.2f}")
-views.show_markdown("The learned HMAC over the better learned one-block network: " + "; ".join(points_text)
+def learned_point(world_name, path):
+    """One learned point, against the world's ideal headroom, as text."""
+    learned, ideal = learned_points[world_name]["learned"][path], learned_points[world_name]["ideal"][path]
+    side = "above" if learned["geometric_mean"] > ideal["geometric_mean"] else "below"
+    return (f"{world_name} {path}: {interval(learned)} against learned {learned['better']}, {side} "
+            f"the ideal headroom {ideal['geometric_mean']:.2f}")
+
+
+views.show_markdown("The learned HMAC over the better learned one-block network: "
+                    + "; ".join(learned_point(w, p) for w in learned_points for p in PATHS)
                     + f"; HMAC is {span(found['HMAC/HMAC-ideal'], True)} against HMAC-ideal. (The frozen "
                     "headroom flew 10 seeds of 60 s, the learned controllers the training-seed study's "
                     "flights. In quick mode the networks are trained in seconds on short flights and "
@@ -853,8 +855,8 @@ views.figure(regime_rec.path, view=blueprints.regime_view_name("size", regime_va
 
 # %% tags=["remove-input"]
 views.show_markdown(
-    f"* Over the {n_seeds} training seeds per world (this run): HMAC/NF {span(hmac_nf)} "
-    f"({verdict(hmac_nf)}); HMAC/NF5 {span(hmac_nf5)} ({verdict(hmac_nf5)}), NF5 being five DAIML "
+    f"* Over the {n_seeds} training seeds per world (this run): HMAC/NF {span(seeds_hmac_nf)} "
+    f"({verdict(seeds_hmac_nf)}); HMAC/NF5 {span(seeds_hmac_nf5)} ({verdict(seeds_hmac_nf5)}), NF5 being five DAIML "
     f"features in one fast block against HMAC's 3 + 2; learning costs HMAC "
     f"{span(found['HMAC/HMAC-ideal'], True)} against its ideal features, NF "
     f"{span(found['NF/NF-ideal'], True)} and NF5 {span(found['NF5/NF5-ideal'], True)}.")

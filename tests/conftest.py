@@ -71,3 +71,21 @@ def quick_output(tmp_path_factory, quick_cache):
         return out
 
     return make
+
+
+def pytest_collection_modifyitems(config, items):
+    """Order the test files for the parallel workers (each takes whole files, in this order): the
+    book build, the longest file, first; then every file that needs no quick models; then those
+    that fly or run chapters with the shared quick cache (:func:`quick_cache`), which the book
+    build's worker makes meanwhile. Within a file the order is unchanged."""
+    def needs_cache(item) -> bool:
+        return "quick_output" in getattr(item, "fixturenames", ()) or "quick_cache" in getattr(item, "fixturenames", ())
+
+    files_needing = {item.path for item in items if needs_cache(item)}
+
+    def rank(item) -> int:
+        if item.path.name == "test_book_in_browser.py":
+            return 0
+        return 2 if item.path in files_needing else 1
+
+    items[:] = sorted(items, key=rank)  # sorted is stable: each file keeps its tests' order

@@ -122,11 +122,13 @@ def test_lockstep_groups_are_as_few_and_as_even_as_the_size_allows():
     assert group_sizes(22, 10) == [8, 7, 7] and group_sizes(20, 10) == [10, 10]
 
 
-def test_the_plan_can_count_more_training_seeds(plan):
-    ten = budget.book_plan(10)
+def test_the_plan_counts_the_study_at_its_setting_and_at_other_seeds(plan):
+    seeds = len(training_seeds.study_settings(False)["training_seeds"])
+    assert plan["trainings"]["count"] == len(training_seeds.WORLD_NAMES) * seeds * len(MODEL_NAMES)
+    five, ten = budget.book_plan(5), budget.book_plan(10)
     assert ten["trainings"]["count"] == len(training_seeds.WORLD_NAMES) * 10 * len(MODEL_NAMES)
-    assert ten["studies"]["table_I"] == plan["studies"]["table_I"]
-    assert ten["studies"]["training_seeds"]["flights"] > plan["studies"]["training_seeds"]["flights"]
+    assert ten["studies"]["table_I"] == five["studies"]["table_I"]
+    assert ten["studies"]["training_seeds"]["flights"] > five["studies"]["training_seeds"]["flights"]
 
 
 def test_the_budget_section_reports_every_study(one_thread):

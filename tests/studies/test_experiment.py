@@ -32,9 +32,9 @@ SMALL = dict(n_seeds=2, duration=8.0)
 
 
 @pytest.fixture(scope="module")
-def shared_out(tmp_path_factory):
-    """One HMAC_OUT for the module: the quick datasets and models are made once, here."""
-    out = tmp_path_factory.mktemp("experiment")
+def shared_out(quick_output):
+    """One HMAC_OUT for the module, whose quick datasets and models are the test run's shared ones."""
+    out = quick_output("experiment")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("HMAC_OUT", str(out))
         mp.setenv("HMAC_QUICK", "1")
