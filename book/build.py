@@ -242,7 +242,10 @@ def main(argv: list[str] | None = None) -> None:
               flush=True)
         assemble_source(args.chapters, chapters)
         report_renderer()
-        run_jupyter_book()
+        sys.path.insert(0, str(REPO))
+        from hmac_mini.views.stills import shared_viewer
+        with shared_viewer():  # one headless viewer renders every chapter's stills
+            run_jupyter_book()
     if not (HTML / "index.html").is_file():
         raise SystemExit(f"no built book in {HTML}: run `make book` first")
     install_mathjax()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import atexit
 import base64
+import contextlib
 import html
 import os
 import re
@@ -27,6 +28,7 @@ import socket
 import subprocess
 import time
 import urllib.parse
+from collections.abc import Iterator
 from pathlib import Path
 
 from hmac_mini.views.tables import in_notebook
@@ -39,8 +41,14 @@ LOAD_TIMEOUT_S = 30.0
 # for its first seconds; the first still waits until they are gone.
 NOTIFICATIONS_S = 4.0
 
-_viewer = None                 # the one headless viewer of this process (client, process)
+_viewer = None                 # the one headless viewer of this process (client, process, start time)
+SHARED_VIEWER = "HMAC_STILLS_VIEWER"
+"""Environment variable: the port of a headless viewer that another process started for this
+one to use (:func:`shared_viewer`; the book build starts one for all its chapters)."""
 _unavailable: str | None = None  # why stills cannot be rendered here, once found out
+
+
+_viewer_port: int | None = None  # the port of the viewer this process started last
 
 
 class StillsUnavailable(RuntimeError):
@@ -67,7 +75,8 @@ def _start_viewer():
     """Start ``rerun --headless`` on a free port and connect a ViewerClient to it."""
     from rerun.experimental import ViewerClient
 
-    port = _free_port()
+    global _viewer_port
+    port = _viewer_port = _free_port()
     env = dict(os.environ)
     env.setdefault("XDG_RUNTIME_DIR", "/tmp")
     process = subprocess.Popen(
@@ -105,7 +114,7 @@ def _stop_viewer() -> None:
     client, process, _ = _viewer
     _viewer = None
     del client  # a connected (not spawned) client cannot quit the viewer: end the process
-    if process.poll() is None:
+    if process is not None and process.poll() is None:  # None: another process's viewer
         process.terminate()
         try:
             process.wait(timeout=5)
@@ -116,9 +125,41 @@ def _stop_viewer() -> None:
 
 def _client():
     global _viewer
-    if _viewer is None or _viewer[1].poll() is not None:
-        _viewer = _start_viewer()
+    if _viewer is None or (_viewer[1] is not None and _viewer[1].poll() is not None):
+        port = os.environ.get(SHARED_VIEWER)
+        if port:  # a viewer another process started (and waited out the notifications of)
+            from rerun.experimental import ViewerClient
+
+            _viewer = (ViewerClient.connect(f"rerun+http://127.0.0.1:{int(port)}/proxy"), None, 0.0)
+        else:
+            _viewer = _start_viewer()
     return _viewer[0]
+
+
+@contextlib.contextmanager
+def shared_viewer() -> Iterator[str | None]:
+    """Start one headless viewer for this process and the processes it starts meanwhile (their
+    figures connect to it through :data:`SHARED_VIEWER`): the book build's chapters, which
+    would otherwise each start a viewer and wait out its start-up notices. Yields the port,
+    or None where stills cannot be rendered here."""
+    global _viewer
+    try:
+        _viewer = _start_viewer()
+    except StillsUnavailable:
+        yield None
+        return
+    time.sleep(NOTIFICATIONS_S)
+    port = _viewer_port
+    previous = os.environ.get(SHARED_VIEWER)
+    os.environ[SHARED_VIEWER] = str(port)
+    try:
+        yield str(port)
+    finally:
+        if previous is None:
+            os.environ.pop(SHARED_VIEWER, None)
+        else:
+            os.environ[SHARED_VIEWER] = previous
+        _stop_viewer()
 
 
 def _open(client, recording: Path):
