@@ -40,6 +40,7 @@ from hmac_mini import views
 from hmac_mini.studies.book.models import book_features
 from hmac_mini.control.adaptive_controller import RecordCovariance
 from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.control.step_function import fly_with_step
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.metrics import rms
@@ -50,6 +51,7 @@ from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.data.residual import network_input
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.views import blueprints
+from hmac_mini.your_code import HOW, your_function
 
 QUICK = quick_mode()
 OUT = output_dir()  # recordings and cached data go here
@@ -170,6 +172,17 @@ print(f"                                 printed: {np.unique((-printed[cross] / 
 # predict and update with $F$, $Q_d$, $R_d$ from `CompositeAdaptation.discrete_model()` and
 # $H = \phi$ (chapter 6 checks it against filterpy).
 #
+# Here is that step as the library flies it (`hmac_mini/control/composite.py`), one line per
+# equation above: `predict` is $\hat a \leftarrow F\hat a$, $P^- = FPF^\top + Q_d$ ($F$ is
+# diagonal, so $FPF^\top$ is $P$ times $ff^\top$ element by element); `correct` is the Kalman
+# gain and the correction; `track` is eq. 7's tracking term; `step` runs the three in that order.
+# Every array carries a leading flight axis (one row per flight of a batch, chapter 1).
+
+# %%
+step_sources = views.show_source(CompositeAdaptation.predict, CompositeAdaptation.correct,
+                                 CompositeAdaptation.track, CompositeAdaptation.step)
+
+# %% [markdown]
 # **Why $P$ stays symmetric positive definite.** Symmetric: $FPF^\top$ is an element-wise
 # product with the symmetric $ff^\top$ ($F = \mathrm{diag}(f)$), $Q_d$ is diagonal, and the
 # subtracted $\mathrm{sym}(\cdot)$ is symmetric bit for bit, so $P$ stays *exactly* symmetric,
@@ -347,6 +360,38 @@ print(f"eigenvalues of P at the end [N^2]: {np.array2string(P_eigenvalues, preci
       f"(priors: {MANAGEABLE.prior_variance:.1e} for a_m, {LATENT.prior_variance:.1e} for a_r)")
 
 # %% [markdown]
+# ### Your step in this flight
+#
+# The exercise `composite_step` asks for the same step for one flight, as a
+# function. Set `HMAC_YOUR_CODE` to the folder of your exercise files and run this chapter
+# again: the next cell flies this flight once more with your function in place of the
+# library's step, and shows both (the recording gets your flight's path too). The right step
+# flies the same flight to rounding; a wrong sign in the correction runs away from the
+# labels; a wrong sign in the tracking term changes $\hat a$ only a little, since
+# $\Delta t\,P\phi^\top s$ is small here (chapter 6 asks what that term buys).
+
+# %%
+your_step = your_function("composite_step")
+your_log = None
+if your_step is None:
+    print(f"To fly your composite_step here: {HOW}.")
+else:
+    yours = fly_with_step(RecordCovariance(make_controller("HMAC", features=features, record=True)), your_step)
+    try:
+        your_log = sim.fly(yours, make_trajectory("figure8"), DURATION, seed=SEED)
+    except NotImplementedError:
+        print("your composite_step is not written yet (it raises NotImplementedError)")
+if your_log is not None:
+    your_a = yours.controller.history()["a"]
+    common = min(len(your_a), len(a_hat))
+    your_a_difference = float(np.abs(your_a[:common] - a_hat[:common]).max() / np.abs(a_hat).max())
+    your_rmse_mm = 1e3 * float(rms(your_log.position_error()[your_log.t >= TRANSIENT]))
+    views.show_table([["the library's", f"{tracking_rmse_mm:.2f}", "0"],
+                      ["yours", f"{your_rmse_mm:.2f}", f"{your_a_difference:.1e}"]],
+                     ["composite step", "tracking RMSE [mm]", "max |a^ - a^ (library)| / max |a^ (library)|"])
+    print(f"your flight: {your_log.status}")
+
+# %% [markdown]
 # The estimate $\phi\hat a$ follows the force to a few millinewtons. How the estimate
 # splits between the blocks is another matter: the correlations above say how much of the
 # simulator's manageable (latent) force the manageable (latent) block carries. The two
@@ -515,6 +560,8 @@ with views.open_recording("05_online_adaptation", OUT) as rec:
     trajectory = make_trajectory("figure8")
     views.log_reference(rec, "figure8", trajectory.sample(np.linspace(0.0, DURATION, 3000)))
     views.log_flight_path(rec, "HMAC", log)
+    if your_log is not None:
+        views.log_flight_path(rec, "HMAC, your composite_step", your_log, index=1)
     views.log_vehicle_animation(rec, "HMAC", log, every=10)
     views.log_series(rec, "force/true", log.t, log.f_true, names=["true f_x", "true f_z"])
     views.log_series(rec, "force/estimate", log.t, history["force"], names=["Phi a^ x", "Phi a^ z"])

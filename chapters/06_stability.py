@@ -399,6 +399,16 @@ print(f"max |z_k+1 - T_k z_k - w_k| / |z_k+1| along the flight: {first.maps.iden
 print(f"V from eq. 6.7 and |z|^2 agree to {np.max(np.abs(first.V - first.maps.V) / first.V):.1e}")
 
 # %% [markdown]
+# The two functions the check below rests on, as the library runs them
+# (`hmac_mini/studies/stability/lyapunov.py`): eq. 6.7's two parts of $V$ at every tick, and
+# the realized rate, the worst-direction rate $-\ln\lVert T_{k-1}\cdots T_0\rVert / t_k$ at
+# which the loop of 6.13 forgot its initial state (the product is renormalised at every step,
+# its logarithm summed, so that it never underflows).
+
+# %%
+check_sources = views.show_source(st.lyapunov_parts, st.StepMaps.realized_rate)
+
+# %% [markdown]
 # ## The check along flights
 #
 # Now the claim itself. HMAC flies the figure-8 in the test wind with both air plates,

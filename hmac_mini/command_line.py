@@ -17,8 +17,12 @@ class OneLineParser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str):
+    def one_line(self, message: str) -> str:
+        """The complaint about a bad argument, as one line."""
         if "unrecognized arguments" in message:
             flags = sorted({o for a in self._actions for o in a.option_strings})
             message += f"; valid flags: {', '.join(flags)}"
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+        return f"{self.prog}: error: {message} (see --help)"
+
+    def error(self, message: str):
+        self.exit(2, self.one_line(message) + "\n")

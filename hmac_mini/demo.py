@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from hmac_mini import views
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.control.factory import make_controller
 from hmac_mini.flight.records import FlightLog
 from hmac_mini.flight.simulator import Flight, Simulator
@@ -180,9 +181,11 @@ def listing() -> str:
     return "\n".join(lines)
 
 
-class _Parser(argparse.ArgumentParser):
+class _Parser(OneLineParser):
+    """The book's one-line parser; a bad argument also lists the demos."""
+
     def error(self, message: str):
-        self.exit(2, f"error: {message}\n{listing()}\n")
+        self.exit(2, f"{self.one_line(message)}\n{listing()}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

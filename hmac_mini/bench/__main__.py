@@ -25,7 +25,6 @@ a baseline measured in the same run, and no test asserts a time. Sections:
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import json
 import platform
@@ -39,6 +38,7 @@ from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
 from hmac_mini.world.params import RateParams, VehicleParams
 from hmac_mini.control.pid import PID
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.paths import OutputFolderError, prepare_folder
 from hmac_mini.flight.trajectories import make_trajectory
 
@@ -125,13 +125,6 @@ def _print_table(figures: dict) -> None:
                 print(f"  {key:40s} {value!s:>12}")
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line, with exit code 2."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def _check_json_path(path: Path) -> None:
     """Fail before measuring, not after, when the figures could not be written to ``path``."""
     if path.is_dir():
@@ -141,7 +134,7 @@ def _check_json_path(path: Path) -> None:
 
 def main(argv=None) -> int:
     """Measure and print the figures; 0 on success, 2 for a bad argument or path."""
-    parser = _Parser(prog="python -m hmac_mini.bench", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m hmac_mini.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--quick", action="store_true", help="shorter measurements (seconds)")
     args = parser.parse_args(argv)

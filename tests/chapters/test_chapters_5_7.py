@@ -20,14 +20,44 @@ def out(quick_output):
     return quick_output("ch5_7")
 
 
+SOLUTIONS = Path(__file__).resolve().parents[2] / "exercises" / "problems"
+
+
 @pytest.fixture(scope="module")
-def chapter5(out):
-    return run_chapter("05_online_adaptation", out)["RESULTS"]
+def chapter5_globals(out, tmp_path_factory):
+    """Chapter 5 run with HMAC_YOUR_CODE: the exercise's reference composite_step as "your" code."""
+    yours = tmp_path_factory.mktemp("your_code")
+    (yours / "composite_step.py").write_text((SOLUTIONS / "composite_step" / "solution.py").read_text())
+    return run_chapter("05_online_adaptation", out, env={"HMAC_YOUR_CODE": str(yours)})
+
+
+@pytest.fixture(scope="module")
+def chapter5(chapter5_globals):
+    return chapter5_globals["RESULTS"]
 
 
 @pytest.fixture(scope="module")
 def chapter7(out):
     return run_chapter("07_experiments", out)["RESULTS"]
+
+
+def test_chapter5_shows_the_step_it_flies(chapter5_globals):
+    """The page shows the library's predict, correct, track and step (one source), each short
+    and within the page's width; and a reader's composite_step flies the same flight."""
+    from hmac_mini.control.composite import CompositeAdaptation
+    from hmac_mini.views.source import source_of
+
+    g = chapter5_globals
+    methods = (CompositeAdaptation.predict, CompositeAdaptation.correct, CompositeAdaptation.track,
+               CompositeAdaptation.step)
+    assert g["step_sources"] == [source_of(f) for f in methods]
+    for text in g["step_sources"]:
+        lines = text.splitlines()
+        assert len(lines) <= 30 and max(len(line) for line in lines) <= 100
+    assert any("self.a += np.matvec(G, y - np.matvec(phi, self.a))" in t for t in g["step_sources"])
+    assert g["your_log"] is not None and not g["your_log"].status.crashed
+    assert g["your_a_difference"] < 1e-9  # the reference solution is the library's step, per flight
+    assert abs(g["your_rmse_mm"] - g["tracking_rmse_mm"]) < 1e-6
 
 
 def test_chapter5_law_and_covariance_claims(chapter5):

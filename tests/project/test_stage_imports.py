@@ -1,6 +1,6 @@
 """The package's stages import only backwards, in the order the data flows.
 
-paths, command_line, parallel < world < flight < data < learning, control < views < studies < bench (and the
+paths, command_line, parallel, your_code < world < flight < data < learning, control < views < studies < bench (and the
 top-level command shims): a module may import its own stage and earlier ones, never a later
 one; learning and control are parallel stages and never import each other. Every import is
 read from the source (``ast``), including imports inside functions.
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / "hmac_mini"
-RANK = {"paths": 0, "command_line": 0, "parallel": 0, "world": 1, "flight": 2, "data": 3, "learning": 4, "control": 4, "views": 5, "studies": 6,
+RANK = {"paths": 0, "command_line": 0, "parallel": 0, "your_code": 0, "world": 1, "flight": 2, "data": 3, "learning": 4, "control": 4, "views": 5, "studies": 6,
         "bench": 7, "commands": 7}
 PARALLEL = {frozenset({"learning", "control"})}
 

@@ -254,6 +254,14 @@ def chapter6(quick_output):
     return run_chapter("06_stability", quick_output("ch6"))
 
 
+def test_chapter6_shows_the_functions_its_check_runs(chapter6):
+    from hmac_mini.views.source import source_of
+
+    shown = chapter6["check_sources"]
+    assert shown == [source_of(st.lyapunov_parts), source_of(st.StepMaps.realized_rate)]
+    assert all(max(len(line) for line in text.splitlines()) <= 100 for text in shown)
+
+
 def test_chapter6_derivation_claims(chapter6):
     r = chapter6["RESULTS"]
     assert r["symbolic_residual"] == "0"

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hmac_mini.command_line import OneLineParser
 from hmac_mini.data.subdataset import SubDataset
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.evaluation import EvaluationReport, FeatureModel, evaluate
@@ -135,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(argv: list[str] | None = None) -> Comparison:
     """Parse the command line, load, train, score and print; raises NeuralFlyDataError."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m hmac_mini.neuralfly",
         description="Train DAIML and DAIML+SSML on Neural-Fly's flight logs and print "
         "adapt-then-predict force errors on held-out flights, next to fixed and streaming "

@@ -221,7 +221,8 @@ def sensor_noise_force(log: FlightLog, K: float, Lambda: float, mass: float) -> 
 
 
 # --- (6.7): the Lyapunov function ------------------------------------------------------------
-def lyapunov_parts(s: np.ndarray, a_tilde: np.ndarray, P: np.ndarray, mass: float) -> tuple[np.ndarray, np.ndarray]:
+def lyapunov_parts(s: np.ndarray, a_tilde: np.ndarray, P: np.ndarray,
+                   mass: float) -> tuple[np.ndarray, np.ndarray]:
     """(s^T M s, a~^T P^-1 a~) per tick (eq. 6.7 with M = m I); V is their sum."""
     v_s = mass * np.einsum("ki,ki->k", s, s)
     v_a = np.einsum("ki,ki->k", a_tilde, np.linalg.solve(P, a_tilde[..., None])[..., 0])

@@ -1,0 +1,26 @@
+"""views.source: a chapter shows the library's own function."""
+
+import inspect
+import textwrap
+
+import pytest
+
+from hmac_mini.control.composite import CompositeAdaptation
+from hmac_mini.views.source import show_source
+
+
+def test_the_source_shown_is_the_library_function(capsys):
+    (text,) = show_source(CompositeAdaptation.track)
+    first, rest = text.split("\n", 1)
+    lines, start = inspect.getsourcelines(CompositeAdaptation.track)
+    assert first == f"# hmac_mini.control.composite, line {start}"
+    assert rest == textwrap.dedent("".join(lines))  # the method itself, dedented to the margin
+    assert rest.startswith("def track(")
+    assert text in capsys.readouterr().out  # run as a script, it is printed
+
+
+def test_bad_input_names_the_problem():
+    with pytest.raises(ValueError, match="at least one function"):
+        show_source()
+    with pytest.raises(ValueError, match="cannot show the source of"):
+        show_source(len)
