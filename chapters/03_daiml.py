@@ -36,7 +36,7 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.book import models as bm
-from hmac_mini.learning.daiml import DAIMLConfig, discriminator_on_frozen_features, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, daiml_step, discriminator_on_frozen_features, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients
@@ -165,8 +165,20 @@ def pooled_config(config, n_flights):
 #    \Big( \lVert y^{(i)}_{m,k} - \phi_m(x^{(i)}_k)\, a_{m,k} \rVert^2
 #    - \alpha\, \mathrm{CE}\big(h(\phi_m(x^{(i)}_k)), k\big) \Big). \qquad (3) $$
 #
-# `hmac_mini.learning.daiml.train_daiml` is that loop, as Neural-Fly runs it (its docstring walks
-# through it line by line); $\alpha = 0$ switches the discriminator's influence off. For the
+# One step of that loop, on one flight, is the library's `daiml_step`
+# (`hmac_mini/learning/daiml.py`), as Neural-Fly runs it: $a$ from the adaptation batch by
+# clipped least squares (Alg. 1, lines 11-13), the force loss on the training batch, one Adam
+# step of $\phi$ on the force loss *minus* $\alpha$ times $h$'s cross-entropy, one Adam step of
+# $h$ on its cross-entropy (on the features of the updated $\phi$, in the steps a coin picks),
+# and the spectral-norm projection of $\phi$'s layers (Sec. III-B):
+
+# %%
+daiml_step_source = views.show_source(daiml_step)
+
+# %% [markdown]
+# `train_daiml` runs that step for every flight in a random order, once per epoch, and every few
+# epochs scores $\phi$ on the validation flights; $\alpha = 0$ switches the discriminator's
+# influence off. For the
 # synthetic problem the discriminator learns ten times faster than Neural-Fly's (Adam 5e-3
 # instead of 5e-4), so that there is something for the adversary to oppose; the pooled
 # network (all flights as one) gets as many updates of $\phi$ as the others. Every run stops

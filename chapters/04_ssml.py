@@ -40,9 +40,9 @@ from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.book import models as bm
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import manageable_coefficients
-from hmac_mini.learning.lstsq import fit_coefficients, fit_coefficients_torch, rolling_fits
+from hmac_mini.learning.lstsq import fit_coefficients, rolling_fits
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.learning.ssml import train_ssml
+from hmac_mini.learning.ssml import ssml_window_step, train_ssml
 from hmac_mini.views import blueprints
 from hmac_mini.studies.headroom.ideal_features import ideal_features
 from hmac_mini.studies.headroom.representation import WINDOWS as R2_WINDOWS, Joined, representation_table
@@ -161,8 +161,16 @@ for i, axis in enumerate("xz"):
 # slowly is still representable: $\phi_r$'s last layer has a bias, and the constant of $\phi_m$,
 # adapted online with $a_m$, takes up whatever is constant over a flight.
 #
-# Here is one window, written out with a fresh $\phi_r$ (what `train_ssml` does at every
-# window position, batched over flights):
+# That is one step of the library's `ssml_window_step` (`hmac_mini/learning/ssml.py`), which
+# `train_ssml` runs at every window position, batched over the flights; it also takes line 16's
+# step, SGD on $L_t$ and the projection of every weight matrix back to spectral norm ≤ 2:
+
+# %%
+ssml_step_source = views.show_source(ssml_window_step)
+
+# %% [markdown]
+# Run it on one window position with a fresh $\phi_r$, after the first step of a
+# hierarchical round has made the targets $y_r$:
 
 # %%
 # DAIML clips a at gamma = 10 on targets divided by their RMS: the same clip in newtons (as hierarchical.py).
@@ -179,14 +187,12 @@ phi_r = FeatureNet(6, SSML.phi_hidden, SSML.dim_a, seed=1)
 t = 1000  # one window position: samples t .. t + b - 1 of every flight
 x_win = torch.as_tensor(np.stack([d.x[t:t + B] for d in training]))  # Alg. 1 line 6: B_t, (K, b, 6)
 y_win = torch.as_tensor(np.stack([yr[t:t + B] for yr in y_r]) / scale)
-order = torch.rand(len(training), B, generator=torch.Generator().manual_seed(0)).argsort(dim=1)
+order = torch.rand(len(training), B, generator=torch.Generator().manual_seed(0)).argsort(dim=1)[..., None]
 adapt, train = order[:, :C], order[:, C:]  # line 10: c adaptation points, b - c training points
-rows = lambda batch, idx: torch.take_along_dim(batch, idx[..., None], dim=1)  # noqa: E731
-features = phi_r(x_win)
-a_star = fit_coefficients_torch(rows(features, adapt), rows(y_win, adapt), gamma=SSML.gamma)  # lines 11-13
-data_term = torch.mean((rows(features, train) @ a_star - rows(y_win, train)) ** 2)  # lines 14-15
+optimizer = torch.optim.SGD(phi_r.parameters(), lr=SSML.lr)
+data_term, a_star = ssml_window_step(phi_r, optimizer, x_win, y_win, adapt, train, 0.0, [], SSML)
 print(f"one window: {len(training)} flights, a* of shape {tuple(a_star.shape)} (flight, feature, axis), "
-      f"largest ||a*||_F {a_star.norm(dim=(1, 2)).max():.2f} (clip at {SSML.gamma}); data term {data_term.item():.3f}")
+      f"largest ||a*||_F {a_star.norm(dim=(1, 2)).max():.2f} (clip at {SSML.gamma}); data term {data_term:.3f}")
 
 # %% [markdown]
 # The data term is relative to the targets' mean square: a $\phi_r$ that explains nothing
@@ -194,8 +200,7 @@ print(f"one window: {len(training)} flights, a* of shape {tuple(a_star.shape)} (
 # $(\sigma_y / \text{RMS}(y_r))^2$ (printed above): most of $y_r$ is noise, which is why SSML
 # needs every window of every flight.
 # The fresh network's least squares is wild enough for the clip of lines 12-13 to bind.
-# Line 16 takes one SGD step on $L_t$ and projects every weight matrix back to spectral norm
-# ≤ 2; then the window slides by one sample.
+# After line 16's step the window slides by one sample.
 #
 # ## The movement cost
 #

@@ -261,6 +261,36 @@ def meta_loss(phi: FeatureNet, draws, config: DAIMLConfig) -> float:
     return float(np.mean(losses))
 
 
+def daiml_step(phi: FeatureNet, discriminator: FeatureNet, opt_phi, opt_h,
+               x: torch.Tensor, y: torch.Tensor, adapt: torch.Tensor, train: torch.Tensor,
+               target_class: torch.Tensor, config: DAIMLConfig,
+               update_h: bool) -> tuple[float, float, float]:
+    """One step of eq. 3 on one flight's batches, as Neural-Fly's loop takes it (chapter 3):
+    fit a on the adaptation batch, step phi on the force loss minus alpha times h's loss,
+    step h (when ``update_h``) on the features of the phi just updated, project phi's layers.
+    Returns (force loss, h's cross-entropy, h's accuracy) on the training batch."""
+    # eq. (3), inner min over a_m: clipped least squares on the adaptation batch (Alg. 1, 11-13).
+    a = fit_coefficients_torch(phi(x[adapt]), y[adapt], config.ridge, config.gamma)
+    features = phi(x[train])
+    loss_f = torch.mean((features @ a - y[train]) ** 2)
+    logits = discriminator(features)
+    loss_c = torch.nn.functional.cross_entropy(logits, target_class)
+    # eq. (3), min over phi_m: fit the force, and maximise the discriminator's loss.
+    opt_phi.zero_grad()
+    (loss_f - config.alpha * loss_c).backward()
+    opt_phi.step()
+    # eq. (3), max over h: h learns to recognise the class from the features of the new phi.
+    if update_h:
+        with torch.no_grad():
+            new_features = phi(x[train])
+        opt_h.zero_grad()
+        torch.nn.functional.cross_entropy(discriminator(new_features), target_class).backward()
+        opt_h.step()
+    project_spectral_norm_(phi, config.spectral_bound)  # Sec. III-B: spectral norm <= bound
+    accuracy = (logits.argmax(dim=1) == target_class).double().mean()
+    return loss_f.item(), loss_c.item(), accuracy.item()
+
+
 @dataclass
 class DAIMLStart:
     """What a DAIML run derives from its arguments before its first step (:func:`start_daiml`).
@@ -390,31 +420,9 @@ def train_daiml(
             adapt = torch.as_tensor(rng.choice(adapt_pool, config.adapt_batch, replace=False))
             train = torch.as_tensor(rng.choice(train_pool, config.train_batch, replace=False))
             target_class = torch.full((len(train),), flight_class[f], dtype=torch.long)
-
-            # eq. (3), inner min over a_m: clipped least squares on the adaptation batch.
-            a = fit_coefficients_torch(phi(x_all[adapt]), y_all[adapt], config.ridge, config.gamma)
-            features = phi(x_all[train])
-            loss_f = torch.mean((features @ a - y_all[train]) ** 2)
-            logits = discriminator(features)
-            loss_c = torch.nn.functional.cross_entropy(logits, target_class)
-            # eq. (3), min over phi_m: fit the force, and maximise the discriminator's loss.
-            opt_phi.zero_grad()
-            (loss_f - config.alpha * loss_c).backward()
-            opt_phi.step()
-
-            # eq. (3), max over h: h learns to recognise the class, on its own schedule,
-            # from the features of the phi just updated (as Neural-Fly does).
-            if rng.random() < config.h_update_probability:
-                with torch.no_grad():
-                    new_features = phi(x_all[train])
-                opt_h.zero_grad()
-                ce = torch.nn.functional.cross_entropy(discriminator(new_features), target_class)
-                ce.backward()
-                opt_h.step()
-
-            project_spectral_norm_(phi, config.spectral_bound)
-            accuracy = (logits.argmax(dim=1) == target_class).double().mean()
-            sums += [loss_f.item(), loss_c.item(), accuracy.item()]
+            update_h = bool(rng.random() < config.h_update_probability)  # h's own schedule
+            sums += daiml_step(phi, discriminator, opt_phi, opt_h, x_all, y_all, adapt, train,
+                               target_class, config, update_h)
         means = sums / len(datasets)
         history.loss_f.append(float(means[0]))
         history.discriminator_ce.append(float(means[1]))

@@ -218,6 +218,31 @@ def start_ssml(
     return SSMLStart(phi, lengths, scale, x_pad, y_pad, starts, generator)
 
 
+def ssml_window_step(phi: FeatureNet, optimizer, x: torch.Tensor, y: torch.Tensor,
+                     adapt: torch.Tensor, train: torch.Tensor, w: float,
+                     anchor: Sequence[torch.Tensor],
+                     config: SSMLConfig) -> tuple[float, torch.Tensor]:
+    """One window of Alg. 1 for every flight at once (chapter 4): x, y (K, b, d) and (K, b, 2),
+    adapt and train the points of each flight's window (K, c, 1) and (K, b - c, 1). Fits a*
+    per flight (lines 11-13), the data term (lines 14-15), the movement cost of eq. 5 with
+    weight ``w`` against ``anchor`` (theta_prev), one SGD step and the projection (line 16).
+    Returns (the data term, a* (K, dim, 2))."""
+    features = phi(x)
+    a = fit_coefficients_torch(_rows(features, adapt), _rows(y, adapt), config.ridge, config.gamma)
+    error = _rows(features, train) @ a - _rows(y, train)
+    data_term = torch.mean(error**2)  # mean over points, axes and flights
+    optimizer.zero_grad()
+    data_term.backward()
+    if w > 0.0:
+        # eq. (5): the gradient of (theta - theta_prev)^T w I (theta - theta_prev) is
+        # 2 w (theta - theta_prev); added to the data term's gradient directly.
+        for p, q in zip(phi.parameters(), anchor):
+            p.grad.add_(p.detach() - q, alpha=2.0 * w)
+    optimizer.step()  # line 16: SGD ...
+    project_spectral_norm_(phi, config.spectral_bound)  # ... and spectral normalisation
+    return data_term.item(), a.detach()
+
+
 def train_ssml(
     datasets: Sequence[SubDataset],
     config: SSMLConfig = SSMLConfig(),
@@ -261,29 +286,14 @@ def train_ssml(
             # Alg. 1 line 10: c random adaptation points per flight, the rest for training.
             order = torch.rand(x.shape[0], b, generator=generator).argsort(dim=1)[..., None]
             adapt, train = order[:, :c], order[:, c:]
-            features = phi(x)
-            # Alg. 1 lines 11-13: one clipped least-squares fit per flight (batched).
-            a = fit_coefficients_torch(
-                _rows(features, adapt), _rows(y, adapt), config.ridge, config.gamma
-            )
-            error = _rows(features, train) @ a - _rows(y, train)
-            data_term = torch.mean(error**2)  # lines 14-15: mean over points, axes and flights
             before = [p.detach().clone() for p in params]
-            optimizer.zero_grad()
-            data_term.backward()
             if config.movement_anchor == "step":
                 w = config.weight_at(iteration)
-            if w > 0.0:
-                # eq. (5): the gradient of (theta - theta_prev)^T w I (theta - theta_prev) is
-                # 2 w (theta - theta_prev); added to the data term's gradient directly.
-                for p, q in zip(params, anchor):
-                    p.grad.add_(p.detach() - q, alpha=2.0 * w)
-            optimizer.step()  # Alg. 1 line 16: SGD ...
-            project_spectral_norm_(phi, config.spectral_bound)  # ... and spectral normalisation
+            data_term, _ = ssml_window_step(phi, optimizer, x, y, adapt, train, w, anchor, config)
             if config.movement_anchor == "step":
                 anchor = before  # theta^(t-1) of the next step is this step's theta^(t)
                 iteration += 1
-            history.step_loss.append(data_term.item())
+            history.step_loss.append(data_term)
             history.step_movement.append(_parameter_distance(params, before))
             pass_losses.append(history.step_loss[-1])
             bar.update()

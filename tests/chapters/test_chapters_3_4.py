@@ -40,6 +40,36 @@ def chapter4(book_out, chapter3):  # after chapter 3: same folder, cached data a
 # --- chapter 3 ---------------------------------------------------------------------------------
 
 
+def _shows_short_source(shown: list[str], function) -> None:
+    """The page shows the library's function itself (one source), short and within the page."""
+    from hmac_mini.views.source import source_of
+
+    assert shown == [source_of(function)]
+    lines = shown[0].splitlines()
+    assert len(lines) <= 31 and max(len(line) for line in lines) <= 100
+
+
+def test_chapter3_shows_the_daiml_step_its_training_runs(chapter3):
+    from hmac_mini.learning import daiml
+
+    _shows_short_source(chapter3["daiml_step_source"], daiml.daiml_step)
+    assert "daiml_step(" in _function_body(daiml.train_daiml)  # the loop runs the step shown
+
+
+def _function_body(function) -> str:
+    import inspect
+
+    return inspect.getsource(function)
+
+
+def test_chapter4_shows_the_ssml_window_step_its_training_runs(chapter4):
+    from hmac_mini.learning import ssml
+
+    _shows_short_source(chapter4["ssml_step_source"], ssml.ssml_window_step)
+    assert "ssml_window_step(" in _function_body(ssml.train_ssml)
+    assert chapter4["data_term"] > 0 and chapter4["a_star"].shape[1:] == (2, 2)  # (flight, feature, axis)
+
+
 def test_chapter3_synthetic_claims(chapter3):
     r = chapter3["RESULTS"]
     s = r["synthetic"]
