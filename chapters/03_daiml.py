@@ -655,10 +655,10 @@ real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progres
 # streaming (0.17 N); every fixed row is worse than every streaming one but the constant's.
 # These files are made of drag in the relative wind plus a drifting offset, which a linear
 # model refitted on a 1.28 s window follows nearly exactly, so this is a fair test of the
-# machinery and not of the learning. On Neural-Fly's own figure-8 flights, the runs reported
-# in this book's issue tracker (issue 9, with the earlier version of this code and a fixed
-# linear baseline only) found least squares on the raw inputs ahead of DAIML and HMAC too. This version, with the
-# streaming baseline beside it, has not been run on the real flights for this book (their
+# machinery and not of the learning. On Neural-Fly's own figure-8 flights, runs made while
+# this book was written (with an earlier version of this code and a fixed linear baseline
+# only) found least squares on the raw inputs ahead of DAIML and HMAC too. This version, with
+# the streaming baseline beside it, has not been run on the real flights for this book (their
 # licence keeps them out of it); point `NEURALFLY_DATA` at your clone, and the table above,
 # with its last line naming the winner, is the answer for the real data.
 

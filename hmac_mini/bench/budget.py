@@ -81,7 +81,7 @@ from hmac_mini.studies.book.training import LOCKSTEP_MODELS, group_sizes
 from hmac_mini.data.synthetic import TwoSourceSpec, two_source_flights
 
 TABLE_I_PLAN = {"benign": ALL_CONTROLLERS, TABLE_I_WORLD: CONTROLLER_NAMES + ("NF5",)}
-"""Chapter 7's Table I runs (issue 10): every controller with both diagnostics in the benign
+"""Chapter 7's Table I runs: every controller with both diagnostics in the benign
 world, and the six with NF5 in the world of the main table."""
 
 COST_AS = {"HMAC-phi_m": "NF"}

@@ -26,7 +26,7 @@ wind). Three such effects are simulated; every flight draws its own realisation.
    deflected wash pushes sideways along the body x axis (a force eta_side T e).
    Training uses type 1; the transfer experiment flies type 2 with models not retrained.
 
-Two more effects exist for the designed worlds (:mod:`hmac_mini.world.worlds`, issue 10); both
+Two more effects exist for the designed worlds (:mod:`hmac_mini.world.worlds`); both
 are off in the benign world, which then draws exactly the random numbers it always drew:
 
 4. **Re-fitted plate**: a plate mounted at its own angle alpha every flight (``mount_tilt``).
@@ -82,7 +82,7 @@ AIR_PLATES: dict[str, AirPlate] = {
         AirPlate("none", 0.0, 0.0, 0.0, 0.0),
         AirPlate("type1", area=0.0064, normal_cd=1.2, download=0.04, side=0.0),
         AirPlate("type2", area=0.0100, normal_cd=1.2, download=0.06, side=0.02),
-        # The designed worlds' plates (issue 10): the same plates, re-fitted by hand before
+        # The designed worlds' plates: the same plates, re-fitted by hand before
         # every flight, so each flight has its own unmeasured mounting angle. +-10 deg: a
         # 1.4 cm height difference across an 8 cm plate on foam-tape standoffs; +-20 deg
         # (2.7 cm across 8 cm) is the largest a visibly crooked mount would pass.

@@ -1,4 +1,4 @@
-"""The book's named worlds: which latent effects a flight meets (issue 10; chapters 2, 5, 7).
+"""The book's named worlds: which latent effects a flight meets (chapters 2, 5, 7).
 
 A world fixes the latent side of every scenario: the air plate the vehicle carries and the
 distributions of the latent processes (:class:`hmac_mini.world.latent.LatentParams`). The
@@ -8,7 +8,7 @@ chosen per flight (:meth:`World.scenario`).
 * ``benign``: the book's original world, bit for bit (the default). Its latent force is a
   slowly drifting, mostly vertical thrust error whose shape lies in the manageable
   features' span: the hierarchy has little to win there.
-* ``crooked-plate``: the designed world (issue 10, step 2): the larger plate, type 2, re-fitted
+* ``crooked-plate``: the designed world: the larger plate, type 2, re-fitted
   by hand before every flight at its own unmeasured angle, so its wash and its normal drag
   push along a tilted normal that differs from flight to flight. It is the best of the
   candidates tried (:data:`CANDIDATE_WORLDS`) by the ideal-feature headroom
@@ -77,7 +77,7 @@ CANDIDATE_WORLDS: dict[str, World] = {
               "type2-refitted", latent=AGED_CELL, latent_shapes=("thrust_curve", "tilted_plate")),
     )
 }
-"""The worlds tried while designing the second world (issue 10, step 2): runnable by name
+"""The worlds tried while designing the second world: runnable by name
 (``python -m hmac_mini.studies.headroom --world NAME``) so that every number of the design
 story can be reproduced."""
 

@@ -85,7 +85,7 @@ def test_bad_input_is_explained(separable_flights):
         DAIMLConfig(h_update_probability=2.0)
 
 
-# --- The loop's defining properties (Neural-Fly's, issue 9), pinned ----------------------------
+# --- The loop's defining properties (Neural-Fly's), pinned ----------------------------
 
 
 def test_pools_are_disjoint_one_step_per_flight_and_the_solve_sees_the_adaptation_batch(monkeypatch):

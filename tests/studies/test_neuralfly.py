@@ -101,7 +101,7 @@ def test_command_explains_wrong_conditions_and_missing_data(data_dir, tmp_path, 
     assert "--data DIR" in capsys.readouterr().err
 
 
-# --- Bad input: each case of issue 9, on synthetic files in the published format ------------
+# --- Bad input: each malformed-log case, on synthetic files in the published format ------------
 
 
 def _edit_cell(path, line, column, new_value):

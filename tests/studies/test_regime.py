@@ -1,4 +1,4 @@
-"""The regime map (issue 10, step 3): its synthetic latent force, the quick command, and the theory beside it."""
+"""The regime map: its synthetic latent force, the quick command, and the theory beside it."""
 
 import json
 import math

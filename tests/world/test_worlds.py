@@ -1,4 +1,4 @@
-"""The named worlds (issue 10): the benign world is the book's original world, bit for bit."""
+"""The named worlds: the benign world is the book's original world, bit for bit."""
 
 import hashlib
 

@@ -1,4 +1,4 @@
-"""The learned controllers over several training seeds, in each world (issue 10, step 3; chapter 7).
+"""The learned controllers over several training seeds, in each world (chapter 7).
 
     python -m hmac_mini.studies.experiment.training_seeds [--quick] [--worlds NAME ...] [--training-seeds N]
                                                [--flight-seeds N] [--jobs N] [--out DIR] [--overwrite]

@@ -1,4 +1,4 @@
-"""How much of the true force a set of features spans: the windowed R² (issue 10; chapters 4, 7).
+"""How much of the true force a set of features spans: the windowed R² (chapters 4, 7).
 
 No peer reports it, and a simulator can: it knows the true manageable and latent forces
 (``truth_m``, ``truth_r`` of :class:`hmac_mini.data.subdataset.SubDataset`). For features
