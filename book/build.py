@@ -107,6 +107,17 @@ def mathjax_folder() -> Path:
     return folder
 
 
+def this_build_section() -> str:
+    """The intro page's last section: on what machine, in what mode, this build ran (trained
+    networks, and so the learned controllers' numbers, differ from CPU to CPU)."""
+    from hmac_mini.machine import describe, machine_record
+
+    mode = "quick mode (HMAC_QUICK=1: its numbers are not the book's)" if quick_mode() else "full mode"
+    return (f"\n## This build\n\nThis copy of the book ran its chapters in {mode} on: "
+            f"{describe(machine_record())}. The JSON records that chapter 7's studies write carry the "
+            f"same description of the machine they ran on (their `machine` field).\n")
+
+
 def assemble_source(chapter_dir: Path, chapters: list[Path]) -> None:
     import yaml
 
@@ -120,6 +131,8 @@ def assemble_source(chapter_dir: Path, chapters: list[Path]) -> None:
     (SOURCE / "_config.yml").write_text(yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
     for name in ("intro.md", "notation.md", "bibliography.md", "recordings.md"):
         shutil.copy2(BOOK / name, SOURCE / name)
+    with open(SOURCE / "intro.md", "a", encoding="utf-8") as intro:
+        intro.write(this_build_section())
     (SOURCE / "exercises.md").write_text(exercises_page(REPO / "exercises" / "README.md"),
                                          encoding="utf-8")
     # The static folder exists before the build starts (files written there later are missed).

@@ -44,6 +44,7 @@ import time
 
 import numpy as np
 
+from hmac_mini.machine import describe
 from hmac_mini import views
 from hmac_mini.studies.experiment import protocol as experiment
 from hmac_mini.studies.experiment import training_seeds
@@ -415,6 +416,7 @@ seed_settings = training_seeds.study_settings(QUICK)
 seed_results = training_seeds.training_seed_study(seed_settings, OUT, jobs=JOBS)
 seed_json = output_dir("07_training_seeds") / "training_seeds.json"  # the records, for your own analysis
 seed_json.write_text(json.dumps(seed_results, indent=1) + "\n")
+print(f"this study ran on {describe(seed_results['machine'])} (its records say so: `machine`)")
 print(f"{len(seed_results['training_seeds'])} training seeds x {len(seed_results['flight_seeds'])} flight seeds "
       f"x {seed_results['duration_s']:g} s per world")
 

@@ -275,6 +275,9 @@ def test_chapter7_training_seed_study_is_consistent(chapter7):
     r = chapter7
     settings = r["seed_settings"]
     assert settings["worlds"] == ["benign", "crooked-plate"] and len(settings["training_seeds"]) == 2
+    from hmac_mini.machine import machine_record, same_machine
+
+    assert same_machine(json.loads(Path(r["seed_results_json"]).read_text())["machine"], machine_record())
     records = r["seed_records"]
     # Training seed 0 is the book's model: its flights are the Table I flights of the same seeds,
     # bit for bit (same models, world, gains, paths and flight seeds; Table I's quick flights

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / "hmac_mini"
-RANK = {"paths": 0, "command_line": 0, "parallel": 0, "your_code": 0, "world": 1, "flight": 2, "data": 3, "learning": 4, "control": 4, "views": 5, "studies": 6,
+RANK = {"paths": 0, "command_line": 0, "parallel": 0, "your_code": 0, "machine": 0, "world": 1, "flight": 2, "data": 3, "learning": 4, "control": 4, "views": 5, "studies": 6,
         "bench": 7, "commands": 7}
 PARALLEL = {frozenset({"learning", "control"})}
 

@@ -18,6 +18,7 @@ from scipy import stats
 from hmac_mini.bench import experiment as bench_experiment
 from hmac_mini.studies.experiment import command, protocol as experiment
 from hmac_mini.studies.book.datasets import simulator_fingerprint
+from hmac_mini.machine import machine_record, same_machine
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.environment import Scenario
 from hmac_mini.flight.simulator import Simulator
@@ -57,6 +58,7 @@ def test_cli_writes_valid_results_table_and_recordings(cli_run):
     proc, out, results = cli_run
     assert results["format"] == experiment.FORMAT and results["schema_version"] == experiment.SCHEMA_VERSION
     assert results["simulator_fingerprint"] == simulator_fingerprint()
+    assert same_machine(results["machine"], machine_record())  # the record says where it ran
     config = results["config"]
     assert config["world"] == experiment.TABLE_I_WORLD == "crooked-plate"  # the command's default world
     assert config["features"]["trained_in"] == "crooked-plate"

@@ -96,6 +96,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmac_mini.machine import machine_record
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.flight.records import FlightLog
 from hmac_mini.parallel import check_jobs
@@ -279,7 +280,7 @@ def run_experiment(config: ExperimentConfig, *, out_dir: str | os.PathLike,
     scenario_names = [s.name for s in specs]
     results = {
         "format": FORMAT, "schema_version": SCHEMA_VERSION,
-        "simulator_fingerprint": simulator_fingerprint(),
+        "simulator_fingerprint": simulator_fingerprint(), "machine": machine_record(),
         "config": {
             "world": world, "world_summary": lookup_world(world).summary,
             "quick": config.quick, "seeds": list(config.seeds), "duration_s": config.duration,

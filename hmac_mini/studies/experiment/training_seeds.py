@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmac_mini.machine import machine_record
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.parallel import check_jobs, default_jobs
 from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
@@ -170,7 +171,7 @@ def training_seed_study(settings: dict, models_dir: Path, worlds: Sequence[str] 
         print(f"trained {len(sets)} sets in {train_s:.0f} s, flew {len(plans)} flights in {fly_s:.0f} s",
               file=sys.stderr)
     return {
-        "format": FORMAT, "simulator_fingerprint": simulator_fingerprint(),
+        "format": FORMAT, "simulator_fingerprint": simulator_fingerprint(), "machine": machine_record(),
         "quick": quick, "worlds": list(worlds), "training_seeds": seeds, "flight_seeds": list(config.seeds),
         "duration_s": config.duration, "transient_s": config.transient, "condition": "wind3",
         "metric": "MSE of the true position after the transient [m^2]",

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmac_mini.machine import machine_record
 from hmac_mini.command_line import OneLineParser
 from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, BlockGains
 from hmac_mini.parallel import default_jobs
@@ -118,7 +119,7 @@ def regime_map(config: HeadroomConfig, quick: bool, jobs: int | None = None) -> 
         results.append({"point": point, "latent_gains": latent_gains(ShapedForce(point["size"], point["beta"],
                                                                                  point["time_scale"])).latent.__dict__,
                         "records": chunk, "summary": summarise(chunk)})
-    return {"format": "hmac_mini.regime", "base": BASE, "condition": config.condition, "seeds": list(config.seeds),
+    return {"format": "hmac_mini.regime", "machine": machine_record(), "base": BASE, "condition": config.condition, "seeds": list(config.seeds),
             "duration_s": config.duration, "transient_s": config.transient, "points": results}
 
 
