@@ -232,7 +232,7 @@ views.figure(rec.path, view="disturbance force, wind3 [N]",
 # 3. Fly the wave (`make_trajectory("wave")`) in wind3. Which axis has the larger error,
 #    and how does that relate to the fans' layout?
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {label: {"rmse_cm": rmse_cm(log), "crashed": log.status.crashed}
            for label, log in logs.items()}
 RESULTS["wind_over_still"] = ratio

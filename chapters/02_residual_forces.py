@@ -528,7 +528,7 @@ views.figure(worlds_rec.path, view="latent force f_r,z in both worlds [N]",
 #    happens to the per-condition fit's error, and to its correlation with $f_r$?
 # 3. The window refit uses 5 s. Try 1 s and 20 s. Which error grows in each case, and why?
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "latent_share": latent_share.tolist(),
     "time_scales": {k: v.tolist() for k, v in time_scales.items()},

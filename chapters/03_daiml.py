@@ -662,7 +662,7 @@ real_comparison = neuralfly_command.run(["--data", str(nf_folder), "--no-progres
 # licence keeps them out of it); point `NEURALFLY_DATA` at your clone, and the table above,
 # with its last line naming the winner, is the answer for the real data.
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "synthetic": synth_table,
     "synthetic_probe_x": synth_probe["input x"],

@@ -647,7 +647,7 @@ views.figure(rec.path, view=blueprints.CHAPTER4_LATENT_R2,
 # 3. Predict, before running it: would holding $a_m$ help on x in the `nowind` flights? Check
 #    it in the per-condition table of `bm.evaluate_against_truth(...).table()`.
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "fig5": fig5,
     "movement": {label: {"pass_movement": r["pass_movement"], "pass_weight": r["pass_weight"],

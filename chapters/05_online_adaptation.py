@@ -882,7 +882,7 @@ views.figure(headroom_rec.path, view="position error of NF-ideal, NF5-ideal, HMA
 # 3. Give the latent block a *faster* change than the manageable one (swap the two
 #    `BlockGains`). What happens to the spectra, and to the split correlations?
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "poles": {label: p.tolist() for label, p in poles.items()},
     "printed_rate_asymmetry": float(np.abs(printed - printed.T).max()),

@@ -1018,7 +1018,7 @@ views.figure(rec.path, view="bad gains: log10 s^T M s [J] and log10 |q~| [m]",
 # 5. With the tracking term off, find the $K$ at which the small-gain condition 6.15 fails
 #    for NF-C, and fly it. Does the vehicle care? What does that say about 6.15?
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "quick": QUICK, "seeds": list(SEEDS), "duration": DURATION,
     "closed_loop_rms_mN": closed_loop, "n_u_predicted_mN": 1000 * n_u_predicted,

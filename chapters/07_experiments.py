@@ -897,7 +897,7 @@ views.show_markdown(
 # 3. Lower INDI's filter cut-off to 2 Hz (`IndiGains(filter_cutoff_hz=2.0)`) and fly it
 #    at ten times the velocity noise. Which effect of the filter does the paper describe?
 
-# %%
+# %% tags=["remove-cell"]
 RESULTS = {
     "main_world": MAIN_WORLD,
     "main_config": main.results["config"],
