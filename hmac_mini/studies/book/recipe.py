@@ -96,6 +96,12 @@ class BookModelsConfig:
 #   stride 1: the paper's "slide this window by a single data".
 #   lr 0.1, movement cost w_max = 0.1 growing by halves, anchored at the previous pass:
 #     SSMLConfig's defaults (hmac_mini/learning/ssml.py explains each; chapter 4 measures it).
+#     On some windows this plain SGD step is beyond its stability limit (lr times the data
+#     term's largest curvature exceeds 2), so a pass stretches any difference between two
+#     trainings, down to a last bit of the labels; DAIML's Adam stretches it too, more slowly.
+#     The trained networks are a chaotic function of the data (`python -m
+#     hmac_mini.studies.book.sensitivity` measures it, call by call): a claim about a trained
+#     model rests on the training-seed study, not on one training.
 #   20-10-2 phi_r: the paper's, with no constant feature (phi_m holds it).
 #
 # Hierarchical schedule (Fig. 3; the paper gives no numbers): DAIML (cap 400 epochs), then 3
