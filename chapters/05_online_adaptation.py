@@ -570,9 +570,12 @@ views.figure(rec.path, view="P: adaptation gain over time",
 # `hmac_mini/studies/headroom/ideal_features.py` writes features down from the simulator's own force
 # laws, as functions of the network input $x$ alone (never of the hidden wind, draft, battery
 # or plate): $\phi_m^*$, the eight shapes of the rotor and body drag in the fans' wind, and
-# $\phi_r^*$, the thrust error $\tau(\sin\theta, \cos\theta)$, the plate's normal drag and each
-# world's own latent shapes (for a tilted plate, the first-order terms in its unknown angle).
-# Three structures fly them on the same composite law (eqs. 6-8), with the same gains:
+# $\phi_r^*$, the thrust error $\tau(\sin\theta, \cos\theta)$, the plate's normal drag in still
+# air and each world's own latent shapes (for a tilted plate, the first-order terms in its
+# unknown angle). What no such shape holds, they leave out: the plate's drag from the air
+# crossing it (the fans' jets and the draft), and the body drag beyond first order
+# (`hmac_mini/studies/headroom/force_parts.py` measures both on these flights). Three
+# structures fly them on the same composite law (eqs. 6-8), with the same gains:
 #
 # | structure | blocks | what it isolates |
 # |---|---|---|

@@ -615,8 +615,10 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 # ## Where the hierarchy pays: the regime map
 #
 # The book's two worlds, the benign one and the crooked plate, leave the hierarchy almost
-# nothing to win even with *ideal* features, whose spans hold the true forces exactly: their
-# *headroom* (`python -m hmac_mini.studies.headroom`, frozen in
+# nothing to win even with *ideal* features, whose spans hold the true forces but for what no
+# shape of the network input times a coefficient holds (the plate drag's share from the air
+# crossing the plate, the body drag beyond first order; `hmac_mini/studies/headroom/force_parts.py`
+# measures them): their *headroom* (`python -m hmac_mini.studies.headroom`, frozen in
 # `hmac_mini/studies/headroom/frozen_headroom/`) is about 1. Is that the
 # hierarchy, or these worlds? A world is a point among many: the latent force can be small
 # or large, its shape inside the fast block's span or outside it, its coefficient nearly

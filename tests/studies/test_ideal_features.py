@@ -146,3 +146,73 @@ def test_ideal_features_batch_rows_are_the_single_inputs_rows_bit_for_bit(name):
             np.testing.assert_array_equal(phi.batch(x[-n:].copy()), rows[-n:], err_msg=key)
     shape = ShapeFeature(0.3)
     np.testing.assert_array_equal(shape.batch(x), np.array([shape(row) for row in x]))
+
+
+def _logged_flight(world_name, path="figure8", seed=3, duration=8.0):
+    from hmac_mini.studies.headroom.force_parts import replay
+
+    scenario = world(world_name).scenario("wind3")
+    log = Simulator(scenario).fly(make_controller("NF-C"), make_trajectory(path), duration, seed)
+    return log, replay(log, scenario, seed)
+
+
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_the_replay_gives_back_the_logged_forces_part_by_part(name):
+    # The replay runs the flight's own random streams on the logged states: the same f_m and
+    # f_r, bit for bit, and parts of f_r that add up to it.
+    from hmac_mini.studies.headroom.force_parts import LATENT_PARTS
+
+    log, parts = _logged_flight(name)
+    np.testing.assert_array_equal(parts["f_m"], log.f_m)
+    np.testing.assert_array_equal(parts["f_r"], log.f_r)
+    np.testing.assert_allclose(sum(parts[part] for part in LATENT_PARTS), log.f_r, rtol=0, atol=1e-15)
+    assert np.all(parts["shaped force"] == 0.0)  # the worlds have no synthetic force
+
+
+@pytest.mark.parametrize("path", ["figure8", "wave"])
+def test_the_ideal_spans_rebuild_the_logged_forces_but_for_the_shares_they_leave_out(path):
+    # On a logged wind3 flight, with coefficients of the hidden state alone (the wind and draft
+    # for phi_m*, the thrust gains and the plate for phi_r*), the ideal pair rebuilds
+    # f_m + f_r exactly but for the three shares force_parts.left_out names: the body drag
+    # beyond first order (in the wind, and its change in the draft) and the plate drag's air share.
+    from hmac_mini.studies.headroom.force_parts import LEFT_OUT, left_out, manageable_coefficients_in
+
+    log, parts = _logged_flight("benign", path)
+    shares = left_out(log, parts)
+    assert set(shares) == set(LEFT_OUT)
+    x = network_input(log.v, log.theta, log.thrust_prev)
+    along, side = parts["thrust gains"].T
+    plate = air_plate(world("benign").test_plate)
+    k_plate = 0.5 * AIR_DENSITY * plate.normal_cd * plate.area
+    a_r = np.zeros((len(x), LatentFeatures().dim, 2))
+    a_r[:, 0] = np.column_stack([-VEHICLE.weight * (along - 1.0), VEHICLE.weight * side])  # tau s
+    a_r[:, 1] = np.column_stack([VEHICLE.weight * side, VEHICLE.weight * (along - 1.0)])  # tau c
+    a_r[:, 2, 0] = a_r[:, 3, 1] = -k_plate  # -s q, c q: the plate's still-air drag
+    a_m = manageable_coefficients_in(log.wind + log.draft, along)  # the air the vehicle meets, the real thrust
+    rebuilt = (np.einsum("nd,nda->na", ManageableFeatures()(x), a_m) + np.einsum("nd,nda->na", LatentFeatures()(x), a_r)
+               + sum(shares.values()))
+    np.testing.assert_allclose(rebuilt, log.f_m + log.f_r, rtol=0, atol=1e-15)
+    # phi_r*'s own part: the thrust error and the still-air plate drag, exactly.
+    np.testing.assert_allclose(np.einsum("nd,nda->na", LatentFeatures()(x), a_r),
+                               parts["thrust error"] + parts["plate drag, still air"], rtol=0, atol=1e-15)
+    # The body drag's shares are its Taylor remainders: second order in v, at most 3/2 c_q |v|^2
+    # per axis in one wind, and a difference of two of them in the draft.
+    bound = 1.5 * BODY_DRAG_CQ * (log.v**2).sum(axis=1)[:, None]
+    assert np.all(np.abs(shares["body drag beyond first order"]) <= bound + 1e-12)
+    assert np.all(np.abs(shares["draft's drag beyond first order"]) <= 2.0 * bound + 1e-12)
+    np.testing.assert_array_equal(shares["plate drag's air share"], parts["plate drag"] - parts["plate drag, still air"])
+
+
+def test_the_budget_measures_every_part_on_the_headrooms_flights():
+    # What force_parts.budget reports: the RMS of f_m, f_r, each part of f_r and each left-out
+    # share, per path. The plate's air share is no small correction to what phi_r* holds of
+    # the plate: it exceeds the still-air drag.
+    from hmac_mini.studies.headroom.force_parts import LATENT_PARTS, LEFT_OUT, budget
+
+    table = budget("benign", seeds=(0,), duration=8.0, transient=2.0)
+    assert set(table) == {"figure8", "wave"}
+    for row in table.values():
+        assert set(row) == {"f_m", "f_r", "plate drag, still air", *LATENT_PARTS, *LEFT_OUT}
+        assert all(np.isfinite(v) and v >= 0.0 for v in row.values())
+        assert row["shaped force"] == 0.0 < row["plate drag, still air"] < row["plate drag's air share"]
+        assert row["body drag beyond first order"] < 0.05 * row["f_m"]  # a few per cent of f_m

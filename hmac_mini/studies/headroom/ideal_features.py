@@ -23,12 +23,26 @@ f_m up to the second-order remainder of the body drag).
 
 **phi_r*, the latent force.** The thrust error (kappa - eta - 1) T b + eta_side T e is
 exactly tau (s, c) times slowly drifting coefficients. The plate's normal drag
--rho C_n A v_n |v_n| n / 2 along its normal n is (for a plate mounted square) the shape
-n v_n |v_n| with v_n = n . v, times the plate's constant drag coefficient (the wind's
-part of v_n is small where the plate is level: the jets blow horizontally). The world's
-further latent effects add their own shapes (:func:`latent_shapes`). The draft's extra
-drag lies in phi_m*'s span (it is the same drag law in a slightly different wind) and is
-left to phi_m*.
+-rho C_n A u_n |u_n| n / 2 along its normal n acts on the velocity of the air across the
+plate, u_n = n . (v - w - d) with the fans' wind w and the draft d
+(:meth:`hmac_mini.world.latent.LatentDisturbance.plate_drag`). phi_r* holds its still-air
+part: for a plate mounted square, the shape n v_n |v_n| with v_n = n . v, times the plate's
+constant drag coefficient. The rest, the plate drag's *air share* (the drag in the air minus
+the drag in still air), is left out: it depends on the air's velocity across the plate through
+the sign and size of u_n, which no shape of x times a coefficient reproduces, and on the
+book's paths the air across the plate and the vehicle's own velocity across it are of one
+size. The world's further latent effects add their own shapes (:data:`LATENT_SHAPES`). The
+draft's extra drag lies in phi_m*'s span to first order (it is the same drag law in a slightly
+different wind) and is left to phi_m*.
+
+**What they leave out**, then, of the true forces: the body drag beyond first order in v (of
+f_m) and the plate drag's air share (of f_r), besides the remainders of the expansions each
+shape states (the draft's drag beyond first order, a tilted plate beyond first order in its
+angle, the thrust curve beyond second order in tau - 1). An ideal feature that knew the wind
+would hold the first two, but it would be a function of more than the network input, which no
+learned feature and no controller of the book has. :mod:`hmac_mini.studies.headroom.force_parts`
+splits a logged flight's true forces into their parts and measures the left-out shares on a
+world's test flights (``python -m hmac_mini.studies.headroom.force_parts``).
 
 Every feature here is elementwise arithmetic on the input's columns: called with one input x
 (6,) it gives one row (dim,), with N inputs (N, 6) the N rows (N, dim), each exactly the row its
