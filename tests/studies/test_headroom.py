@@ -86,3 +86,49 @@ def test_the_study_flies_lockstep_batches_whose_records_do_not_depend_on_jobs():
 
     alone = headroom.fly_ideal("NF5-ideal", world("crooked-plate"), "wave", 1, config)
     assert alone in here and alone["mse_m2"] is not None
+
+
+def _copy_force_laws(root):
+    """A copy of the sources :func:`headroom.force_law_digest` reads, under ``root``."""
+    import shutil
+
+    for entry in headroom.FORCE_LAW_SOURCES:
+        source, target = headroom.PACKAGE / entry, root / entry
+        if source.is_dir():
+            shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(source, target)
+    return root
+
+
+def _edited(path, old, new):
+    text = path.read_text()
+    assert text.count(old) == 1, old
+    path.write_text(text.replace(old, new))
+
+
+def test_the_fingerprint_sees_the_force_laws_and_not_their_wording(tmp_path):
+    # The frozen numbers belong to the force laws they were flown under: raising the air's
+    # density, a drag constant or a plate's area, or editing the ideal features, changes every
+    # world's fingerprint; rewording a comment or a docstring does not.
+    from hmac_mini.world.worlds import world_names
+
+    names = world_names()
+    today = {name: headroom.world_fingerprint(name) for name in names}
+    package = _copy_force_laws(tmp_path / "hmac_mini")
+    assert {name: headroom.world_fingerprint(name, package) for name in names} == today
+    params = package / "world" / "params.py"
+    _edited(params, "AIR_DENSITY = 1.2  # [kg/m^3], sea level", "AIR_DENSITY = 1.2  # [kg/m^3] at sea level")
+    _edited(params, '"""The numbers that define the vehicle', '"""The values that define the vehicle')
+    assert {name: headroom.world_fingerprint(name, package) for name in names} == today
+    for module, old, new in (("world/params.py", "AIR_DENSITY = 1.2 ", "AIR_DENSITY = 1.3 "),
+                             ("world/aerodynamics.py", "BODY_AREA = 0.003 ", "BODY_AREA = 0.004 "),
+                             ("world/latent.py", 'AirPlate("type1", area=0.0064', 'AirPlate("type1", area=0.0065'),
+                             ("studies/headroom/ideal_features.py", "q = vn * np.abs(vn)", "q = vn * vn")):
+        changed = _copy_force_laws(tmp_path / module.replace("/", "_") / "hmac_mini")
+        _edited(changed / module, old, new)
+        for name in names:
+            assert headroom.world_fingerprint(name, changed) != today[name], (module, name)
+    (package / "world" / "new_effect.py").write_text("GUST_FACTOR = 1.1\n")  # a module added later
+    assert headroom.world_fingerprint("benign", package) != today["benign"]

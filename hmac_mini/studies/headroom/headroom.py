@@ -31,15 +31,18 @@ unless ``--overwrite``.
 
 **The frozen headroom.** Every world's headroom was flown once, before any learned controller
 flew there, and frozen in ``frozen_headroom/`` (its README lists them) with the fingerprint of
-the world and gains it was flown with (:func:`world_fingerprint`). :func:`frozen_results` is the
+the world, force laws, ideal features and gains it was flown with (:func:`world_fingerprint`). :func:`frozen_results` is the
 one reader of those files: it refuses a file whose fingerprint is no longer today's.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import io
 import json
 import sys
+import tokenize
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -161,12 +164,58 @@ def fly_ideal(structure: str, the_world: World, path: str, seed: int, config: He
     return fly_records([plan], config, jobs=1)[0]
 
 
-def world_fingerprint(world_name: str) -> str:
-    """A hash of everything that defines a world's flights and its gains: two results files
-    with the same fingerprint were flown in the same world with the same gains."""
+PACKAGE = Path(__file__).resolve().parents[2]
+"""The ``hmac_mini`` package folder, whose force-law sources :func:`force_law_digest` reads."""
+
+FORCE_LAW_SOURCES = ("world", "studies/headroom/ideal_features.py")
+"""What the forces of a headroom flight come from, relative to :data:`PACKAGE`: every module of
+the world package (the drag laws and their constants, the air plates, the fans' wind, the latent
+processes and their random streams, the named worlds) and the ideal features the structures fly.
+A folder covers every module in it, so a new force-law module is covered the day it is added."""
+
+
+def code_tokens(source: str) -> list[str]:
+    """The tokens of Python ``source`` that make up its code: comments, blank lines and every
+    bare string statement (docstrings, and the strings that document a constant) are left out,
+    layout tokens keep their kind only. Rewording a comment or a docstring leaves them unchanged;
+    any change to a statement or a constant changes them."""
+    tree = ast.parse(source)
+    documentation = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+            documentation.update(range(node.lineno, node.end_lineno + 1))
+    tokens = []
+    for token in tokenize.generate_tokens(io.StringIO(source).readline):
+        if token.type in (tokenize.COMMENT, tokenize.NL, tokenize.ENDMARKER) or token.start[0] in documentation:
+            continue
+        layout = token.type in (tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT)
+        tokens.append(tokenize.tok_name[token.type] if layout else token.string)
+    return tokens
+
+
+def force_law_digest(package: Path = PACKAGE) -> str:
+    """SHA-256 over the code (:func:`code_tokens`) of every module of :data:`FORCE_LAW_SOURCES`
+    under ``package``, each with its path, in sorted order."""
+    digest = hashlib.sha256()
+    for entry in FORCE_LAW_SOURCES:
+        path = Path(package) / entry
+        for module in (sorted(path.rglob("*.py")) if path.is_dir() else [path]):
+            digest.update(module.relative_to(package).as_posix().encode() + b"\0")
+            digest.update("\0".join(code_tokens(module.read_text())).encode() + b"\0")
+    return digest.hexdigest()
+
+
+def world_fingerprint(world_name: str, package: Path = PACKAGE) -> str:
+    """A hash of everything that defines a world's flights and its gains: the World record, its
+    air plates, its gains and the code of the force laws and ideal features
+    (:func:`force_law_digest` of ``package``). Two results files with the same fingerprint were
+    flown in the same world, under the same force laws, with the same features and gains. The
+    simulator's stepping and the controllers' code are not part of it: the reference flights of
+    ``tests/flight/golden.py`` pin those."""
     the_world = world(world_name)
     plates = [air_plate(name) for name in (the_world.training_plate, the_world.test_plate, the_world.transfer_plate)]
-    text = repr(replace(the_world, summary="")) + repr(plates) + repr(adaptive_gains(world_name))
+    text = (repr(replace(the_world, summary="")) + repr(plates) + repr(adaptive_gains(world_name))
+            + force_law_digest(package))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -211,8 +260,9 @@ def frozen_results(world_name: str, folder: Path = FROZEN) -> dict:
     if results.get("world_fingerprint") != today:
         raise FrozenHeadroomError(
             f"{path} was flown in world {world_name!r} with fingerprint {results.get('world_fingerprint')}, but "
-            f"today's world and gains give {today}: the world, its air plates or its gains changed after the "
-            "headroom was frozen. Undo that change, or, if it is meant, fly the headroom again and freeze it "
+            f"today's world and gains give {today}: the world, its air plates, its gains, the force laws or "
+            "the ideal features changed after the headroom was frozen. Undo that change, or, if it is meant, "
+            "fly the headroom again and freeze it "
             f"(python -m hmac_mini.studies.headroom --world {world_name} --seeds 10 --out {path.parent} "
             "--overwrite) and update the table in README.md there")
     return results
