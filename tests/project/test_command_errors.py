@@ -134,3 +134,22 @@ def test_kalman_theory_refuses_to_replace_results_or_write_into_a_file(tmp_path,
     assert_refused(run("hmac_mini.studies.regime.kalman_theory", "--out", str(folder), env_out=tmp_path), "--overwrite")
     assert (folder / "kalman_theory.json").read_text() == "{}"
     assert_refused(run("hmac_mini.studies.regime.kalman_theory", "--out", str(a_file), env_out=tmp_path), "--out")
+
+
+@pytest.mark.parametrize("module, argv, piece", [
+    ("hmac_mini.studies.headroom.force_parts", ["--world", "flat"], "unknown world 'flat'"),
+    ("hmac_mini.studies.headroom.force_parts", ["--seeds", "0"], "--seeds must be at least 1"),
+    ("hmac_mini.studies.headroom.force_parts", ["--duration", "4"], "--duration must exceed"),
+    ("hmac_mini.studies.book.sensitivity", ["--world", "flat"], "unknown world 'flat'"),
+    ("hmac_mini.studies.book.sensitivity", ["--factor", "-1"], "--factor must be a positive number"),
+    ("hmac_mini.studies.book.sensitivity", ["--models", "NF5"], "--models must name HMAC, NF or both"),
+    ("hmac_mini.studies.book.sensitivity", ["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_measurement_commands_refuse_bad_flags_before_any_work(tmp_path, module, argv, piece):
+    env_out = tmp_path / "hmac_out"
+    assert_refused(run(module, *argv, env_out=env_out, timeout=60), piece)
+    assert not env_out.exists() or not [p for p in env_out.rglob("*") if p.is_file()]
+
+
+def test_sensitivity_under_a_bad_hmac_out(tmp_path, a_file):
+    assert_refused(run("hmac_mini.studies.book.sensitivity", env_out=a_file / "sub"), "HMAC_OUT", str(a_file))

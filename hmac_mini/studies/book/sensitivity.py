@@ -205,7 +205,7 @@ def describe(results: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hmac_mini.paths import output_dir
+    from hmac_mini.paths import OutputFolderError, output_dir
     from hmac_mini.studies.book.datasets import book_dataset
     from hmac_mini.world.worlds import world_names
 
@@ -216,14 +216,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--full", action="store_true", help="the full-mode data and configuration")
     parser.add_argument("--models", default="HMAC,NF", help="which trainings to compare: HMAC, NF or both")
     args = parser.parse_args(argv)
+    models = args.models.split(",")
+    problem = None
     if args.world not in world_names():
-        print(f"error: unknown world {args.world!r}; valid: {', '.join(world_names())}", file=sys.stderr)
+        problem = f"unknown world {args.world!r}; valid: {', '.join(world_names())}"
+    elif not (np.isfinite(args.factor) and args.factor > 0.0):
+        problem = f"--factor must be a positive number, got {args.factor}"
+    elif not models or not set(models) <= {"HMAC", "NF"}:
+        problem = f"--models must name HMAC, NF or both (comma-separated), got {args.models!r}"
+    if problem is None:
+        try:
+            out = output_dir()
+        except OutputFolderError as error:
+            problem = str(error)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
         return 2
     config = replace(FULL if args.full else QUICK, seed=args.seed)
-    flights = book_dataset("training", not args.full, output_dir(), world=args.world)
+    flights = book_dataset("training", not args.full, out, world=args.world)
     print(f"world {args.world}, training seed {args.seed}, labels x {args.factor!r} "
           f"({'full' if args.full else 'quick'} mode)")
-    print(describe(label_sensitivity(flights, config, args.factor, args.models.split(","))))
+    print(describe(label_sensitivity(flights, config, args.factor, models)))
     return 0
 
 

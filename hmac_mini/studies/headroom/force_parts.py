@@ -198,11 +198,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="flight length [s]")
     args = parser.parse_args(argv)
     names = world_names() if args.world is None else [args.world]
+    transient = 5.0
+    problem = None
     if args.world is not None and args.world not in world_names():
-        print(f"error: unknown world {args.world!r}; valid: {', '.join(world_names())}", file=sys.stderr)
+        problem = f"unknown world {args.world!r}; valid: {', '.join(world_names())}"
+    elif args.seeds < 1:
+        problem = f"--seeds must be at least 1, got {args.seeds}"
+    elif not args.duration > transient:
+        problem = f"--duration must exceed the {transient:g} s start-up transient, got {args.duration}"
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
         return 2
     for name in names:
-        for path, row in budget(name, range(args.seeds), args.duration).items():
+        for path, row in budget(name, range(args.seeds), args.duration, transient).items():
             print(f"{name} {path}: RMS [mN] " + ", ".join(f"{k} {1e3 * v:.2f}" for k, v in row.items()))
     return 0
 
