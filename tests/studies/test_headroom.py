@@ -1,4 +1,4 @@
-"""The headroom command (issue 10, step 1): runs in quick mode, writes JSON, refuses bad input."""
+"""The headroom command: runs in quick mode, writes JSON, refuses bad input."""
 
 import json
 
@@ -47,7 +47,7 @@ def test_unknown_world_gets_the_valid_list(tmp_path, capsys):
 
 
 def test_frozen_headroom_files_belong_to_todays_worlds():
-    # The design's numbers were committed with the worlds, frozen (issue 10, step 2): a world
+    # The design's numbers were committed with the worlds, frozen: a world
     # or gain changed afterwards no longer matches the fingerprint its numbers were flown with.
     from hmac_mini.world.worlds import world_names
 

@@ -1,4 +1,4 @@
-"""Ideal features (issue 10, step 1): they rebuild the simulator's true force from the network input."""
+"""Ideal features: they rebuild the simulator's true force from the network input."""
 
 import math
 

@@ -1,6 +1,6 @@
 """Ideal features: phi_m* and phi_r* derived from the simulator's own force laws.
 
-What a perfectly learned hierarchy could know (issue 10, step 1; chapters 2, 5 and 7). Each
+What a perfectly learned hierarchy could know (chapters 2, 5 and 7). Each
 feature is a function of the network input x = [v_x, v_z, cos th, sin th, T_l/T_h, T_r/T_h]
 alone (:func:`hmac_mini.data.residual.network_input`), never of the hidden state (the wind,
 the draft, the battery, the plate's mount), so a controller may fly it. The hidden state
