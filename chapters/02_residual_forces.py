@@ -33,7 +33,6 @@ from hmac_mini import views
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.data.residual import INPUT_NAMES
 from hmac_mini.data.stencil import NOISE_GAIN, five_point_derivative
 from hmac_mini.flight.metrics import rms
 from hmac_mini.views import blueprints

@@ -42,7 +42,7 @@ from hmac_mini.flight.signals import BatchController, Measurement, PositionContr
 from hmac_mini.flight.trajectories import Trajectory
 from hmac_mini.flight.vehicle import PlanarQuadrotors
 from hmac_mini.world.environment import Environment, Scenario
-from hmac_mini.world.params import GRAVITY, AttitudeGains, FlightVolume, RateParams, SensorParams, VehicleParams
+from hmac_mini.world.params import AttitudeGains, FlightVolume, RateParams, SensorParams, VehicleParams
 
 
 @dataclass(frozen=True)

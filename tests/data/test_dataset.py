@@ -1,7 +1,6 @@
 """Datasets: labelling, determinism, and the file format's failure cases."""
 
 import json
-import zipfile
 
 import numpy as np
 import pytest

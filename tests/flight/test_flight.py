@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hmac_mini.world.environment import Scenario
-from hmac_mini.flight.simulator import Simulator, fly
+from hmac_mini.flight.simulator import fly
 from hmac_mini.world.latent import LatentParams
 from hmac_mini.world.params import SensorParams, VehicleParams
 from hmac_mini.control.pid import PID

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 
 from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
 from hmac_mini.learning.evaluation import FeatureModel, evaluate

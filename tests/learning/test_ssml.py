@@ -4,7 +4,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import torch
 from seeded_weights import assert_seed_decides_weights
 
 from hmac_mini.learning.features import FeatureNet

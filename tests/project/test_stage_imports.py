@@ -11,7 +11,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / "hmac_mini"
 RANK = {"paths": 0, "command_line": 0, "parallel": 0, "your_code": 0, "machine": 0, "world": 1, "flight": 2, "data": 3, "learning": 4, "control": 4, "views": 5, "studies": 6,

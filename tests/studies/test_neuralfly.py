@@ -4,7 +4,6 @@ import csv
 
 import numpy as np
 import pytest
-import torch
 
 from hmac_mini.studies.neuralfly import logs as neuralfly
 from hmac_mini.studies.neuralfly.logs import (

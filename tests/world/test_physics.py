@@ -1,6 +1,5 @@
 """The simulator against textbook physics (issue: foundation, "Physics")."""
 
-import math
 
 import numpy as np
 import pytest

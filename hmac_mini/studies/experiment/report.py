@@ -99,8 +99,8 @@ def markdown_table(results: dict) -> str:
         for pair, per_scenario in ratios.items():
             parts = [_ratio_cell(per_scenario[s]) for s in scenarios]
             lines += [f"| {pair} | ours | " + " | ".join(p[0] for p in parts) + " |",
-                      f"| | change | " + " | ".join(p[1] for p in parts) + " |",
-                      f"| | seeds better | " + " | ".join(p[2] for p in parts) + " |"]
+                      "| | change | " + " | ".join(p[1] for p in parts) + " |",
+                      "| | seeds better | " + " | ".join(p[2] for p in parts) + " |"]
             if pair == "HMAC/NF":
                 paper = []
                 for s in scenarios:

@@ -160,7 +160,7 @@ def tilted_plate_shapes(x: np.ndarray) -> tuple[np.ndarray, ...]:
     s p, c p span it."""
     vx, vz, c, s, tau = _unpack(x)
     vb, ve = -s * vx + c * vz, c * vx + s * vz
-    q, p = vb * np.abs(vb), ve * np.abs(vb)
+    q, p = vb * np.abs(vb), ve * np.abs(vb)  # noqa: F841 (q: the docstring's other shape)
     return (s * p, c * p)
 
 

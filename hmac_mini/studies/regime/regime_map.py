@@ -45,7 +45,6 @@ from hmac_mini.studies.headroom.headroom import (PATHS, STRUCTURES, HeadroomConf
 from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
-from hmac_mini.world.wind import TEST_CONDITION
 from hmac_mini.world.worlds import world
 
 BASE = {"size": 0.05, "beta": 1.0, "time_scale": 1000.0, "noise": 1.0}
