@@ -15,69 +15,20 @@ Arguments arrive as nested lists and are handed to the student as float numpy ar
 the request lists them in "arrays". Replies: {"ok": true, "value": ...} or
 {"ok": false, "error": TYPE, "message": TEXT}.
 
-The runtime guard: the request header names the reference implementations the exercise
-forbids (module, attribute). An import hook replaces them, wherever they are bound inside
-hmac_mini, with a function that raises ``ReferenceUsed``: calling the reference gives the
-student nothing (the grader also checks the source statically and flags the exercise).
+It runs as ``python -I -S``: the header names the folders to put on ``sys.path`` (the copied
+hmac_mini modules the exercise allows, and numpy), which is all it can import besides the
+standard library (see :mod:`exercises.sandbox`). Nothing here guards anything: the grader
+trusts no byte of what this process sends, and the answers are not in its file-system view.
 This file is standard library plus numpy only; it is released to students.
 """
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.machinery
 import importlib.util
 import json
 import os
 import sys
 import traceback
-
-
-class ReferenceUsed(RuntimeError):
-    """Raised when a submission calls the reference implementation it must write itself."""
-
-
-def _poisoned(qualname: str):
-    def refuse(*args, **kwargs):
-        raise ReferenceUsed(f"{qualname} is the reference implementation of this exercise; "
-                            "write it yourself")
-    return refuse
-
-
-class _Guard(importlib.abc.MetaPathFinder):
-    """After any hmac_mini module executes, replace the forbidden objects bound in it."""
-
-    def __init__(self, forbidden):
-        self.forbidden = {(m, a) for m, a in forbidden}
-        self.originals: dict[int, str] = {}
-
-    def find_spec(self, name, path, target=None):
-        if not name.startswith("hmac_mini"):
-            return None
-        spec = importlib.machinery.PathFinder.find_spec(name, path)
-        if spec is None or spec.loader is None:
-            return spec
-        loader, guard = spec.loader, self
-
-        class Wrapped(importlib.abc.Loader):
-            def create_module(self, spec):
-                return loader.create_module(spec)
-
-            def exec_module(self, module):
-                loader.exec_module(module)
-                guard.poison(module)
-
-        spec.loader = Wrapped()
-        return spec
-
-    def poison(self, module) -> None:
-        for mod_name, attr in self.forbidden:
-            if module.__name__ == mod_name and hasattr(module, attr):
-                self.originals[id(getattr(module, attr))] = f"{mod_name}.{attr}"
-        for key, value in list(vars(module).items()):
-            qual = self.originals.get(id(value))
-            if qual is not None:
-                setattr(module, key, _poisoned(qual))
 
 
 def _plain(value):
@@ -99,7 +50,7 @@ def main() -> None:
     sys.stdout = sys.stderr
     reply = os.fdopen(reply_fd, "w", buffering=1)
     header = json.loads(sys.stdin.readline())
-    sys.meta_path.insert(0, _Guard(header.get("forbidden", [])))
+    sys.path[:0] = header.get("path", [])
     module = error = None
     try:
         spec = importlib.util.spec_from_file_location("submission", header["file"])

@@ -40,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wall", type=float, help="wall-clock limit per check [s]")
     p.add_argument("--cpu", type=int, help="CPU-time limit per check [s]")
     p.add_argument("--memory", type=int, help="memory limit per check [MiB]")
+    p.add_argument("--deadline", type=float, help="time limit of the whole grading [s] (default 540)")
     p = sub.add_parser("bundle", help="write a Gradescope autograder zip (setup.sh, run_autograder)")
     p.add_argument("out_zip", type=Path)
     p.add_argument("--overwrite", action="store_true")
@@ -104,7 +105,9 @@ def run(args) -> int:
         if not (args.dir / f"{args.name}.py").is_file():
             raise UsageError(f"no file {args.dir / (args.name + '.py')}; pass --dir with the folder "
                              "that holds it")
-        results = grader.grade(args.dir, [args.name], include_hidden=False, quick=quick)
+        # a student's own machine: no isolation needed to check one's own file
+        results = grader.grade(args.dir, [args.name], include_hidden=False, quick=quick,
+                               require_safe=False)
         print(grader.report(results))
         return 0
     if args.command == "grade":
@@ -117,8 +120,15 @@ def run(args) -> int:
             raise UsageError(f"the folder of --out ({args.out.parent}) does not exist; create it first")
         names = _names(args.only, known) if args.only else known
         limits = _limits(args)
+        if args.deadline is not None and not args.deadline > 0:
+            raise UsageError(f"--deadline must be positive, got {args.deadline}")
         started = time.monotonic()
-        results = grader.grade(args.submission_dir, names, limits, quick=quick)
+        from exercises.sandbox import Unsafe
+        try:
+            results = grader.grade(args.submission_dir, names, limits, quick=quick,
+                                   deadline_s=args.deadline or grader.DEADLINE_S)
+        except Unsafe as error:
+            raise UsageError(str(error)) from None
         results["execution_time"] = round(time.monotonic() - started, 2)
         grader.write(results, args.out)
         print(grader.report(results))

@@ -2,14 +2,20 @@
 
 The checks never import hmac_mini themselves: when a library name changes, it changes here.
 Each function takes and returns plain numpy data (the same signatures the students write),
-so the check compares like with like. ``FORBIDDEN`` lists, per exercise, the hmac_mini
-objects a submission must not import (the runtime guard of :mod:`exercises.child` and the
-static check of :mod:`exercises.static` use it).
+so the check compares like with like.
+
+What a submission may reach of hmac_mini is an allow-list: ``ALLOWED`` names, per exercise,
+the modules copied into the student process's view (:func:`exercises.sandbox.build_tree`);
+nothing else of the library exists there, so neither the reference implementation nor any
+helper it is built from (``residual_force_row``, ``composite_error``, ...) can be imported.
+``FORBIDDEN`` lists the reference objects themselves, for the static check
+(:mod:`exercises.static`), the second line, and for the messages.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -46,8 +52,29 @@ FORBIDDEN: dict[str, tuple[tuple[str, str], ...]] = {
 }
 
 
+# The book's constants (GRAVITY, VehicleParams, RateParams, ...): plain numbers, no algorithm.
+CONSTANTS = ("hmac_mini.world.params",)
+ALLOWED: dict[str, tuple[str, ...]] = {name: CONSTANTS for name in (
+    "decompose_force", "five_point", "residual_label", "ridge_lstsq", "spectral_projection",
+    "daiml_loss", "ssml_window", "control_law", "composite_step", "lyapunov", "table_mse",
+    "open_adaptive_flight")}
+
+
+def allowed(name: str) -> tuple[str, ...]:
+    """The hmac_mini modules exercise ``name`` may import (the constants, unless it says more)."""
+    return ALLOWED.get(name, CONSTANTS)
+
+
+def preload(names) -> None:
+    """Load the instructor's solutions of ``names`` (where present) before any student code runs."""
+    for name in names:
+        if (PROBLEMS / name / "solution.py").exists():
+            instructor(name)
+
+
+@functools.lru_cache(maxsize=None)
 def instructor(name: str):
-    """The instructor's solution module of exercise ``name`` (grader side only)."""
+    """The instructor's solution module of exercise ``name`` (grader side only; loaded once)."""
     path = PROBLEMS / name / "solution.py"
     if not path.exists():
         raise FileNotFoundError(f"no instructor solution for {name}: hidden checks need the "

@@ -55,7 +55,8 @@ def test_grading_is_deterministic(instructor_submission, tmp_path):
     broken.mkdir()
     source = (instructor_submission / "ridge_lstsq.py").read_text().replace("* (gamma / norm)", "* 0.9")
     (broken / "ridge_lstsq.py").write_text(source)
-    runs = [grader.grade(broken, ["ridge_lstsq"], TEST_LIMITS)["tests"] for _ in range(2)]
+    runs = [[{k: v for k, v in t.items() if k != "extra_data"}  # timings and sandbox user ids vary
+             for t in grader.grade(broken, ["ridge_lstsq"], TEST_LIMITS)["tests"]] for _ in range(2)]
     assert runs[0] == runs[1]
     assert 0 < sum(t["score"] for t in runs[0]) < sum(t["max_score"] for t in runs[0])
     clip = [t for t in runs[0] if "Frobenius clip" in t["name"]][0]
@@ -100,17 +101,21 @@ def test_feedback_says_symmetry_lost(instructor_submission, tmp_path):
     assert spd["score"] == 0 and "lost its symmetry" in spd["output"]
 
 
-def test_fallback_isolation_grades_and_says_so(instructor_submission, tmp_path, monkeypatch):
-    """Where namespaces are missing (macOS, containers) the grader falls back to a process
-    group and rlimits, still grades, still stops a hung submission, and reports the mode."""
-    monkeypatch.setattr(sandbox, "isolation", lambda: "process-group")
-    results = grader.grade(instructor_submission, ["five_point"], TEST_LIMITS)
+def test_without_a_safe_mode_grade_refuses_and_check_still_works(instructor_submission, tmp_path, monkeypatch):
+    """Not root (a student's laptop, macOS): ``grade`` refuses and says why; ``check`` (the
+    public checks on one's own file, require_safe=False) still grades, still stops a hung
+    submission, and reports the mode."""
+    monkeypatch.setattr(sandbox, "_detect", lambda no_unshare: ("local", "not root (simulated)", False))
+    assert sandbox.isolation() == "local"
+    with pytest.raises(sandbox.Unsafe, match="refusing to grade: not root"):
+        grader.grade(instructor_submission, ["five_point"], TEST_LIMITS)
+    results = grader.grade(instructor_submission, ["five_point"], TEST_LIMITS, require_safe=False)
     assert results["score"] == results["extra_data"]["max_score"] == 8
-    assert results["extra_data"]["isolation"] == "process-group"
+    assert results["extra_data"]["isolation"] == "local"
     hung = tmp_path / "hung"
     hung.mkdir()
     (hung / "five_point.py").write_text("def five_point_derivative(values, dt):\n    while True:\n        pass\n")
     results = grader.grade(hung, ["five_point"], sandbox.Limits(wall_s=1.5, cpu_s=1, memory_mib=1024),
-                           include_hidden=False)
+                           include_hidden=False, require_safe=False)
     assert results["score"] == 0
     assert all(("wall-clock" in t["output"]) or ("CPU-time" in t["output"]) for t in results["tests"])
