@@ -45,6 +45,13 @@ def _step(calls, a, P, phi, y, phi_s, s, blocks, student, what):
     return got_a, got_P, want_a, want_P
 
 
+def _tracking_hints(want_P, phi_s, s):
+    """The a_new of a step whose tracking term (a += dt P phi_s^T s) has its sign flipped, or is missing."""
+    term = DT * want_P @ (phi_s.T @ s)
+    return [(lambda w: w - 2 * term, "the tracking term has the wrong sign: a += dt P phi_s^T s (eq. 7)"),
+            (lambda w: w - term, "the tracking term dt P phi_s^T s is missing")]
+
+
 def one_step(calls, rng):
     blocks, student = _setup(rng)
     a, P = _state(rng)
@@ -53,7 +60,13 @@ def one_step(calls, rng):
                                          blocks, student, "one step")
     close(got_P, want_P, "one step, P_new", rtol=1e-9, atol=1e-15)
     close(got_a, want_a, "one step, a_new", rtol=1e-9, atol=1e-15)
-    return "one step: correct"
+    phi_s, s = _regressor(rng), rng.normal(size=2)
+    got_a, got_P, want_a, want_P = _step(calls, a, P, phi, rng.normal(size=2), phi_s, s,
+                                         blocks, student, "one step with tracking")
+    close(got_P, want_P, "one step with tracking, P_new", rtol=1e-9, atol=1e-15)
+    close(got_a, want_a, "one step with tracking, a_new", rtol=1e-9, atol=1e-15,
+          hints=_tracking_hints(want_P, phi_s, s))
+    return "one step, without and with the tracking term: correct"
 
 
 def spd(calls, rng):
@@ -79,10 +92,11 @@ def tracking(calls, rng):
     blocks, student = _setup(rng)
     a, P = _state(rng)
     phi, phi_s = _regressor(rng), _regressor(rng)
-    got_a, got_P, want_a, want_P = _step(calls, a, P, phi, rng.normal(size=2), phi_s, rng.normal(size=2),
-                                         blocks, student, "with the tracking term")
+    y, s = rng.normal(size=2), rng.normal(size=2)
+    got_a, got_P, want_a, want_P = _step(calls, a, P, phi, y, phi_s, s, blocks, student, "with the tracking term")
     close(got_P, want_P, "with the tracking term, P_new", rtol=1e-9, atol=1e-15)
-    return close(got_a, want_a, "with the tracking term, a_new", rtol=1e-9, atol=1e-15)
+    return close(got_a, want_a, "with the tracking term, a_new", rtol=1e-9, atol=1e-15,
+                 hints=_tracking_hints(want_P, phi_s, s))
 
 
 def no_forgetting(calls, rng):
@@ -114,7 +128,7 @@ def run(calls, rng):
 
 
 CHECKS = [
-    Check("one step without tracking", 3, one_step, seed=16),
+    Check("one step, without and with tracking", 3, one_step, seed=16),
     Check("P symmetric positive definite over a long run", 2, spd, seed=17),
 ### BEGIN HIDDEN TESTS
     Check("the tracking term", 2, tracking, seed=32, hidden=True),

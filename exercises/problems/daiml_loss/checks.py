@@ -11,6 +11,7 @@ import numpy as np
 
 from exercises import references as ref
 from exercises.framework import Check, Exercise, Wrong, as_array, close
+from exercises.sandbox import Failure
 
 EXERCISE = Exercise("daiml_loss", 3, "the DAIML loss of eq. 3 for one batch", order=3)
 
@@ -56,12 +57,40 @@ def confident(calls, rng):
 
 
 ### BEGIN HIDDEN TESTS
+def _own_fit(calls, args):
+    """The student's own fit_coefficients on the batch's adaptation points, or None if it fails.
+
+    A mistake in that function is exercise ridge_lstsq's to grade: the loss is also accepted
+    when it is right for the student's own coefficients (the reference fit is never sent)."""
+    try:
+        value = calls.call("fit_coefficients", phi=args["phi_adapt"], y=args["y_adapt"],
+                           ridge=args["ridge"], gamma=args["gamma"])
+        a = np.array(value, dtype=float)
+    except (Failure, TypeError, ValueError):
+        return None
+    return a if a.shape == (args["phi_adapt"].shape[1], args["y_adapt"].shape[1]) else None
+
+
 def _against_solution(calls, args, what, **tol):
-    want = np.array(ref.instructor("daiml_loss").daiml_loss(**args))
+    solution = ref.instructor("daiml_loss")
+    want = np.array(solution.daiml_loss(**args))
     got = _call(calls, args, what)
+    own = _own_fit(calls, args)
+    if own is not None and np.all(np.isfinite(own)):
+        prediction = float(np.mean((args["phi_train"] @ own - args["y_train"]) ** 2))
+        with_own = np.array([prediction, want[1], prediction - args["alpha"] * want[1]])
+        if np.allclose(got, with_own, rtol=1e-7, atol=1e-10):
+            return f"{what}: correct (with your own fit_coefficients)"
+    unclipped = np.array(solution.daiml_loss(**dict(args, gamma=None)))
+    on_adapt = float(np.mean((args["phi_adapt"] @ solution.fit_coefficients(
+        args["phi_adapt"], args["y_adapt"], args["ridge"], args["gamma"]) - args["y_adapt"]) ** 2))
     return close(got, want, what, hints=[
         (lambda w: np.array([w[0], w[1], w[0] + args["alpha"] * w[1]]), "the total has the wrong sign "
-                                                                        "on the discriminator term")], **tol)
+                                                                        "on the discriminator term"),
+        (lambda w: unclipped, "the coefficients are not clipped: pass gamma to the fit"),
+        (lambda w: np.array([on_adapt, w[1], on_adapt - args["alpha"] * w[1]]),
+         "the prediction loss must be measured on the training points, not the adaptation points")],
+        **tol)
 
 
 def random_batches(calls, rng):

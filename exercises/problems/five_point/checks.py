@@ -14,17 +14,21 @@ def _interior(n, shape_tail=()):
     return mask
 
 
-def _call(calls, values, dt, what):
+def _call(calls, values, dt, what, ends=False):
+    """The student's derivative, finite inside; with ``ends``, the NaN convention is checked too.
+
+    The ends are checked once, by their own check: a different convention there costs that
+    check only, and the others compare the interior, where the stencil is defined."""
     got = as_array(calls.call("five_point_derivative", values=values, dt=dt), values.shape, what,
                    finite=_interior(*values.shape[:1], values.shape[1:]))
-    if not np.all(np.isnan(got[:2])) or not np.all(np.isnan(got[-2:])):
+    if ends and (not np.all(np.isnan(got[:2])) or not np.all(np.isnan(got[-2:]))):
         raise Wrong(f"{what}: the two samples at each end must be NaN (no centred stencil there)")
     return got
 
 
 def ends(calls, rng):
     values = rng.normal(size=(12, 3))
-    _call(calls, values, 0.01, "shape and ends")
+    _call(calls, values, 0.01, "shape and ends", ends=True)
     return "shape and ends: correct"
 
 
@@ -32,9 +36,10 @@ def smooth(calls, rng):
     t = np.arange(40) * 0.01
     values = np.stack([np.sin(3 * t), np.cos(2 * t) + t**2], axis=1)
     got = _call(calls, values, 0.01, "smooth signal")
-    return close(got, ref.five_point_derivative(values, 0.01), "smooth signal",
+    return close(got[2:-2], ref.five_point_derivative(values, 0.01)[2:-2], "smooth signal",
                  hints=[(lambda w: 2 * w, "the result is twice too large"),
-                        (lambda w: w / 2, "the result is half what it should be")])
+                        (lambda w: w / 2, "the result is half what it should be"),
+                        (lambda w: 12 * w, "the result is 12 times too large: the stencil divides by 12 dt")])
 
 
 def order(calls, rng):
@@ -42,7 +47,7 @@ def order(calls, rng):
     for dt in (0.1, 0.05):
         t = np.arange(0.0, 3.0 + dt / 2, dt)
         got = _call(calls, np.sin(t), dt, f"order of accuracy (dt = {dt})")
-        errors.append(np.nanmax(np.abs(got - np.cos(t))))
+        errors.append(np.max(np.abs(got[2:-2] - np.cos(t[2:-2]))))
     if not errors[1] > 0:
         raise Wrong("order of accuracy: the error is exactly zero, which a difference formula "
                     "cannot reach on sin(t)")
@@ -58,7 +63,7 @@ def one_d(calls, rng):
     dt = float(rng.uniform(0.001, 0.02))
     values = np.cumsum(rng.normal(size=25))
     got = _call(calls, values, dt, "1-D input")
-    return close(got, ref.five_point_derivative(values, dt), "1-D input")
+    return close(got[2:-2], ref.five_point_derivative(values, dt)[2:-2], "1-D input")
 
 
 def polynomial(calls, rng):

@@ -15,6 +15,13 @@ def _fit(calls, phi, y, ridge, gamma, what, rtol=1e-7):
     hints = [(lambda w: ref.fit_coefficients(phi, y, ridge, None),
               "the result is not clipped (||a||_F must be at most gamma)"),
              (lambda w: ref.fit_coefficients(phi, y, 0.0, gamma), "the ridge term is missing")]
+    if ridge > 0:
+        n, d = phi.shape
+        identity_ridge = np.linalg.solve(phi.T @ phi / n + ridge * np.eye(d), phi.T @ y / n)
+        if gamma is not None and np.linalg.norm(identity_ridge) > gamma:
+            identity_ridge = identity_ridge * (gamma / np.linalg.norm(identity_ridge))
+        hints.append((lambda w: identity_ridge, "the ridge must be relative to each feature's own mean "
+                                                "square (ridge * D), not ridge * I"))
     if gamma is not None:
         raw = ref.fit_coefficients(phi, y, ridge, None)
         per_column = raw * np.minimum(1.0, gamma / np.linalg.norm(raw, axis=0))

@@ -18,7 +18,9 @@ def _project(calls, weight, bound, what):
                                  "rescales the whole matrix, keeping the ratios of its singular values"),
         (lambda w: weight / s[0], "the matrix was normalised to spectral norm 1, not to the bound"),
         (lambda w: weight * bound / np.linalg.norm(weight), "the Frobenius norm was used, not the "
-                                                            "spectral norm")])
+                                                            "spectral norm"),
+        (lambda w: weight * bound / s[0], "a layer already within the bound must be left unchanged "
+                                          "(the projection only ever shrinks)")])
 
 
 def norm(calls, rng):

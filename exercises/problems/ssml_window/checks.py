@@ -10,6 +10,7 @@ import numpy as np
 
 from exercises import references as ref
 from exercises.framework import Check, Exercise, Wrong, as_array, close
+from exercises.sandbox import Failure
 
 EXERCISE = Exercise("ssml_window", 4, "one SSML window step with the movement cost (Alg. 1)")
 
@@ -55,9 +56,56 @@ def movement(calls, rng):
 
 
 ### BEGIN HIDDEN TESTS
+def _own_data_term(calls, args):
+    """The data term with the student's own fit_coefficients per flight, or None if it fails.
+
+    A mistake in that function is exercise ridge_lstsq's to grade: the window is also accepted
+    when it is right for the student's own coefficients (the reference fit is never sent)."""
+    errors = []
+    for k, rows in enumerate(args["adapt_index"]):
+        train = np.setdiff1d(np.arange(args["phi"].shape[1]), rows)
+        try:
+            a = np.array(calls.call("fit_coefficients", phi=args["phi"][k, rows], y=args["y"][k, rows],
+                                    ridge=args["ridge"], gamma=args["gamma"]), dtype=float)
+        except (Failure, TypeError, ValueError):
+            return None
+        if a.shape != (args["phi"].shape[2], args["y"].shape[2]) or not np.all(np.isfinite(a)):
+            return None
+        errors.append((args["phi"][k, train] @ a - args["y"][k, train]) ** 2)
+    return float(np.mean(errors))
+
+
 def _against_solution(calls, args, what):
-    want = np.array(ref.instructor("ssml_window").ssml_window_loss(**args))
-    return close(_call(calls, args, what), want, what)
+    solution = ref.instructor("ssml_window")
+    want = np.array(solution.ssml_window_loss(**args))
+    got = _call(calls, args, what)
+    own = _own_data_term(calls, args)
+    if own is not None and np.allclose(got, [own, want[1], own + want[1]], rtol=1e-7, atol=1e-10):
+        return f"{what}: correct (with your own fit_coefficients)"
+    hints = []
+    if args["gamma"] is not None:
+        unclipped = np.array(solution.ssml_window_loss(**dict(args, gamma=None)))
+        hints.append((lambda w: unclipped, "the coefficients are not clipped: pass gamma to the fit "
+                                           "(Alg. 1 lines 12-13)"))
+    all_rows = _all_rows(solution, args)
+    hints.append((lambda w: np.array([all_rows, w[1], all_rows + w[1]]),
+                  "the data term must be measured on the rows not used to fit (the training points)"))
+    return close(got, want, what, hints=hints)
+
+
+def _all_rows(solution, args):
+    """The data term measured on every row of each flight, adaptation rows included."""
+    errors = []
+    for k, rows in enumerate(args["adapt_index"]):
+        a = solution.fit_coefficients(args["phi"][k, rows], args["y"][k, rows], args["ridge"], args["gamma"])
+        errors.append((args["phi"][k] @ a - args["y"][k]) ** 2)
+    return float(np.mean(errors))
+
+
+def clip_acts(calls, rng):
+    args = dict(_window(rng), ridge=1e-4, gamma=0.5)
+    args["y"] = 10 * args["y"]
+    return _against_solution(calls, args, "a window where the clip acts")
 
 
 def random_windows(calls, rng):
@@ -82,5 +130,6 @@ CHECKS = [
 ### BEGIN HIDDEN TESTS
     Check("random windows", 3, random_windows, seed=30, hidden=True),
     Check("training points exclude the adaptation points", 1, training_points, seed=31, hidden=True),
+    Check("the clip acts in the fit", 1, clip_acts, seed=38, hidden=True),
 ### END HIDDEN TESTS
 ]
