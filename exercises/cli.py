@@ -140,7 +140,10 @@ def run(args) -> int:
             raise UsageError(f"{args.out_zip} exists; pass --overwrite to replace it")
         if args.out_zip.suffix != ".zip":
             raise UsageError(f"the bundle must be a .zip file, got {args.out_zip}")
-        bundle.bundle(args.out_zip)
+        try:
+            bundle.bundle(args.out_zip)
+        except ValueError as error:
+            raise UsageError(f"bundle refused: {error}") from None
         print(f"wrote the Gradescope autograder {args.out_zip}")
         return 0
     raise UsageError(f"unknown command {args.command}")

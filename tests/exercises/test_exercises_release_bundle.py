@@ -11,7 +11,7 @@ import zipfile
 import pytest
 
 from conftest import PROBLEMS
-from exercises import grader, release
+from exercises import bundle, grader, release, sandbox
 from gradescope_schema import validate
 
 REPO = PROBLEMS.parent.parent
@@ -83,27 +83,76 @@ def test_public_check_in_the_release(released, tmp_path):
     assert done.returncode == 2 and "instructor command" in done.stderr
 
 
-def test_bundle_runs_like_gradescope(tmp_path):
+@pytest.mark.parametrize("mode, layout", [("namespaces", "files"), ("namespaces", "folder"), ("user", "folder")])
+def test_bundle_runs_like_gradescope(tmp_path, mode, layout, request):
+    """run_autograder in a folder laid out like /autograder: the files uploaded as they are, or
+    as the release's submission/ folder; with namespaces, and without (user mode)."""
+    if mode == "namespaces" and sandbox.isolation() != "namespaces":
+        pytest.skip("needs namespaces")
+    if mode == "user" and sandbox.isolation() == "local":
+        pytest.skip("needs root on Linux")
     archive = tmp_path / "autograder.zip"
     done = _run(["bundle", str(archive)])
     assert done.returncode == 0, done.stderr
     root = tmp_path / "autograder"
     with zipfile.ZipFile(archive) as z:
         names = z.namelist()
-        assert {"setup.sh", "run_autograder", "environment.txt"} <= set(names)
+        assert {"setup.sh", "run_autograder", "grader-requirements.txt"} <= set(names)
         assert "exercises/problems/five_point/solution.py" in names
         z.extractall(root / "source")
-    (root / "submission").mkdir()
-    shutil.copyfile(PROBLEMS / "five_point" / "solution.py", root / "submission" / "five_point.py")
-    (root / "submission" / "table_mse.py").write_text("def mean_square_error(*a):\n    raise ValueError\n")
-    env = dict(ENV, HMAC_AUTOGRADER_ROOT=str(root), HMAC_AUTOGRADER_PYTHON=sys.executable)
+    requirements = (root / "source" / "grader-requirements.txt").read_text()
+    assert "numpy==" in requirements and "torch==" in requirements
+    assert "jupyter-book" not in requirements and "sphinx" not in requirements.lower()
+    files = root / "submission" / ("submission" if layout == "folder" else "")
+    files.mkdir(parents=True)
+    shutil.copyfile(PROBLEMS / "five_point" / "solution.py", files / "five_point.py")
+    (files / "decompose_force.py").write_text("def decompose_force(*a):\n    raise ValueError\n")
+    python = sys.executable if mode == "namespaces" else request.getfixturevalue("numpy_only_python")
+    env = dict(ENV, HMAC_AUTOGRADER_ROOT=str(root), HMAC_AUTOGRADER_PYTHON=str(python))
+    if mode == "user":
+        env[sandbox.NO_UNSHARE] = "1"
+    run = (root / "source" / "run_autograder").read_text()
+    if mode == "user":  # the numpy-only Python grades the two exercises that need numpy alone
+        run = run.replace("--overwrite", "--overwrite --only five_point decompose_force")
+    (root / "source" / "run_autograder").write_text(run)
     done = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     results = json.loads((root / "results" / "results.json").read_text())
     validate(results)
-    assert results["score"] == 8
-    assert oct((root / "source" / "exercises" / "problems").stat().st_mode)[-2:] == "00"
+    assert results["score"] == 8, results.get("output")
+    assert results["extra_data"]["isolation"] == mode
+    assert ("found in submission/" in results["output"]) == (layout == "folder")
+    assert oct((root / "source").stat().st_mode)[-2:] == "00"
+
+
+def test_grader_requirements_cover_what_grading_imports():
+    """Every hmac_mini module the references import, imported in a fresh interpreter: each
+    third-party package it loads must be in grader-requirements.txt."""
+    import ast
+    tree = ast.parse((REPO / "exercises" / "references.py").read_text())
+    modules = sorted({n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                      and (n.module or "").startswith("hmac_mini")})
+    script = ("import importlib, json, sys\n"
+              f"for m in {modules!r}:\n    importlib.import_module(m)\n"
+              "import exercises.grader\n"
+              "from importlib.metadata import packages_distributions\n"
+              "dists = packages_distributions()\n"
+              "tops = {n.split('.')[0] for n, m in list(sys.modules.items())"
+              " if 'site-packages' in (getattr(m, '__file__', None) or '')}\n"
+              "print(json.dumps(sorted({d for t in tops for d in dists.get(t, [])})))\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    needed = {bundle._name(d) for d in json.loads(done.stdout)} - bundle.BOOTSTRAP
+    pinned = {bundle._name(line) for line in bundle.grader_requirements().splitlines() if line and line[0] != "#"}
+    assert needed <= pinned, needed - pinned
+
+
+def test_grader_requirements_are_pins_of_the_environment():
+    pins = set((REPO / "environment.txt").read_text().splitlines())
+    lines = [line for line in bundle.grader_requirements().splitlines() if line and not line.startswith("#")]
+    assert lines and set(lines) <= pins
+    assert len(lines) < len(pins) / 2
 
 
 @pytest.mark.parametrize("args, says", [
