@@ -148,6 +148,11 @@ def run_check(exercise: Exercise, check: Check, source: bytes, limits: sandbox.L
         if log and result.kind not in ("", "NotImplementedError"):
             result.extra["log"] = log[-600:]
         result.extra["uid"] = process.uid
+        if process.memory_peak_mib is not None:
+            result.extra["memory_peak_mib"] = round(process.memory_peak_mib, 1)
+        if process.oom_kills and result.kind != "memory":
+            result.output += (f" (the kernel killed {process.oom_kills} of its processes: together "
+                              f"they passed the {limits.memory_mib} MiB memory limit)")
     except OSError as error:  # the grader could not start the process: never the student's score
         result.output = f"the grader could not run this check: {error}"
         result.kind = "grader"
@@ -273,7 +278,8 @@ def grade(folder: Path, names: Sequence[str] | None = None, limits: sandbox.Limi
                     "output": r.output + (f"\n--- what the submission printed (end) ---\n{r.extra['log']}"
                                           if "log" in r.extra else ""),
                     "visibility": "after_published" if r.hidden else "visible",
-                    "extra_data": {k: r.extra[k] for k in ("seconds", "uid") if k in r.extra}}
+                    "extra_data": {k: r.extra[k] for k in ("seconds", "uid", "memory_peak_mib")
+                                   if k in r.extra}}
             if r.hidden:
                 test["tags"] = ["hidden"]
             tests.append(test)

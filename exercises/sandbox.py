@@ -33,7 +33,10 @@ them all and removes every file that user left in the shared temporary folders.
 
 Limits: the wall clock (enforced here, over every pipe write and read, and capped by the
 whole grading's deadline), CPU time (RLIMIT_CPU), address space per process (RLIMIT_AS),
-file size (RLIMIT_FSIZE) and the number of processes of the check's user (RLIMIT_NPROC).
+file size (RLIMIT_FSIZE), the number of processes of the check's user (RLIMIT_NPROC) and,
+where the machine lets the grader make a memory cgroup below its own (v1, or v2 with the
+memory controller delegated), the memory of all the check's processes together
+(:class:`MemoryGroup`).
 Replies are read with a cap on their size; anything but one JSON line per request is a
 failure. How the process ended is reported as it was: wall clock, CPU time, a signal (number
 and name) or an exit status (:meth:`StudentProcess.death`).
@@ -226,6 +229,83 @@ def remove_files_of(uid: int, roots: Sequence[str] = SHARED_TMP) -> None:
         sweep(root, 0)
 
 
+@functools.lru_cache(maxsize=1)
+def memory_cgroup_parent() -> tuple[str, Path] | None:
+    """('v1' or 'v2', the grader's own memory cgroup) where a check's processes can get a memory
+    cgroup of their own below it (so the limit covers all of them together, and the grader's
+    own accounting still counts them); None where the machine offers none (rlimits only)."""
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        number, controllers, path = (line.split(":", 2) + ["", ""])[:3]
+        if "memory" in controllers.split(","):
+            folder = Path("/sys/fs/cgroup/memory") / path.lstrip("/")
+            if (folder / "memory.limit_in_bytes").is_file() and os.access(folder, os.W_OK):
+                return "v1", folder
+        elif number == "0" and not controllers:
+            folder = Path("/sys/fs/cgroup") / path.lstrip("/")
+            try:
+                enabled = (folder / "cgroup.subtree_control").read_text().split()
+            except OSError:
+                continue
+            if "memory" in enabled and os.access(folder, os.W_OK):
+                return "v2", folder
+    return None
+
+
+class MemoryGroup:
+    """A memory cgroup for one check: all its processes together within ``mib`` (swap included)."""
+
+    def __init__(self, name: str, mib: int):
+        self.version, parent = memory_cgroup_parent()
+        self.folder = parent / name
+        self.folder.mkdir()
+        limit = str(mib * 2**20)
+        if self.version == "v1":
+            (self.folder / "memory.limit_in_bytes").write_text(limit)
+            if (self.folder / "memory.memsw.limit_in_bytes").exists():
+                (self.folder / "memory.memsw.limit_in_bytes").write_text(limit)
+        else:
+            (self.folder / "memory.max").write_text(limit)
+            if (self.folder / "memory.swap.max").exists():
+                (self.folder / "memory.swap.max").write_text("0")
+        self.procs = str(self.folder / "cgroup.procs")
+
+    def oom_kills(self) -> int:
+        """How many of its processes the kernel killed for the limit."""
+        name = "memory.oom_control" if self.version == "v1" else "memory.events"
+        try:
+            for line in (self.folder / name).read_text().splitlines():
+                if line.startswith("oom_kill "):
+                    return int(line.split()[1])
+        except (OSError, ValueError):
+            pass
+        return 0
+
+    def peak_mib(self) -> float:
+        """The most memory its processes held together [MiB] (0 where the kernel does not say)."""
+        name = "memory.max_usage_in_bytes" if self.version == "v1" else "memory.peak"
+        try:
+            return int((self.folder / name).read_text()) / 2**20
+        except (OSError, ValueError):
+            return 0.0
+
+    def remove(self) -> None:
+        end = time.monotonic() + 2.0
+        while True:
+            try:
+                self.folder.rmdir()
+                return
+            except FileNotFoundError:
+                return
+            except OSError:  # its last processes are still being reaped
+                if time.monotonic() > end:
+                    return
+                time.sleep(0.01)
+
+
 def _site_packages() -> list[Path]:
     """The folders of the third-party packages the student may import (and numpy's libraries)."""
     import importlib.util
@@ -308,9 +388,12 @@ def reachable(paths: Sequence[Path]) -> list[str]:
     return [f"{line} is readable by other users" for line in done.stdout.splitlines()]
 
 
-def _limit(limits: Limits, sandboxed: bool):
+def _limit(limits: Limits, sandboxed: bool, cgroup_procs: str | None = None):
     def apply() -> None:
         os.setsid()
+        if cgroup_procs:  # before the exec: every process it starts is in the check's cgroup
+            with open(cgroup_procs, "w") as f:
+                f.write(str(os.getpid()))
         mem = limits.memory_mib * 2**20
         resource.setrlimit(resource.RLIMIT_AS, (mem, mem))
         resource.setrlimit(resource.RLIMIT_CPU, (limits.cpu_s, limits.cpu_s + 1))
@@ -349,9 +432,16 @@ class StudentProcess:
         if deadline is not None:
             self.deadline = min(self.deadline, deadline)
         self._closed, self._status, self._rusage = False, None, None
+        self.oom_kills, self.memory_peak_mib = 0, None  # known after close(), where there is a cgroup
         self._killed_by_grader = ""
         self._buffer, self._log = b"", bytearray()
         self.folder = Path(tempfile.mkdtemp(prefix="hmac-grade-"))
+        self.memory = None
+        if self.uid is not None and memory_cgroup_parent() is not None:
+            try:
+                self.memory = MemoryGroup(self.folder.name, limits.memory_mib)
+            except OSError:  # no cgroup after all: the per-process limits still hold
+                self.memory = None
         build_tree(self.folder, source, allowed, self.uid)
         python = [sys.executable, "-I", "-S", "-B", str(self.folder / "child.py")]
         self._status_read, status_write = None, None
@@ -368,7 +458,8 @@ class StudentProcess:
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, cwd=self.folder / "work", bufsize=0,
                                      env=_child_env(str(self.folder / "work")),
-                                     preexec_fn=_limit(limits, self.uid is not None),
+                                     preexec_fn=_limit(limits, self.uid is not None,
+                                                       self.memory.procs if self.memory else None),
                                      pass_fds=() if status_write is None else (status_write,))
         if status_write is not None:
             os.close(status_write)
@@ -534,6 +625,9 @@ class StudentProcess:
             if name == "SIGSEGV":
                 return "killed", (f"crashed with signal {number} ({name}, a segmentation fault; "
                                   f"perhaps out of memory: the limit is {self.limits.memory_mib} MiB)")
+            if name == "SIGKILL" and self.memory is not None and self.memory.oom_kills():
+                return "memory", (f"ran out of memory: its processes together passed the "
+                                  f"{self.limits.memory_mib} MiB limit (killed by signal {number}, {name})")
             if name == "SIGKILL":
                 return "killed", (f"was killed by signal {number} ({name}), not by the grader's "
                                   "limits: most likely the machine ran out of memory")
@@ -584,6 +678,9 @@ class StudentProcess:
             os.close(self._status_read)
             self._status_read = None
         shutil.rmtree(self.folder, ignore_errors=True)
+        if self.memory is not None:
+            self.oom_kills, self.memory_peak_mib = self.memory.oom_kills(), self.memory.peak_mib()
+            self.memory.remove()
         if self.uid is not None:
             remove_files_of(self.uid)
 

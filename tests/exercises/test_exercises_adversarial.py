@@ -380,6 +380,32 @@ def test_files_left_in_shared_temporary_folders_are_removed(tmp_path, mode):
         assert not os.path.exists(os.path.join(root, token)) and not os.path.exists(os.path.join(root, token + ".bin"))
 
 
+@pytest.mark.skipif(not SANDBOXED or sandbox.memory_cgroup_parent() is None,
+                    reason="needs a memory cgroup below the grader's own")
+def test_memory_is_limited_across_all_processes_of_a_check(tmp_path, mode):
+    """Five forks of 1.2 GiB each took 5.9 GiB of the host against a 2 GiB limit per process."""
+    source = ("import os, time\n"
+              "def decompose_force(*a, **k):\n"
+              "    for _ in range(5):\n"
+              "        if os.fork() == 0:\n"
+              "            x = bytearray(1200 * 2**20)\n"
+              "            for i in range(0, len(x), 4096):\n"
+              "                x[i] = 1\n"
+              "            time.sleep(5)\n"
+              "            os._exit(0)\n"
+              "    time.sleep(4)\n"
+              "    return [0.0, 0.0]\n")
+    results, _ = _grade(tmp_path, source, limits=sandbox.Limits(wall_s=6.0, cpu_s=5, memory_mib=1536),
+                        include_hidden=False)
+    assert results["score"] == 0
+    for t in results["tests"]:  # the kernel kills one process or another: whichever, it is said
+        assert "passed the 1536 MiB" in t["output"], t
+        assert 0 < t["extra_data"]["memory_peak_mib"] <= 1536
+    assert _leftovers(results) == {}
+    parent = sandbox.memory_cgroup_parent()[1]
+    assert not [p for p in parent.iterdir() if p.name.startswith("hmac-grade-")]
+
+
 def test_the_whole_grading_has_a_deadline(tmp_path):
     results, seconds = _grade(tmp_path, "import time\ndef decompose_force(*a, **k):\n    time.sleep(100)\n",
                               limits=sandbox.Limits(wall_s=20.0, cpu_s=15, memory_mib=1024), deadline_s=3.0)
