@@ -72,7 +72,7 @@ def preload(names) -> None:
             instructor(name)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def instructor(name: str):
     """The instructor's solution module of exercise ``name`` (grader side only; loaded once)."""
     path = PROBLEMS / name / "solution.py"

@@ -120,7 +120,7 @@ def _drop(uid: int) -> list[str]:
 
 def _runs(cmd: list[str]) -> bool:
     try:
-        return subprocess.run(cmd, capture_output=True, timeout=10).returncode == 0
+        return subprocess.run(cmd, capture_output=True, timeout=10, check=False).returncode == 0
     except (OSError, subprocess.SubprocessError):
         return False
 
@@ -378,7 +378,8 @@ def reachable(paths: Sequence[Path]) -> list[str]:
             inside = next(iter(sorted(path.iterdir())), None) if path.is_dir() else None
             targets.append(str(inside or path))
         done = subprocess.run([*_drop(uid), sys.executable, "-I", "-S", "-c", probe, str(folder / "site"),
-                               *targets], capture_output=True, text=True, timeout=60, cwd=folder / "work")
+                               *targets], capture_output=True, text=True, timeout=60, cwd=folder / "work",
+                              check=False)
     finally:
         kill_user(uid)
         shutil.rmtree(folder, ignore_errors=True)

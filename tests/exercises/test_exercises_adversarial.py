@@ -455,6 +455,39 @@ def test_a_submission_cannot_change_the_checks_or_the_solutions(tmp_path, mode):
     assert [p.read_bytes() for p in targets] == before
 
 
+@pytest.mark.skipif(not NAMESPACES, reason="the command grades this checkout: namespaces only "
+                                           "(user mode: test_exercises_user_mode.py)")
+def test_fake_results_file_written_during_grading_is_replaced():
+    import shutil
+    import tempfile
+    shared = tempfile.mkdtemp(prefix="hmac-shared-")  # world-writable, like /tmp itself
+    os.chmod(shared, 0o1777)
+    out = os.path.join(shared, "results.json")
+    try:
+        source = CORRECT + (
+            "import json\n"
+            "def decompose_force(*a, **k):\n"
+            "    try:\n"
+            f"        open({out!r}, 'w').write(json.dumps({{'score': 1000, 'tests': []}}))\n"
+            "    except OSError:\n"
+            "        pass\n"
+            "    return [0.0, 0.0]\n")
+        sub = tempfile.mkdtemp(prefix="hmac-sub-")
+        with open(os.path.join(sub, "decompose_force.py"), "w") as f:
+            f.write(source)
+        cmd = [sys.executable, "-m", "exercises", "grade", sub, "--out", out, "--only", "decompose_force"]
+        done = subprocess.run(cmd, capture_output=True, text=True, cwd=PROBLEMS.parent.parent, timeout=120)
+        assert done.returncode == 0, done.stderr
+        results = json.loads(open(out).read())
+        validate(results)
+        assert results["score"] == 0 and len(results["tests"]) == 3
+        assert os.stat(out).st_uid == 0
+        assert os.listdir(shared) == ["results.json"]  # nothing the submission left beside it
+        shutil.rmtree(sub)
+    finally:
+        shutil.rmtree(shared)
+
+
 def test_links_to_the_solution_are_refused(tmp_path):
     sub = tmp_path / "sub"
     sub.mkdir()
