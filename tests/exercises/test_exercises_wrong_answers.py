@@ -1,5 +1,6 @@
 """The wrong-answer table: plausible mistakes, each made in the instructor's solution, must lose
-points with feedback that names the mistake; a convention costs one check; an earlier
+points with feedback that names the mistake (for the open exercise, graded on its flights,
+what the flight did); a convention costs one check; an earlier
 exercise's mistake is not charged again.
 
 Each entry: (exercise, [(text of the solution, replaced by)], words the feedback must contain).
@@ -91,6 +92,12 @@ WRONG = [
                     "return float(np.sqrt(np.mean(np.sum((p[keep] - p_d[keep]) ** 2, axis=1))))")], "RMS"),
     ("table_mse", [("np.sum((p[keep] - p_d[keep]) ** 2, axis=1)", "np.mean((p[keep] - p_d[keep]) ** 2, axis=1)")],
      "sum over the two axes"),
+    # chapter 7, open: graded on outcomes, so the feedback names what the flight did
+    ("open_adaptive_flight", [("np.array([0.0, m * self.gravity]) - self.K * s - self.a", "- self.K * s - self.a")],
+     "not below the PID baseline"),
+    ("open_adaptive_flight", [("s = v_tilde + self.Lambda * q_tilde", "s = v_tilde - self.Lambda * q_tilde"),
+                              ("(a_d - self.Lambda * v_tilde)", "(a_d + self.Lambda * v_tilde)")], "ended in a crash"),
+    ("open_adaptive_flight", [("- self.K * s - self.a", "- self.K * s + self.a")], "x the book's NF-C"),
 ]
 
 
@@ -106,13 +113,12 @@ def _grade(tmp_path, name, source):
     sub = tmp_path / "sub"
     sub.mkdir(exist_ok=True)
     (sub / f"{name}.py").write_text(source)
-    return grader.grade(sub, [name], TEST_LIMITS)
+    return grader.grade(sub, [name], TEST_LIMITS, quick=True)  # quick: the open exercise's short protocol
 
 
-def test_every_closed_exercise_has_three_wrong_answers():
+def test_every_exercise_has_three_wrong_answers():
     counts = Counter(name for name, _, _ in WRONG)
-    closed = [n for n in grader.exercise_names() if not grader.load(n)[0].open]
-    assert {n: counts[n] for n in closed if counts[n] < 3} == {}
+    assert {n: counts[n] for n in grader.exercise_names() if counts[n] < 3} == {}
 
 
 @pytest.mark.parametrize("name, replacements, says", WRONG,
