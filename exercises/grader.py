@@ -114,8 +114,10 @@ def _failure_message(failure: sandbox.Failure, allowed: Sequence[str]) -> str:
 
 
 def run_check(exercise: Exercise, check: Check, source: bytes, limits: sandbox.Limits,
-              quick: bool = False, deadline: float | None = None) -> CheckResult:
-    """One check on one submission (its bytes), in one fresh student process."""
+              quick: bool = False, deadline: float | None = None,
+              view: sandbox.View | None = None) -> CheckResult:
+    """One check on one submission (its bytes), in one fresh student process (in ``view``, the
+    exercise's read-only file-system view, where the caller built one)."""
     limits = sandbox.Limits(max(limits.wall_s, check.wall_s), max(limits.cpu_s, check.cpu_s),
                             limits.memory_mib)
     result = CheckResult(check.name, 0.0, check.points, "", check.hidden)
@@ -126,7 +128,7 @@ def run_check(exercise: Exercise, check: Check, source: bytes, limits: sandbox.L
         return result
     try:
         with sandbox.StudentProcess(source, allowed, limits, hide=protected_folders(),
-                                    deadline=deadline) as process:
+                                    deadline=deadline, view=view) as process:
             try:
                 rng = np.random.default_rng(check.seed)
                 outcome = (check.run(Calls(process), rng, quick) if check.needs_quick
@@ -218,7 +220,8 @@ def grade_exercise(name: str, loaded: tuple[Exercise, list[Check]], source: byte
                           for c in checks], []
     flags = static.problems(source, references.FORBIDDEN.get(name, exercise.forbidden),
                             references.allowed(name))
-    results = [run_check(exercise, c, source, limits, quick, deadline) for c in checks]
+    with sandbox.View(source, references.allowed(name)) as view:
+        results = [run_check(exercise, c, source, limits, quick, deadline, view) for c in checks]
     if flags:
         why = "; ".join(flags)
         for r in results:

@@ -5,7 +5,7 @@ Each function takes and returns plain numpy data (the same signatures the studen
 so the check compares like with like.
 
 What a submission may reach of hmac_mini is an allow-list: ``ALLOWED`` names, per exercise,
-the modules copied into the student process's view (:func:`exercises.sandbox.build_tree`);
+the modules copied into the student process's view (:func:`exercises.sandbox.build_view`);
 nothing else of the library exists there, so neither the reference implementation nor any
 helper it is built from (``residual_force_row``, ``composite_error``, ...) can be imported.
 ``FORBIDDEN`` lists the reference objects themselves, for the static check

@@ -1,13 +1,16 @@
 """Run one student file in a separate, limited process that cannot reach the answers.
 
 The grader never imports student code. Each check starts a fresh process
-(:mod:`exercises.child`) in a private folder built for that check alone:
+(:mod:`exercises.child`) with a file-system view built for it:
 
-    <folder>/child.py, submission.py   the protocol, and a copy of the student's file
-    <folder>/lib/hmac_mini/...          only the hmac_mini modules the exercise allows
+    <view>/child.py, submission.py     the protocol, and a copy of the student's file
+    <view>/lib/hmac_mini/...            only the hmac_mini modules the exercise allows
                                         (``exercises.references.ALLOWED``), copied
-    <folder>/site/numpy                 a link to numpy, the one third-party package
-    <folder>/work/                      the one folder it may write: its cwd, HOME and TMPDIR
+    <view>/site/numpy                   a link to numpy, the one third-party package
+    <work>/                             the one folder it may write: its cwd, HOME and TMPDIR
+
+The view is read-only for the student and may serve every check of one exercise (:class:`View`);
+the work folder, the process and its user id are new for every check.
 
 The interpreter starts with ``-I -S``: no site-packages, no ``.pth`` file, no PYTHONPATH, so
 ``sys.path`` is the standard library plus ``lib`` and ``site``. The reference implementations
@@ -60,6 +63,7 @@ import stat
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 CHILD = Path(__file__).with_name("child.py")
@@ -170,7 +174,7 @@ def sandbox_uid() -> int | None:
 
 def processes_of(uid: int) -> list[int]:
     """The live (not zombie) processes whose real, effective or saved user id is ``uid``."""
-    found = []
+    found, wanted = [], str(uid).encode()
     for name in os.listdir("/proc"):
         if not name.isdigit():
             continue
@@ -179,9 +183,9 @@ def processes_of(uid: int) -> list[int]:
                 text = f.read(4096)
         except OSError:
             continue
-        fields = dict(line.split(b":", 1) for line in text.splitlines() if b":" in line)
-        state, uids = fields.get(b"State", b"").split(), fields.get(b"Uid", b"").split()
-        if state[:1] != [b"Z"] and str(uid).encode() in uids[:3]:
+        at = text.find(b"\nUid:")
+        uids = text[at + 5: text.find(b"\n", at + 5)].split()[:3] if at >= 0 else []
+        if wanted in uids and b"\nState:\tZ" not in text:
             found.append(int(name))
     return found
 
@@ -325,8 +329,9 @@ def _library_root() -> Path:
     return Path(importlib.util.find_spec("hmac_mini").origin).parent
 
 
-def build_tree(folder: Path, source: bytes, allowed: Sequence[str], uid: int | None) -> None:
-    """Fill ``folder`` as the module's docstring lays it out; ``allowed``: hmac_mini modules."""
+def build_view(folder: Path, source: bytes, allowed: Sequence[str]) -> None:
+    """Fill ``folder`` as the module's docstring lays it out, all of it read-only for the student
+    (owned by the grader, 0755/0644), except ``work``, which each check makes for itself."""
     (folder / "submission.py").write_bytes(source)
     shutil.copyfile(CHILD, folder / "child.py")
     (folder / "init.py").write_text(INIT)
@@ -351,25 +356,47 @@ def build_tree(folder: Path, source: bytes, allowed: Sequence[str], uid: int | N
     site.mkdir()
     for path in _site_packages():
         (site / path.name).symlink_to(path, target_is_directory=True)
-    work = folder / "work"
-    work.mkdir()
     for top, dirs, files in os.walk(folder):  # links (numpy) are not followed: theirs stay as they are
         os.chmod(top, 0o755)
         for name in files:
             if not os.path.islink(os.path.join(top, name)):
                 os.chmod(os.path.join(top, name), 0o644)
+
+
+class View:
+    """One submission's read-only view (:func:`build_view`), shared by the checks of its exercise
+    (each check still gets a fresh process, user id and writable folder); removed on exit."""
+
+    def __init__(self, source: bytes, allowed: Sequence[str]):
+        self.folder = Path(tempfile.mkdtemp(prefix="hmac-view-"))
+        try:
+            build_view(self.folder, source, allowed)
+        except BaseException:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _work_folder(uid: int | None) -> Path:
+    """A check's one writable folder (its cwd, HOME and TMPDIR), owned by its user."""
+    work = Path(tempfile.mkdtemp(prefix="hmac-work-"))
     if uid is not None:
         os.chown(work, uid, uid)
-        os.chmod(work, 0o700)
+    return work
 
 
 def reachable(paths: Sequence[Path]) -> list[str]:
     """Of ``paths``, those a sandbox user can reach (stat), and whether it can run Python and
     numpy at all: one line per problem, empty when the ``user`` mode is safe to grade in."""
     uid = sandbox_uid()
-    folder = Path(tempfile.mkdtemp(prefix="hmac-probe-"))
+    view, work = View(b"", ()), _work_folder(uid)
+    folder = view.folder
     try:
-        build_tree(folder, b"", (), uid)
         probe = ("import os, sys\nsys.path[:0] = [sys.argv[1]]\nimport numpy\n"
                  "for p in sys.argv[2:]:\n    try:\n        os.stat(p)\n        print(p)\n"
                  "    except OSError:\n        pass\n")
@@ -378,11 +405,12 @@ def reachable(paths: Sequence[Path]) -> list[str]:
             inside = next(iter(sorted(path.iterdir())), None) if path.is_dir() else None
             targets.append(str(inside or path))
         done = subprocess.run([*_drop(uid), sys.executable, "-I", "-S", "-c", probe, str(folder / "site"),
-                               *targets], capture_output=True, text=True, timeout=60, cwd=folder / "work",
+                               *targets], capture_output=True, text=True, timeout=60, cwd=work,
                               check=False)
     finally:
         kill_user(uid)
         shutil.rmtree(folder, ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)
     if done.returncode != 0:
         return [f"the sandbox user cannot run {sys.executable} with numpy: "
                 f"{done.stderr.strip().splitlines()[-1:] or done.returncode}"]
@@ -424,7 +452,7 @@ class StudentProcess:
     """
 
     def __init__(self, source: bytes, allowed: Sequence[str], limits: Limits, hide=(),
-                 deadline: float | None = None):
+                 deadline: float | None = None, view: View | None = None):
         self.limits, self.mode = limits, isolation()
         self.uid = sandbox_uid()
         started = time.monotonic()
@@ -436,14 +464,16 @@ class StudentProcess:
         self.oom_kills, self.memory_peak_mib = 0, None  # known after close(), where there is a cgroup
         self._killed_by_grader = ""
         self._buffer, self._log = b"", bytearray()
-        self.folder = Path(tempfile.mkdtemp(prefix="hmac-grade-"))
+        self._own_view = view is None
+        self.view = View(source, allowed) if view is None else view
+        self.folder = self.view.folder
+        self.work = _work_folder(self.uid)
         self.memory = None
         if self.uid is not None and memory_cgroup_parent() is not None:
             try:
-                self.memory = MemoryGroup(self.folder.name, limits.memory_mib)
+                self.memory = MemoryGroup(self.work.name, limits.memory_mib)
             except OSError:  # no cgroup after all: the per-process limits still hold
                 self.memory = None
-        build_tree(self.folder, source, allowed, self.uid)
         python = [sys.executable, "-I", "-S", "-B", str(self.folder / "child.py")]
         self._status_read, status_write = None, None
         if self.mode == "namespaces":
@@ -457,8 +487,8 @@ class StudentProcess:
         else:
             cmd = python
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, cwd=self.folder / "work", bufsize=0,
-                                     env=_child_env(str(self.folder / "work")),
+                                     stderr=subprocess.PIPE, cwd=self.work, bufsize=0,
+                                     env=_child_env(str(self.work)),
                                      preexec_fn=_limit(limits, self.uid is not None,
                                                        self.memory.procs if self.memory else None),
                                      pass_fds=() if status_write is None else (status_write,))
@@ -663,8 +693,7 @@ class StudentProcess:
             self.proc.stdin.close()
         except OSError:
             pass
-        self._reap(0.3)
-        self.kill()
+        self.kill()  # no grace period: the check has what it needs, and a graceful exit costs time
         end = time.monotonic() + 0.5
         while self._err_open and time.monotonic() < end:  # all writers are dead: EOF comes at once
             ready, _, _ = select.select([self._err], [], [], 0.05)
@@ -678,10 +707,14 @@ class StudentProcess:
         if self._status_read is not None:
             os.close(self._status_read)
             self._status_read = None
-        shutil.rmtree(self.folder, ignore_errors=True)
+        shutil.rmtree(self.work, ignore_errors=True)
+        if self._own_view:
+            self.view.__exit__()
         if self.memory is not None:
             self.oom_kills, self.memory_peak_mib = self.memory.oom_kills(), self.memory.peak_mib()
-            self.memory.remove()
+            # the kernel takes a while to let an emptied memory cgroup go: not on the grading's
+            # time (a non-daemon thread: the grader's exit waits for it, so none is left behind)
+            threading.Thread(target=self.memory.remove, name="remove-memory-cgroup").start()
         if self.uid is not None:
             remove_files_of(self.uid)
 

@@ -391,11 +391,12 @@ def test_memory_is_limited_across_all_processes_of_a_check(tmp_path, mode):
               "            x = bytearray(1200 * 2**20)\n"
               "            for i in range(0, len(x), 4096):\n"
               "                x[i] = 1\n"
-              "            time.sleep(5)\n"
+              "            time.sleep(2)\n"
               "            os._exit(0)\n"
-              "    time.sleep(4)\n"
+              "    for _ in range(5):  # until every fork has its memory, or was killed for it\n"
+              "        os.wait()\n"
               "    return [0.0, 0.0]\n")
-    results, _ = _grade(tmp_path, source, limits=sandbox.Limits(wall_s=6.0, cpu_s=5, memory_mib=1536),
+    results, _ = _grade(tmp_path, source, limits=sandbox.Limits(wall_s=20.0, cpu_s=15, memory_mib=1536),
                         include_hidden=False)
     assert results["score"] == 0
     for t in results["tests"]:  # the kernel kills one process or another: whichever, it is said
