@@ -297,7 +297,7 @@ class MemoryGroup:
             return 0.0
 
     def remove(self) -> None:
-        end = time.monotonic() + 2.0
+        end = time.monotonic() + 10.0
         while True:
             try:
                 self.folder.rmdir()
