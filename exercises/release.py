@@ -16,7 +16,6 @@ the hidden regions of ``checks.py``, ``release.py`` and ``bundle.py``) are never
 from __future__ import annotations
 
 from pathlib import Path
-import re
 import shutil
 
 PACKAGE = Path(__file__).parent

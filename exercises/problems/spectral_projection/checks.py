@@ -3,7 +3,7 @@
 import numpy as np
 
 from exercises import references as ref
-from exercises.framework import Check, Exercise, Wrong, as_array, close
+from exercises.framework import Check, Exercise, as_array, close
 
 EXERCISE = Exercise("spectral_projection", 3, "the spectral-norm projection of a layer", order=2)
 
