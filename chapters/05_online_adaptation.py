@@ -106,16 +106,21 @@ print(f"(Lambda = {Lambda} rad/s, K/m = {K / m} rad/s: hmac_mini/control/gains.p
 # library uses the derived sign (`hmac_mini/control/adaptive_controller.py`). With an imperfect
 # estimate, $\tilde a = \hat a - a$, the same algebra gives the closed loop
 #
-# $$ m\dot s + K s = -\phi\,\tilde a , $$
+# $$ m\dot s + K s = -\phi\,\tilde a + d , $$
 #
-# so the estimate's error is the only thing that drives $s$: the whole chapter is about
-# making $\phi\hat a$ follow $f$.
+# where $d$ collects what the estimate's model cannot hold: the part of $f$ outside the
+# features' span, the inner attitude loop's error and the sensors' noise (chapter 6 measures
+# it, and on the horizontal axis it is not small). Apart from $d$, the estimate's error
+# drives $s$: the whole chapter is about making $\phi\hat a$ follow $f$.
 #
 # ## The adaptation law (eq. 7) and the update of $P$ (eq. 8)
 #
 # $$ \dot{\hat a} = -\lambda\hat a - P\phi^\top R^{-1}(\phi\hat a - y) + P\phi^\top s, \qquad
 #    \dot P = -\lambda P - P\lambda^\top + Q - P\phi^\top R^{-1}\phi P . $$
 #
+# This is *composite adaptation* (Slotine and Li, *Applied Nonlinear Control*, 1991; see the
+# bibliography): the estimate is driven by two error signals at once, the prediction error
+# $\phi\hat a - y$ (the prediction term) and the tracking error $s$ (the tracking term).
 # Read the terms of eq. 7 one at a time: $-\lambda\hat a$ forgets, slowly pulling $\hat a$
 # back to zero; $-P\phi^\top R^{-1}(\phi\hat a - y)$ corrects the prediction error against
 # the measured residual $y$ (chapter 2's label, here from the controller's own filtered
@@ -189,10 +194,12 @@ step_sources = views.show_source(CompositeAdaptation.predict, CompositeAdaptatio
 # never just nearly. Positive definite: in exact arithmetic the corrected
 # $P = \big((P^-)^{-1} + \phi^\top R_d^{-1}\phi\big)^{-1}$ is the inverse of a positive
 # definite matrix. In floating point the subtraction can only go wrong where it cancels
-# $P^-$ down to rounding, about $10^{-16}\lVert P^-\rVert$, in some direction; the correction
-# leaves at least about $R_d/\lVert\phi\rVert^2$ in every measured direction and the
-# prediction adds $Q_d$ every step, both many orders of magnitude above that with the
-# book's gains. The Joseph form $(I - G\phi)P^-(I - G\phi)^\top + GR_dG^\top$ would
+# $P^-$ down to rounding, about $10^{-16}\lVert P^-\rVert$, in some direction. But the
+# prediction adds $Q_d$ every step, so $P^- \succeq Q_d$ and the corrected $P$ never falls
+# below $(Q_d^{-1} + \phi^\top R_d^{-1}\phi)^{-1}$, whose smallest eigenvalue is at least
+# $(1/q_{d,\min} + \lVert\phi\rVert^2/R_d)^{-1}$: a floor set by the smallest $q_d$, the
+# block with the smaller $Q$ (chapter 6 derives the same bound), many orders of magnitude
+# above rounding with the book's gains. The Joseph form $(I - G\phi)P^-(I - G\phi)^\top + GR_dG^\top$ would
 # guarantee it for any data, at the price of four more $n\times n$ products per step; the
 # tests check positive definiteness over long random runs instead. One limit holds for every
 # covariance form, the Joseph form included: with $Q = 0$ (pure least squares) $P$ shrinks
