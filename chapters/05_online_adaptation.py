@@ -199,9 +199,10 @@ step_sources = views.show_source(CompositeAdaptation.predict, CompositeAdaptatio
 # below $(Q_d^{-1} + \phi^\top R_d^{-1}\phi)^{-1}$, whose smallest eigenvalue is at least
 # $(1/q_{d,\min} + \lVert\phi\rVert^2/R_d)^{-1}$: a floor set by the smallest $q_d$, the
 # block with the smaller $Q$ (chapter 6 derives the same bound), many orders of magnitude
-# above rounding with the book's gains. The Joseph form $(I - G\phi)P^-(I - G\phi)^\top + GR_dG^\top$ would
-# guarantee it for any data, at the price of four more $n\times n$ products per step; the
-# tests check positive definiteness over long random runs instead. One limit holds for every
+# above rounding with the book's gains. The Joseph form
+# $(I - G\phi)P^-(I - G\phi)^\top + GR_dG^\top$ would guarantee it for any data, at the
+# price of four more $n\times n$ products per step; the tests check positive definiteness
+# over long random runs instead. One limit holds for every
 # covariance form, the Joseph form included: with $Q = 0$ (pure least squares) $P$ shrinks
 # like $1/N$ in the excited directions only, and a long, very informative run can push its
 # condition number past $10^{16}$, where no float64 matrix is reliably positive definite.

@@ -958,14 +958,15 @@ views.figure(rec.path, view="HMAC, plate type 1: log10 V, E^2 (6.14), a priori (
                      "far under the a priori bound (6.12): the bound is a guarantee, not an estimate.",
              alt="log10 of V, of its envelope and of the a priori bound over time, in that order upward.")
 views.figure(rec.path, view="log10 realized rate vs log10 alpha from the gains [1/s]",
-             caption="The realized rate, -ln|T_{k-1}...T_0| / t_k (how fast the loop of 6.13 forgot "
-                     "its initial state in the worst direction), against alpha from the gains: it is "
-                     "never below alpha.",
+             caption="The realized rate, -ln|T_{k-1}...T_0| / t_k (how fast the loop of 6.13 "
+                     "forgot its initial state in the worst direction), against alpha from the "
+                     "gains: it is never below alpha.",
              alt="A realized-rate curve lying above the constant alpha line.")
 views.figure(rec.path, view="bad gains: log10 s^T M s [J] and log10 |q~| [m]",
-             caption="Break a condition and the flight fails, seen differently by V: flip K and "
-                     "s^T M s grows with the tracking error; fly the paper's printed q-dot_r and the "
-                     "tracking error grows while s^T M s stays small (the unstable mode has s = 0).",
+             caption="Break a condition and the flight fails, seen differently by V: flip K "
+                     "and s^T M s grows with the tracking error; fly the paper's printed q-dot_r "
+                     "and the tracking error grows while s^T M s stays small (the unstable mode "
+                     "has s = 0).",
              alt="The tracking error grows in both bad-gain flights; s^T M s grows fast with K "
                  "flipped and stays small with the printed q-dot_r.")
 
