@@ -191,12 +191,21 @@ def processes_of(uid: int) -> list[int]:
 
 
 def kill_user(uid: int, within_s: float = 3.0) -> bool:
-    """SIGKILL every process of ``uid`` until none is left (False if some outlived ``within_s``)."""
+    """SIGKILL every process of ``uid`` until none is left (False if some outlived ``within_s``).
+
+    "None left" needs two empty scans in a row, a moment apart: a process forked while the
+    last one was being killed can appear in /proc after a scan that missed it."""
     end = time.monotonic() + within_s
+    empty_scans = 0
     while True:
         pids = processes_of(uid)
         if not pids:
-            return True
+            empty_scans += 1
+            if empty_scans == 2:
+                return True
+            time.sleep(0.01)
+            continue
+        empty_scans = 0
         for pid in pids:
             try:
                 os.kill(pid, signal.SIGKILL)
