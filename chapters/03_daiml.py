@@ -36,7 +36,8 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.book import models as bm
-from hmac_mini.learning.daiml import DAIMLConfig, daiml_step, discriminator_on_frozen_features, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, daiml_step, train_daiml
+from hmac_mini.learning.discriminator_probe import discriminator_on_frozen_features
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
 from hmac_mini.learning.features import FeatureNet, NumpyFeatures
 from hmac_mini.learning.lstsq import fit_coefficients

@@ -44,6 +44,7 @@ from filterpy.kalman import KalmanFilter
 
 from hmac_mini.studies.stability import lyapunov as st
 from hmac_mini.studies.stability import bounds
+from hmac_mini.studies.stability.analysis import analyse_flight, analyse_flights
 from hmac_mini import views
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, StartedAt
 from hmac_mini.studies.book.models import book_features
@@ -130,7 +131,7 @@ print(f"label noise: R_d = {g_hmac.label_variance} N^2 per sample, R = R_d dt = 
 sim1 = Simulator(Scenario("wind3", "type1"))
 hmac = make_controller("HMAC", features=features, record=True)
 log = sim1.fly(hmac, make_trajectory("figure8"), DURATION, seed=SEEDS[0])
-first = st.analyse_flight(hmac, log)
+first = analyse_flight(hmac, log)
 e_u = st.inner_loop_error(log, vehicle.mass)
 n_u = st.sensor_noise_force(log, hmac.K, hmac.Lambda, vehicle.mass)
 rest = first.d_bar - first.d[:-1] - e_u - n_u[:-1]
@@ -179,7 +180,7 @@ print(f"n_u predicted from the sensor noise: {1000 * n_u_predicted:.2f} mN per a
 # %%
 window_table = {}
 for window in (0.5, 1.0, 2.0):
-    an = st.analyse_flight(hmac, log, window=window)
+    an = analyse_flight(hmac, log, window=window)
     drift = (an.a[1:] - np.exp(-an.gains.forgetting * an.gains.dt) * an.a[:-1]) / an.gains.dt  # a' + lambda a
     window_table[window] = {"d_rms_mN": float(1000 * np.sqrt(np.mean(np.sum(an.d**2, axis=1)))),
                             "drift_rms": float(np.sqrt(np.mean(np.sum(drift**2, axis=1)))),
@@ -471,7 +472,7 @@ logs = {key: result.log for key, result in zip(batch, results)}
 analyses = {}  # (name, plate, seed) -> (analysis, log); each controller's flights replayed together
 for name, controller in controllers.items():
     keys = [key for key in batch if key[0] == name]
-    for key, analysis in zip(keys, st.analyse_flights(controller, [logs[key] for key in keys])):
+    for key, analysis in zip(keys, analyse_flights(controller, [logs[key] for key in keys])):
         analyses[key] = (analysis, logs[key])
 flights = [{"controller": name, "plate": plate, "seed": seed, **check_flight(*analyses[name, plate, seed])}
            for name, plate, seed in batch]
@@ -590,7 +591,7 @@ start_logs = {name: result.log for name, result in zip(start_flights, results)}
 start = {}
 for name, start_log in start_logs.items():
     base, (a0, P0) = normal[name], start_at[name]
-    an = st.analyse_flight(controllers[name], start_log, a0=a0, P0=P0)
+    an = analyse_flight(controllers[name], start_log, a0=a0, P0=P0)
     k_half = int(round(0.5 / an.gains.dt))
 
     def excess(t0, t1):
@@ -654,7 +655,7 @@ bad_flights = {label: Flight(ctrl, make_trajectory("figure8"), DURATION, SEEDS[0
 results = sim1.fly_batch(bad_flights.values())
 bad_logs = {label: result.log for label, result in zip(bad_flights, results)}
 for label, bad_log in bad_logs.items():
-    an = st.analyse_flight(bad_controllers[label], bad_log)
+    an = analyse_flight(bad_controllers[label], bad_log)
     rate = bounds.rate_from_gains(an.gains)
     q_norm = np.linalg.norm(an.q_err, axis=1)
     k10 = int(np.argmax(q_norm > 0.1))  # the first tick with |q~| > 10 cm

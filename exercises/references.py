@@ -208,7 +208,7 @@ def logged_flight_errors(duration: float = 3.0, window: float = 1.0) -> dict:
 
 
 def ultimate_envelope(t, v0, alpha, sqrt_v_ball) -> np.ndarray:
-    from hmac_mini.studies.stability.lyapunov import UltimateBound
+    from hmac_mini.studies.stability.bounds import UltimateBound
     nan = float("nan")
     bound = UltimateBound(alpha, nan, nan, nan, nan, nan, nan, sqrt_v_ball, nan, nan)
     return bound.envelope(t, v0)

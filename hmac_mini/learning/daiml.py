@@ -12,21 +12,13 @@ phi_m keeps no trace of the condition and everything condition-specific goes int
 
 Before training, every flight is split once, at random, into two disjoint pools: an
 adaptation pool (a share adapt_batch / (adapt_batch + train_batch) of its samples) and a
-training pool (the rest). One epoch (Neural-Fly's ``training-and-validation.ipynb`` loop):
-
-    for each flight, in a random order:
-        draw an adaptation batch (32) from its adaptation pool, a training batch (256)
-        from its training pool
-        a = a*(phi_m) on the adaptation batch, clipped to ||a||_F <= gamma      eq. (3) inner min
-        step phi_m (Adam) on  MSE(phi_m(x) a, y) - alpha * CE(h(phi_m(x)), k)  eq. (3) min phi
-        with probability 1/2: step h (Adam) on CE(h(phi_m(x)), k)              eq. (3) max h
-        project every phi_m weight matrix to spectral norm <= 2
-
-so an epoch makes one step of phi_m per flight. The loss backpropagates through a*(phi_m)
+training pool (the rest). An epoch visits the flights in a random order and takes one
+:func:`daiml_step` on each (Neural-Fly's ``training-and-validation.ipynb`` loop): a batch from
+each pool, a fitted on the adaptation batch, one step of phi_m, one of h with probability
+``h_update_probability``, the spectral projection. The loss backpropagates through a*(phi_m)
 as in Neural-Fly. The class k of h is the flight's condition (``classes="condition"``, eq.
-3's k) or the flight itself (``classes="flight"``); on Neural-Fly's training data, one flight
-per condition, the two are the same. The differences from Neural-Fly's code, each on purpose,
-are listed in :class:`DAIMLConfig` and discussed in chapter 3.
+3's k) or the flight itself (``classes="flight"``). The differences from Neural-Fly's code,
+each on purpose, are listed in :class:`DAIMLConfig` and discussed in chapter 3.
 
 **Validation and early stopping.** Given validation flights (never the test flights), every
 ``validate_every`` epochs the loop's own loss is measured on them with phi_m frozen
@@ -162,7 +154,7 @@ class DAIMLResult:
         )
 
 
-def _checked_targets(datasets: Sequence[SubDataset], targets) -> list[np.ndarray]:
+def checked_targets(datasets: Sequence[SubDataset], targets) -> list[np.ndarray]:
     if len(datasets) == 0:
         raise ValueError("no sub-datasets given: pass a non-empty list of SubDataset.")
     if targets is None:
@@ -196,7 +188,7 @@ def group_by_condition(
     ``targets`` replaces ``ds.y`` flight by flight (same order and shapes), e.g. the
     hierarchical loop's y_m = y - phi_r a_r; ``None`` uses the labels themselves.
     """
-    targets = _checked_targets(datasets, targets)
+    targets = checked_targets(datasets, targets)
     labels = sorted({ds.condition_index for ds in datasets})
     xs = [np.concatenate([ds.x for ds in datasets if ds.condition_index == k]) for k in labels]
     ys = [
@@ -333,7 +325,7 @@ def start_daiml(
 ) -> DAIMLStart:
     """The start of :func:`train_daiml`'s run (same arguments): checks, classes, pools, scale,
     tensors, validation draws and networks, drawn from the seed in the run's order."""
-    targets = _checked_targets(datasets, targets)
+    targets = checked_targets(datasets, targets)
     if config.classes == "condition":
         labels = sorted({ds.condition_index for ds in datasets})
         flight_class = [labels.index(ds.condition_index) for ds in datasets]
@@ -347,7 +339,7 @@ def start_daiml(
     ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
     validation_draws = training_draws = None
     if validation is not None:
-        validation_targets = _checked_targets(validation, validation_targets)
+        validation_targets = checked_targets(validation, validation_targets)
         validation_draws = fixed_draws(validation, validation_targets, scale, config, seed)
         training_draws = fixed_draws(datasets, targets, scale, config, seed)
 
@@ -449,45 +441,3 @@ def train_daiml(
         phi.load_state_dict(best[1])
         discriminator.load_state_dict(best[2])
     return DAIMLResult(phi, discriminator, config, history, labels, scale)
-
-
-def discriminator_on_frozen_features(
-    phi: FeatureNet,
-    datasets: Sequence[SubDataset],
-    config: DAIMLConfig = DAIMLConfig(),
-    *,
-    epochs: int | None = None,
-    seed: int = 0,
-) -> list[float]:
-    """Train a fresh h exactly as DAIML's loop does (same batches, schedule and Adam), on the
-    features of a *frozen* phi and with alpha = 0: can h learn the classes at all?
-
-    Returns h's accuracy on each epoch's training batches (mean over the epoch's steps),
-    measured before each step as in :func:`train_daiml`.
-    """
-    _checked_targets(datasets, None)
-    if config.classes == "condition":
-        labels = sorted({ds.condition_index for ds in datasets})
-        flight_class = [labels.index(ds.condition_index) for ds in datasets]
-    else:
-        labels, flight_class = list(range(len(datasets))), list(range(len(datasets)))
-    rng = np.random.default_rng(seed)
-    pools = [split_pools(len(ds), config, rng) for ds in datasets]
-    features = [torch.as_tensor(phi.features(ds.x)) for ds in datasets]
-    h = FeatureNet(phi.dim_a, config.discriminator_hidden, len(labels), seed=seed + 1)
-    opt_h = torch.optim.Adam(h.parameters(), lr=config.lr_h)
-    accuracy = []
-    for _ in range(config.epochs if epochs is None else epochs):
-        hits = []
-        for f in rng.permutation(len(datasets)):
-            rng.choice(pools[f][0], config.adapt_batch, replace=False)  # keep DAIML's draws
-            train = torch.as_tensor(rng.choice(pools[f][1], config.train_batch, replace=False))
-            target_class = torch.full((len(train),), flight_class[f], dtype=torch.long)
-            logits = h(features[f][train])
-            hits.append(float((logits.argmax(dim=1) == target_class).double().mean()))
-            if rng.random() < config.h_update_probability:
-                opt_h.zero_grad()
-                torch.nn.functional.cross_entropy(logits, target_class).backward()
-                opt_h.step()
-        accuracy.append(float(np.mean(hits)))
-    return accuracy

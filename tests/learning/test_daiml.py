@@ -161,7 +161,7 @@ def test_validation_checks_choose_the_kept_epoch(separable_flights):
 
 
 def test_the_discriminator_alone_learns_separable_conditions(separable_flights):
-    from hmac_mini.learning.daiml import discriminator_on_frozen_features
+    from hmac_mini.learning.discriminator_probe import discriminator_on_frozen_features
 
     run = train_daiml(separable_flights, DAIMLConfig(epochs=20, alpha=0.0), seed=0, progress=False)
     accuracy = discriminator_on_frozen_features(run.phi, separable_flights, DAIMLConfig(lr_h=5e-3),

@@ -11,6 +11,7 @@ import pytest
 from chapter_runner import run_chapter
 from hmac_mini.studies.stability import lyapunov as st
 from hmac_mini.studies.stability import bounds
+from hmac_mini.studies.stability.analysis import analyse_flight, analyse_flights
 from hmac_mini.control.composite import CompositeAdaptation
 from hmac_mini.control.factory import make_controller
 from hmac_mini.world.environment import Scenario
@@ -89,7 +90,7 @@ def quick_flights():
         for name in ("HMAC", "NF-C"):
             ctrl = make_controller(name, features=smooth_features() if name == "HMAC" else None, record=True)
             log = sim.fly(ctrl, make_trajectory("figure8"), 6.0, seed=seed)
-            out.append((name, plate, seed, ctrl, log, st.analyse_flight(ctrl, log)))
+            out.append((name, plate, seed, ctrl, log, analyse_flight(ctrl, log)))
     return out
 
 
@@ -110,7 +111,7 @@ def test_flights_flown_and_replayed_as_one_batch_are_each_what_it_is_alone(quick
     flights = [Flight(ctrl, make_trajectory("figure8"), d, seed, Scenario("wind3", plate), keep_log=True)
                for (plate, seed, *_), d in zip(alone, durations)]
     logs = [r.log for r in Simulator().fly_batch(flights)]
-    analyses = st.analyse_flights(ctrl, logs)
+    analyses = analyse_flights(ctrl, logs)
     for i, ((plate, seed, log, an), batch_log, batch_an) in enumerate(zip(alone, logs, analyses)):
         n = len(batch_log)
         assert n == int(round(durations[i] / DT))
@@ -178,7 +179,7 @@ def test_a_flipped_feedback_gain_fails_the_condition_and_V_grows(quick_flights):
     ctrl = make_controller("HMAC", features=smooth_features(), record=True)
     ctrl.K = -ctrl.K
     log = Simulator(Scenario("wind3", "type1")).fly(ctrl, make_trajectory("figure8"), 6.0, seed=1)
-    an = st.analyse_flight(ctrl, log)
+    an = analyse_flight(ctrl, log)
     rate = bounds.rate_from_gains(an.gains)
     assert not rate.conditions["K > 0"] and rate.alpha < 0
     with pytest.raises(ValueError, match="no ultimate bound"):
