@@ -25,69 +25,16 @@ import torch
 from tqdm import tqdm  # the text bar: a widget bar would be lost in the static book
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.learning.features import (
-    PHI_M_CONSTANT,
-    PHI_M_DIM,
-    PHI_M_HIDDEN,
-    SPECTRAL_BOUND,
-    FeatureNet,
-    project_spectral_norm_,
+from hmac_mini.learning.daiml_config import DAIMLConfig
+from hmac_mini.learning.daiml_data import (
+    checked_targets,
+    fixed_draws,
+    pooled_rms,
+    split_pools,
 )
-from hmac_mini.learning.lstsq import DEFAULT_RIDGE, fit_coefficients_torch
+from hmac_mini.learning.features import FeatureNet, project_spectral_norm_
+from hmac_mini.learning.lstsq import fit_coefficients_torch
 from hmac_mini.learning.model_io import save_networks
-
-CLASSES = ("condition", "flight")
-
-
-@dataclass(frozen=True)
-class DAIMLConfig:
-    """DAIML's hyperparameters, with where each one comes from.
-
-    NF = Neural-Fly's training notebook and ``mlmodel.py``; paper = HMAC paper Sec. IV-C.
-    "ours" marks a difference from Neural-Fly kept on purpose (chapter 3 gives the reasons).
-    """
-
-    epochs: int = 200  # the most epochs; NF: the released model is the epoch-200 checkpoint
-    adapt_batch: int = 32  # NF: K-shot adaptation batch
-    train_batch: int = 256  # NF: training batch
-    alpha: float = 0.01  # NF: weight of the discriminator loss in eq. (3)
-    gamma: float = 10.0  # NF: Frobenius-norm clip of a (Alg. 1 lines 12-13)
-    spectral_bound: float = SPECTRAL_BOUND  # NF: SN = 2
-    lr_phi: float = 5e-4  # NF: Adam
-    lr_h: float = 5e-4  # NF: Adam
-    h_update_probability: float = 0.5  # NF: frequency_h = 2
-    discriminator_hidden: tuple[int, ...] = (20,)  # NF: H_Net_CrossEntropy dim_a -> 20 -> K
-    phi_hidden: tuple[int, ...] = PHI_M_HIDDEN  # paper: 30-40-30 (NF: 50-60-50)
-    dim_a: int = PHI_M_DIM  # paper and NF: 3, the constant included
-    constant_feature: bool = PHI_M_CONSTANT  # NF: dim_a - 1 learned features and a constant 1
-    classes: str = "condition"  # h's classes: eq. (3)'s condition k, or NF's one per "flight"
-    ridge: float = DEFAULT_RIDGE  # ours: per-feature relative ridge (NF: plain inverse)
-    normalise_targets: bool = True  # ours: loss and clip on y / RMS(y) (NF: raw newtons)
-    validate_every: int = 5  # ours: epochs between two validation checks
-    patience: int | None = 20  # ours: checks without improvement before stopping (None: never)
-    validation_draws: int = 8  # ours: fixed batch pairs per flight for each check
-
-    def __post_init__(self) -> None:
-        if self.epochs < 0 or self.adapt_batch < 1 or self.train_batch < 1:
-            raise ValueError(
-                f"DAIMLConfig needs epochs >= 0 and batch sizes >= 1; got epochs={self.epochs}, "
-                f"adapt_batch={self.adapt_batch}, train_batch={self.train_batch}."
-            )
-        if not 0.0 <= self.h_update_probability <= 1.0:
-            raise ValueError("h_update_probability is a probability: choose it in [0, 1].")
-        if self.classes not in CLASSES:
-            raise ValueError(f"classes must be one of {CLASSES}; got {self.classes!r}.")
-        if (
-            self.validate_every < 1
-            or self.validation_draws < 1
-            or (self.patience is not None and self.patience < 1)
-        ):
-            raise ValueError("validate_every, validation_draws and patience must be >= 1.")
-
-    @property
-    def samples_per_flight(self) -> int:
-        """The fewest samples a training flight needs: one adaptation and one training batch."""
-        return self.adapt_batch + self.train_batch
 
 
 @dataclass
@@ -138,106 +85,11 @@ class DAIMLResult:
         )
 
 
-def checked_targets(datasets: Sequence[SubDataset], targets) -> list[np.ndarray]:
-    if len(datasets) == 0:
-        raise ValueError("no sub-datasets given: pass a non-empty list of SubDataset.")
-    if targets is None:
-        targets = [ds.y for ds in datasets]
-    if len(targets) != len(datasets):
-        raise ValueError(
-            f"targets must give one array per sub-dataset: got {len(targets)} for "
-            f"{len(datasets)} sub-datasets."
-        )
-    d_in, n_axes = datasets[0].d_in, datasets[0].n_axes
-    for ds, y in zip(datasets, targets):
-        if ds.d_in != d_in or np.shape(y) != (len(ds), n_axes):
-            raise ValueError(
-                f"sub-dataset {ds.condition!r}: inputs have {ds.d_in} columns and targets shape "
-                f"{np.shape(y)}; every flight needs {d_in} input columns and targets "
-                f"({len(ds)}, {n_axes})."
-            )
-        if not (np.all(np.isfinite(ds.x)) and np.all(np.isfinite(y))):
-            raise ValueError(
-                f"sub-dataset {ds.condition!r} ({ds.meta.get('file', 'no file')}) holds NaN or inf "
-                "in its inputs or targets; drop or repair those samples before training."
-            )
-    return list(targets)
-
-
-def group_by_condition(
-    datasets: Sequence[SubDataset], targets: Sequence[np.ndarray] | None = None
-) -> tuple[list[int], list[np.ndarray], list[np.ndarray]]:
-    """Pool the flights of each condition: (condition indices, inputs, targets) per condition.
-
-    ``targets`` replaces ``ds.y`` flight by flight (same order and shapes), e.g. the
-    hierarchical loop's y_m = y - phi_r a_r; ``None`` uses the labels themselves.
-    """
-    targets = checked_targets(datasets, targets)
-    labels = sorted({ds.condition_index for ds in datasets})
-    xs = [np.concatenate([ds.x for ds in datasets if ds.condition_index == k]) for k in labels]
-    ys = [
-        np.concatenate([y for ds, y in zip(datasets, targets) if ds.condition_index == k])
-        for k in labels
-    ]
-    return labels, xs, ys
-
-
-def _pooled_rms(arrays: Sequence[np.ndarray]) -> float:
-    total = sum(float(np.sum(np.square(a))) for a in arrays)
-    count = sum(a.size for a in arrays)
-    rms = np.sqrt(total / count)
-    if not np.isfinite(rms) or rms == 0.0:
-        raise ValueError("the targets are all zero (or not finite): nothing to learn from them.")
-    return float(rms)
-
-
-def split_pools(n_samples: int, config: DAIMLConfig, rng: np.random.Generator):
-    """One flight's disjoint (adaptation pool, training pool) of sample indices.
-
-    The adaptation pool holds the share adapt_batch / (adapt_batch + train_batch) of the
-    samples (at least adapt_batch), the training pool the rest (at least train_batch).
-    """
-    if n_samples < config.samples_per_flight:
-        raise ValueError(
-            f"a flight has {n_samples} samples, fewer than adapt_batch + train_batch = "
-            f"{config.samples_per_flight}; record longer flights or lower the batch sizes in "
-            "DAIMLConfig."
-        )
-    n_adapt = round(n_samples * config.adapt_batch / config.samples_per_flight)
-    n_adapt = min(max(n_adapt, config.adapt_batch), n_samples - config.train_batch)
-    order = rng.permutation(n_samples)
-    return order[:n_adapt], order[n_adapt:]
-
-
-def fixed_draws(
-    datasets: Sequence[SubDataset],
-    targets: Sequence[np.ndarray],
-    scale: float,
-    config: DAIMLConfig,
-    seed: int,
-) -> list[tuple[torch.Tensor, ...]]:
-    """``validation_draws`` (x_adapt, y_adapt, x_train, y_train) per flight, from its pools,
-    drawn once (from their own generator) so that every check scores the same samples."""
-    rng = np.random.default_rng([seed, 1])
-    draws = []
-    for ds, y in zip(datasets, targets):
-        adapt_pool, train_pool = split_pools(len(ds), config, rng)
-        for _ in range(config.validation_draws):
-            adapt = rng.choice(adapt_pool, config.adapt_batch, replace=False)
-            train = rng.choice(train_pool, config.train_batch, replace=False)
-            draws.append(
-                tuple(
-                    torch.as_tensor(v, dtype=torch.float64)
-                    for v in (ds.x[adapt], y[adapt] / scale, ds.x[train], y[train] / scale)
-                )
-            )
-    return draws
-
-
 @torch.no_grad()
 def meta_loss(phi: FeatureNet, draws, config: DAIMLConfig) -> float:
-    """The loop's force loss with phi frozen, averaged over fixed draws (:func:`fixed_draws`):
-    a fitted on each adaptation batch (clipped), the mean square error on its training batch."""
+    """The loop's force loss with phi frozen, averaged over fixed draws
+    (:func:`~hmac_mini.learning.daiml_data.fixed_draws`): a fitted on each adaptation batch
+    (clipped), the mean square error on its training batch."""
     losses = [
         torch.mean(
             (phi(x_t) @ fit_coefficients_torch(phi(x_a), y_a, config.ridge, config.gamma) - y_t)
@@ -329,7 +181,7 @@ def start_daiml(
         flight_class = labels
     rng = np.random.default_rng(seed)
     pools = [split_pools(len(ds), config, rng) for ds in datasets]
-    scale = _pooled_rms(targets) if config.normalise_targets else 1.0
+    scale = pooled_rms(targets) if config.normalise_targets else 1.0
     xs_t = [torch.as_tensor(ds.x, dtype=torch.float64) for ds in datasets]
     ys_t = [torch.as_tensor(y / scale, dtype=torch.float64) for y in targets]
     validation_draws = training_draws = None
@@ -387,22 +239,22 @@ def train_daiml(
     """Train phi_m with DAIML (eq. 3) on labelled flights.
 
     Before training, every flight is split once, at random, into two disjoint pools
-    (:func:`split_pools`): an adaptation pool and a training pool. An epoch visits the flights
-    in a random order and takes one :func:`daiml_step` on each (Neural-Fly's
-    ``training-and-validation.ipynb`` loop): a batch from each pool, a fitted on the adaptation
-    batch, one step of phi_m, one of h with probability ``h_update_probability``, the spectral
-    projection. The loss backpropagates through a*(phi_m) as in Neural-Fly. The class k of h is
-    the flight's condition (``classes="condition"``, eq. 3's k) or the flight itself
-    (``classes="flight"``).
+    (:func:`~hmac_mini.learning.daiml_data.split_pools`): an adaptation pool and a training
+    pool. An epoch visits the flights in a random order and takes one :func:`daiml_step` on
+    each (Neural-Fly's ``training-and-validation.ipynb`` loop): a batch from each pool, a
+    fitted on the adaptation batch, one step of phi_m, one of h with probability
+    ``h_update_probability``, the spectral projection. The loss backpropagates through
+    a*(phi_m) as in Neural-Fly. The class k of h is the flight's condition
+    (``classes="condition"``, eq. 3's k) or the flight itself (``classes="flight"``).
 
     **Validation and early stopping.** Given validation flights (never the test flights),
     every ``validate_every`` epochs the loop's own loss is measured on them with phi_m frozen
     (:func:`meta_loss`): for ``validation_draws`` fixed pairs of batches per flight, drawn once
-    from its two pools (:func:`fixed_draws`), a fitted on the adaptation batch (clipped as in
-    training) and the error on the training batch, relative to the training targets' mean
-    square. The same measure on the training flights gives the training curve. The run keeps
-    the weights of the best check and stops after ``patience`` checks without improvement;
-    ``epochs`` is the upper limit.
+    from its two pools (:func:`~hmac_mini.learning.daiml_data.fixed_draws`), a fitted on the
+    adaptation batch (clipped as in training) and the error on the training batch, relative to
+    the training targets' mean square. The same measure on the training flights gives the
+    training curve. The run keeps the weights of the best check and stops after ``patience``
+    checks without improvement; ``epochs`` is the upper limit.
 
     Args:
         datasets: the training flights; ``condition_index`` is the discriminator's label

@@ -9,7 +9,8 @@ import numpy as np
 import torch
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.learning.daiml import DAIMLConfig, checked_targets, split_pools
+from hmac_mini.learning.daiml_config import DAIMLConfig
+from hmac_mini.learning.daiml_data import checked_targets, split_pools
 from hmac_mini.learning.features import FeatureNet
 
 

@@ -24,13 +24,8 @@ import numpy as np
 from tqdm import tqdm  # the text bar: a widget bar would be lost in the static book
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.learning.daiml import (
-    DAIMLConfig,
-    DAIMLHistory,
-    DAIMLResult,
-    group_by_condition,
-    train_daiml,
-)
+from hmac_mini.learning.daiml import DAIMLConfig, DAIMLHistory, DAIMLResult, train_daiml
+from hmac_mini.learning.daiml_data import group_by_condition
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.lockstep import (
     DAIMLTask,

@@ -102,6 +102,7 @@ def test_pools_are_disjoint_one_step_per_flight_and_the_solve_sees_the_adaptatio
     monkeypatch,
 ):
     import hmac_mini.learning.daiml as daiml
+    from hmac_mini.learning.daiml_data import split_pools
 
     flights = two_source_flights(
         TwoSourceSpec(duration_s=6.0, n_conditions=2, flights_per_condition=2)
@@ -109,7 +110,7 @@ def test_pools_are_disjoint_one_step_per_flight_and_the_solve_sees_the_adaptatio
     config = DAIMLConfig(epochs=4)
     # The pools the run will draw: the first thing its seeded generator does.
     rng = np.random.default_rng(7)
-    pools = [daiml.split_pools(len(f), config, rng) for f in flights]
+    pools = [split_pools(len(f), config, rng) for f in flights]
     for (adapt, train), f in zip(pools, flights):
         assert not set(adapt) & set(train) and len(adapt) + len(train) == len(f)
     solves = []
@@ -184,7 +185,8 @@ def test_validation_checks_choose_the_kept_epoch(separable_flights):
     assert len(h.validation_loss) == len(h.train_check_loss) == 8
     assert h.best_epoch == h.check_epochs[int(np.argmin(h.validation_loss))]
     # the kept weights are the best check's: re-measuring gives that check's loss
-    from hmac_mini.learning.daiml import fixed_draws, meta_loss
+    from hmac_mini.learning.daiml import meta_loss
+    from hmac_mini.learning.daiml_data import fixed_draws
 
     draws = fixed_draws(validation, [f.y for f in validation], run.target_scale, config, seed=0)
     assert len(draws) == len(validation) * config.validation_draws
