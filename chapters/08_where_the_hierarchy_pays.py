@@ -160,26 +160,27 @@ TARGET = 0.75
 ROLES = {"benign": "original", "crooked-plate": "designed"}
 
 
-def cell(summary):
-    h = summary["headroom"]
-    better = summary["better_one_block"].replace("-ideal", "")
+def cell(summary, path):
+    h = summary.headroom(path)
+    better = summary.better_one_block(path).replace("-ideal", "")
     return f"{h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}] vs {better}"
 
 
-design = {name: headroom_study.frozen_results(name)["summary"] for name in world_names()}
-reaches_target = {name: all(s[p]["headroom"]["high"] <= TARGET for p in headroom_study.PATHS)
+design = {name: headroom_study.HeadroomResults.frozen(name).summary for name in world_names()}
+reaches_target = {name: all(s.headroom(p)["high"] <= TARGET for p in headroom_study.PATHS)
                   for name, s in design.items()}
-views.show_table([[name, ROLES.get(name, "candidate"), cell(s["figure8"]), cell(s["wave"]),
+views.show_table([[name, ROLES.get(name, "candidate"), cell(s, "figure8"), cell(s, "wave"),
                    "yes" if reaches_target[name] else "no"] for name, s in design.items()],
                  ["world", "role", "figure-8 headroom", "wave headroom", f"<= {TARGET}?"],
                  caption="Headroom, frozen (full mode: 10 seeds x 60 s, wind3; 95 % intervals)")
 
 # %% tags=["remove-input"]
-frozen_h = {n: {p: s[p]["headroom"] for p in headroom_study.PATHS} for n, s in design.items()}
+frozen_h = {n: {p: s.headroom(p) for p in headroom_study.PATHS} for n, s in design.items()}
 lowest, lowest_world, lowest_path = min((h["geometric_mean"], n, p)
                                         for n, per in frozen_h.items() for p, h in per.items())
 benign_h, crooked_h, aged_h = (frozen_h[n] for n in ("benign", "crooked-plate", "aged-cell"))
-aged_against = design["aged-cell"]["figure8"]["better_one_block"]
+aged_against = design["aged-cell"].better_one_block("figure8")
+benign_mean = {p: h["geometric_mean"] for p, h in benign_h.items()}
 
 
 def sides(per):
@@ -192,8 +193,8 @@ views.say(f"""
 These are the book's full-mode numbers, whatever mode this page was built in. **No world
 reaches the target**: the lowest of all {len(frozen_h) * len(headroom_study.PATHS)} numbers,
 {prose.number(lowest)}, lies {prose.number(lowest - TARGET, 1)} above it. The benign world's
-headroom is {prose.number(benign_h['figure8']['geometric_mean'])} on the figure-8 and
-{prose.number(benign_h['wave']['geometric_mean'])} on the wave, {sides(benign_h)}: with perfect
+headroom is {prose.number(benign_mean['figure8'])} on the figure-8 and
+{prose.number(benign_mean['wave'])} on the wave, {sides(benign_h)}: with perfect
 features the hierarchy is slightly
 *{prose.compare(benign_h['figure8'], 'better', 'worse', 'no different')}* than the same shapes in
 one fast block, chapter 5's finding stated as a number. The designed world, crooked-plate, gives
@@ -215,13 +216,15 @@ views.claim("the benign world's intervals lie above 1 on both paths",
 views.claim("both of crooked-plate's intervals contain 1",
             all(h["low"] <= 1.0 <= h["high"] for h in crooked_h.values()))
 views.claim("re-fitting plate type 1 moves the headroom by under 0.01 on both paths",
-            all(abs(frozen_h["refitted-plate"][p]["geometric_mean"] - h["geometric_mean"]) < 0.01
+            all(abs(design["refitted-plate"].headroom(p)["geometric_mean"] - h["geometric_mean"])
+                < 0.01
                 for p, h in benign_h.items()))
 views.claim("the aged cell gives the lowest wave headroom of all worlds, and is worse than one "
             "block on the figure-8",
-            (lowest_world, lowest_path) == ("aged-cell", "wave") and aged_h["figure8"]["low"] > 1)
+            (lowest_world, lowest_path) == ("aged-cell", "wave")
+            and design["aged-cell"].headroom("figure8")["low"] > 1)
 views.claim("with the re-fitted plate added the aged cell is no better on either path",
-            all(frozen_h["refitted-aged"][p]["geometric_mean"] >= h["geometric_mean"]
+            all(design["refitted-aged"].headroom(p)["geometric_mean"] >= h["geometric_mean"]
                 for p, h in aged_h.items()))
 views.claim("crooked-plate is the only world not measurably worse than one block on either path",
             [n for n, per in frozen_h.items() if all(h["low"] < 1 for h in per.values())]
@@ -252,27 +255,28 @@ crooked = world("crooked-plate")
 here = headroom_study.headroom(crooked.name, REPRODUCE, jobs=1)
 print(f"crooked-plate, {len(REPRODUCE.seeds)} seeds x {REPRODUCE.duration:.0f} s; "
       f"MSE [mm^2] NF-ideal / NF5-ideal / HMAC-ideal, then the headroom:")
-for path, s in here["summary"].items():
-    h, mse = s["headroom"], s["geometric_mean_mse_m2"]
+here_summary = headroom_study.HeadroomResults.from_record(here).summary
+for path in here_summary.paths:
+    h, mse = here_summary.headroom(path), here_summary.mses(path)
     print(f"  {path:7s}: " + " / ".join(f"{1e6 * mse[k]:.3f}" for k in headroom_study.STRUCTURES)
           + f"; headroom {h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}]"
-          + f" vs {s['better_one_block']}")
+          + f" vs {here_summary.better_one_block(path)}")
 
-frozen_crooked = headroom_study.frozen_results(crooked.name)
+frozen_crooked = headroom_study.HeadroomResults.frozen(crooked.name)
 
 
 def key(record):
     return record["controller"], record["scenario"], record["seed"]
 
 
-frozen_mse = {key(r): r["mse_m2"] for r in frozen_crooked["records"]}
+frozen_mse = {key(r): r["mse_m2"] for r in frozen_crooked.records}
 if QUICK:  # one frozen flight: HMAC-ideal, figure-8, seed 0, 60 s
     spot_config = headroom_study.HeadroomConfig.make(quick=False, n_seeds=2)
     checked = [headroom_study.fly_ideal("HMAC-ideal", crooked, "figure8", 0, spot_config)]
 else:
     checked = here["records"]
 frozen_difference = max(abs(r["mse_m2"] / frozen_mse[key(r)] - 1.0) for r in checked)
-summed = round((frozen_crooked["duration_s"] - frozen_crooked["transient_s"]) / dt)  # ticks per MSE
+summed = round((frozen_crooked.duration_s - frozen_crooked.transient_s) / dt)  # ticks per MSE
 frozen_tolerance = summed * np.finfo(float).eps  # what rounding a sum of that many squares can do
 print(f"{len(checked)} flight(s) of 60 s against the frozen records: largest relative difference "
       f"{frozen_difference:.1e} (a sum of {summed} squares may round by {frozen_tolerance:.1e})")
@@ -285,8 +289,8 @@ def power_of_ten(x):
     return f"${mantissa}\\cdot 10^{{{int(exponent)}}}$"
 
 
-refit_moves = (design["refitted-plate"]["figure8"]["geometric_mean_mse_m2"]["NF-ideal"]
-               / design["benign"]["figure8"]["geometric_mean_mse_m2"]["NF-ideal"])
+refit_moves = (design["refitted-plate"].mse("figure8", "NF-ideal")
+               / design["benign"].mse("figure8", "NF-ideal"))
 checked_text = "The one flight" if len(checked) == 1 else f"All {len(checked)} flights"
 views.say(f"""
 {checked_text} of 60 s re-flown in this run {'agrees' if len(checked) == 1 else 'agree'} with
@@ -331,7 +335,7 @@ print("figure-8, seed 0, MSE [mm^2]: "
 with views.open_recording("08_ideal_headroom", OUT) as headroom_rec:
     names = list(design)
     for offset, path in ((-0.4, "figure8"), (0.0, "wave")):
-        h = [design[n][path]["headroom"] for n in names]
+        h = [design[n].headroom(path) for n in names]
         views.log_bars(headroom_rec, f"headroom/{path}", [x["geometric_mean"] for x in h],
                        labels=[f"{n} [{x['low']:.3f}, {x['high']:.3f}]" for n, x in zip(names, h)],
                        abscissa=np.arange(len(names)) + offset, widths=np.full(len(names), 0.4),
@@ -485,13 +489,16 @@ regime_config = HeadroomConfig.make(QUICK, n_seeds=None if QUICK else BOOK_SEEDS
 PATHS = ("figure8", "wave")
 started = time.perf_counter()
 regime_results = regime.regime_map(regime_config, QUICK, jobs=JOBS)
-map_points = [e["point"] for e in regime_results["points"]]
+regime_points = regime.RegimeMap.from_record(regime_results).points
+map_points = [e.point for e in regime_points]
 regime_theory_rows = regime_theory.theory_beside(map_points, jobs=JOBS)
+theory_at = [regime_theory.TheoryRow(row) for row in regime_theory_rows]
 # The theory alone also varies how fast the latent shape varies (the paths fix it in flight).
 base_index = map_points.index(regime.BASE)
 omega_rows = regime_theory.omega_sweep(regime.BASE, jobs=JOBS)
 omega_rows = sorted(omega_rows + [regime_theory_rows[base_index]],
-                    key=lambda row: row["theory_point"]["omega"])
+                    key=lambda row: regime_theory.TheoryRow(row).theory_point.omega)
+omega_theory = [regime_theory.TheoryRow(row) for row in omega_rows]
 regime_wall_s = time.perf_counter() - started
 regime_json = output_dir("08_regime") / "regime.json"
 regime_json.write_text(json.dumps({**regime_results, "theory": regime_theory_rows}, indent=1))
@@ -504,15 +511,15 @@ print(f"{len(map_points)} points x {len(regime_config.seeds)} seeds x "
 regime_rows = []
 for axis, idx in regime_axes.items():
     for i in idx:
-        entry, theory = regime_results["points"][i], regime_theory_rows[i]
-        regime_rows.append([axis, f"{entry['point'][axis]:g}",
-                            *(interval(entry["summary"][p]["headroom"]) for p in PATHS),
-                            f"{1e3 * theory['theory_point']['sigma_r']:.1f}",
-                            f"{theory['position']:.3f}", f"{theory['force']:.3f}"])
-for row in omega_rows:
-    regime_rows.append(["omega (theory)", f"{row['theory_point']['omega']:g} rad/s", "-", "-",
-                        f"{1e3 * row['theory_point']['sigma_r']:.1f}",
-                        f"{row['position']:.3f}", f"{row['force']:.3f}"])
+        entry, theory = regime_points[i], theory_at[i]
+        regime_rows.append([axis, f"{entry.coordinate(axis):g}",
+                            *(interval(entry.headroom(p)) for p in PATHS),
+                            f"{1e3 * theory.theory_point.sigma_r:.1f}",
+                            f"{theory.position:.3f}", f"{theory.force:.3f}"])
+for row in omega_theory:
+    regime_rows.append(["omega (theory)", f"{row.theory_point.omega:g} rad/s", "-", "-",
+                        f"{1e3 * row.theory_point.sigma_r:.1f}",
+                        f"{row.position:.3f}", f"{row.force:.3f}"])
 views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory σ_r [mN]",
                                "theory: position", "theory: force"],
                  caption="The regime map: headroom H [95 % interval] per axis (the others at the "
@@ -520,32 +527,31 @@ views.show_table(regime_rows, ["axis", "value", "H figure-8", "H wave", "theory 
                          "theory's ratios")
 
 # %% tags=["remove-input"]
-regime_points = regime_results["points"]
 LABELS = {"size": "size {:g}", "beta": "$\\beta$ = {:g}", "time_scale": "time scale {:g} s",
           "noise": "{:g} times the noise"}
 
 
 def flown(i):
     """The map's headroom at point i, figure-8 and wave, with their intervals."""
-    return " and ".join(prose.ratio_interval(regime_points[i]["summary"][p]["headroom"], 2)
+    return " and ".join(prose.ratio_interval(regime_points[i].headroom(p), 2)
                         for p in PATHS)
 
 
 def means(i):
     """The map's headroom at point i on each path (geometric means over the seeds)."""
-    return np.array([regime_points[i]["summary"][p]["headroom"]["geometric_mean"] for p in PATHS])
+    return np.array([regime_points[i].headroom(p)["geometric_mean"] for p in PATHS])
 
 
 def place(i):
     """Where point i lies on the map: the base point, or the axis it moves along."""
-    point = regime_points[i]["point"]
+    point = regime_points[i].point
     moved = [k for k, v in point.items() if v != regime.BASE[k]]
     return LABELS[moved[0]].format(point[moved[0]]) if moved else "the base point"
 
 
 def along(axis, indices):
     """The headroom at some points of one axis, each with its place, in words."""
-    return ", ".join(f"{flown(i)} at {LABELS[axis].format(regime_points[i]['point'][axis])}"
+    return ", ".join(f"{flown(i)} at {LABELS[axis].format(regime_points[i].coordinate(axis))}"
                      for i in indices)
 
 
@@ -559,7 +565,7 @@ def on_paths(flags):
 clear = []  # the points and paths whose interval lies wholly on one side of 1
 for i, entry in enumerate(regime_points):
     for p in PATHS:
-        h = entry["summary"][p]["headroom"]
+        h = entry.headroom(p)
         if not h["low"] <= 1.0 <= h["high"]:
             clear.append(f"{place(i)} ({p.replace('figure8', 'figure-8')}, "
                          f"{prose.compare(h, 'below', 'above')} 1)")
@@ -581,12 +587,13 @@ views.claim("no point of the map reaches the paper's margin",
             min(means(i).min() for i in range(len(regime_points))) > TARGET)
 
 # %% tags=["remove-input"]
-size_axis, zero, largest = regime_axes["size"], regime_axes["size"][0], regime_axes["size"][-1]
+size_axis = regime_axes["size"]
+zero, largest = size_axis[0], size_axis[-1]
 falls = np.all(np.diff([means(i) for i in size_axis], axis=0) < 0.0, axis=0)
-big_sigma = regime_theory_rows[largest]["theory_point"]["sigma_r"]
+big_sigma = theory_at[largest].theory_point.sigma_r
 label_noise = np.sqrt(adaptive_gains("benign").label_variance()[0])  # per sample [N]
 reach = [h["low"] <= 1.0 <= h["high"]
-         for h in (regime_points[largest]["summary"][p]["headroom"] for p in PATHS)]
+         for h in (regime_points[largest].headroom(p) for p in PATHS)]
 views.say(f"""
 * **Size.** Without the synthetic force it is {flown(zero)} (figure-8, wave), the benign world's
   own finding: one fast block a little better {on_paths(means(zero) > 1.0)}. It falls as the
@@ -620,9 +627,9 @@ views.claim("more label noise makes the hierarchy pay less: the headroom rises w
             "on both paths", np.all(rises))
 
 # %% tags=["remove-input"]
-theory_force = [t["force"] for t in regime_theory_rows]
-theory_position = [t["position"] for t in regime_theory_rows]
-base_rms = {k: 1e3 * v["force_rms_N"] for k, v in regime_theory_rows[base_index]["errors"].items()}
+theory_force = [t.force for t in theory_at]
+theory_position = [t.position for t in theory_at]
+base_rms = {k: 1e3 * theory_at[base_index].force_rms(k) for k in theory_at[base_index].filters}
 along_size_ts = [theory_position[i] for a in ("size", "time_scale") for i in regime_axes[a]]
 beta_zero = beta_axis[0]
 views.say(f"""
@@ -652,7 +659,7 @@ beta_closer_to_1 = np.all(np.abs(beta_gap[0]) < np.abs(beta_gap[1]))
 views.say(f"""
 Where the theory predicts a cost, the flights show one with no latent force
 {on_paths(costs[zero])} (theory {prose.number(theory_position[zero], 2)}; flights
-{flown(zero)}) and at {regime_points[noisiest]['point']['noise']:g} times the noise
+{flown(zero)}) and at {regime_points[noisiest].coordinate('noise'):g} times the noise
 {on_paths(costs[noisiest])} (theory {prose.number(theory_position[noisiest], 2)}; flights
 {flown(noisiest)}). They depart from it
 {'at ' + ', '.join(place(i) for i in departs) if departs else 'nowhere'}: there the flights show
@@ -677,13 +684,13 @@ views.claim("the flights show headroom where the theory shows none at the larges
 views.claim("the theory's cost at beta = 0 does not appear in flight", beta_closer_to_1)
 
 # %% tags=["remove-input"]
-omega_ratio = [row["position"] for row in omega_rows]
+omega_ratio = [row.position for row in omega_theory]
 views.say(f"""
 The theory has one more axis, the one the paths fix in flight: how fast the latent shape varies
 ($v_x v_z$ varies at 1.0 to 3.1 rad/s on the book's paths). Along it the theory
 {'*does* predict headroom' if min(omega_ratio) < 1.0 else 'predicts no headroom either'}: its
-position ratio is """ + ", ".join(f"{prose.number(r, 2)} at {row['theory_point']['omega']:g} rad/s"
-                                  for r, row in zip(omega_ratio, omega_rows)) + """. In the
+position ratio is """ + ", ".join(f"{prose.number(r, 2)} at {row.theory_point.omega:g} rad/s"
+                                  for r, row in zip(omega_ratio, omega_theory)) + """. In the
 linear-Gaussian model a slow block pays when its shape changes faster than the path; no point of
 the map reaches that, so the map cannot test this prediction.
 """)
@@ -702,7 +709,7 @@ with views.open_recording("08_regime", OUT) as regime_rec:
     # y from everything drawn, clipped to [0.5, 1.5] (quick mode's intervals are far wider);
     # 9 legend rows: both paths' three lines, the theory's two, the line at 1
     y_range = blueprints.legend_room([np.clip(v, 0.5, 1.5) for v in drawn.values()], 9)
-    omegas = [row["theory_point"]["omega"] for row in omega_rows]
+    omegas = [row.theory_point.omega for row in omega_theory]
     layout = blueprints.regime_map({**regime_views.axis_values(regime_results), "omega": omegas},
                                    y_range)
     regime_rec.blueprint(layout, timeline=regime_views.TIMELINE)
@@ -753,9 +760,10 @@ THEORY_SIZES = (0.02, 0.2) if QUICK else (0.02, 0.05, 0.1, 0.2)
 started = time.perf_counter()
 dimension_rows = regime_theory.dimension_sweep(THEORY_DIMS, THEORY_SIZES, jobs=JOBS)
 theory_wall_s = time.perf_counter() - started
-along = {size: [r for r in dimension_rows if r["theory_point"]["sigma_r"] == size]
+dimension_theory = [regime_theory.TheoryRow(row) for row in dimension_rows]
+along = {size: [r for r in dimension_theory if r.theory_point.sigma_r == size]
          for size in THEORY_SIZES}
-views.show_table([[f"{1e3 * size:g}", *(f"{r['position']:.3f}" for r in rows)]
+views.show_table([[f"{1e3 * size:g}", *(f"{r.position:.3f}" for r in rows)]
                   for size, rows in along.items()],
                  ["total size [mN]", *(f"d = {d}" for d in THEORY_DIMS)],
                  caption="Theory: HMAC's position MSE over the better one-block filter's")
@@ -763,10 +771,10 @@ print(f"{len(dimension_rows)} theory points: {theory_wall_s:.0f} s")
 
 # %% tags=["remove-input"]
 BOOK_SIZE = latent_dimension.SIZE  # the worlds' latent size, the map's (below)
-at_book = [r["position"] for r in along[BOOK_SIZE]]
-beyond_theory = [r["position"] for r in along[max(THEORY_SIZES)]]
-wins = [(size, r["theory_point"]["latent_dim"]) for size, rows in along.items() for r in rows
-        if r["position"] < 1.0]
+at_book = [r.position for r in along[BOOK_SIZE]]
+beyond_theory = [r.position for r in along[max(THEORY_SIZES)]]
+wins = [(size, r.theory_point.latent_dim) for size, rows in along.items() for r in rows
+        if r.position < 1.0]
 smallest_win = min((s for s, _ in wins), default=None)
 prose.claim("at the book's latent size two blocks lose at every number of shapes",
             min(at_book) > 1.0)
@@ -824,30 +832,29 @@ dimension_map = latent_dimension.latent_dimension_map(dimension_config, QUICK, j
 dimension_wall_s = time.perf_counter() - started
 dimension_json = output_dir("08_regime") / "latent_dimension.json"
 dimension_json.write_text(json.dumps(dimension_map, indent=1))
+dimension_points = latent_dimension.LatentDimensionMap.from_record(dimension_map).points
 dimension_table = []
-for entry in dimension_map["points"]:
-    p, s = entry["point"], entry["summary"]
-    dimension_table.append([p["dim"], p["drift"], f"x{p['noise']:g}", f"{1e3 * p['size']:g}",
-                            interval(s["headroom"]), s["better_one_block"].replace("-ideal", ""),
-                            f"{entry['theory']['position']:.3f}",
-                            len({r["seed"] for r in entry["records"] if r["crashed"]})])  # any
+for e in dimension_points:
+    dimension_table.append([e.dim, e.drift, f"x{e.noise:g}", f"{1e3 * e.size:g}",
+                            interval(e.headroom), e.better_one_block.replace("-ideal", ""),
+                            f"{e.theory.position:.3f}",
+                            len({r["seed"] for r in e.records if r["crashed"]})])  # any
 views.show_table(dimension_table, ["d", "drift", "noise", "size [mN]", "headroom H", "vs",
                                    "theory: position", "seeds crashed"],
                  caption="The map along the latent dimension: headroom H [95 % interval] on the "
                          "random path, and the theory at the same point")
-print(f"{len(dimension_map['points'])} points x {len(dimension_config.seeds)} seeds x "
+print(f"{len(dimension_points)} points x {len(dimension_config.seeds)} seeds x "
       f"{dimension_config.duration:g} s, 3 structures, and the theory beside: "
       f"{dimension_wall_s:.0f} s")
 
 # %% tags=["remove-input"]
-book_points = [e for e in dimension_map["points"] if e["point"]["size"] == latent_dimension.SIZE]
-beyond_points = [e for e in dimension_map["points"]
-                 if e["point"]["size"] == latent_dimension.BEYOND]
+book_points = [e for e in dimension_points if e.size == latent_dimension.SIZE]
+beyond_points = [e for e in dimension_points if e.size == latent_dimension.BEYOND]
 
 
 def head_range(entries):
     """The headroom's range over some points, and how many intervals lie below and above 1."""
-    h = [e["summary"]["headroom"] for e in entries]
+    h = [e.headroom for e in entries]
     gm = [x["geometric_mean"] for x in h]
     below, above = sum(x["high"] < 1.0 for x in h), sum(x["low"] > 1.0 for x in h)
     return (f"{min(gm):.3f} to {max(gm):.3f}, the interval below 1 at "
@@ -856,38 +863,37 @@ def head_range(entries):
 
 def crashed_seeds(entry):
     """The flight seeds on which all three structures crashed."""
-    seeds = [{r["seed"] for r in entry["records"] if r["crashed"] and r["controller"] == s}
+    seeds = [{r["seed"] for r in entry.records if r["crashed"] and r["controller"] == s}
              for s in ("NF-ideal", "NF5-ideal", "HMAC-ideal")]
     return len(set.intersection(*seeds))
 
 
 def at_dim(drift, dim):
     """The headroom at the book's size and noise for one drift and number of shapes."""
-    return next(e["summary"]["headroom"]["geometric_mean"] for e in book_points
-                if (e["point"]["drift"], e["point"]["dim"], e["point"]["noise"])
-                == (drift, dim, 1.0))
+    return next(e.headroom["geometric_mean"] for e in book_points
+                if (e.drift, e.dim, e.noise) == (drift, dim, 1.0))
 
 
 # %% tags=["remove-input"]
-constant = [e for e in book_points if e["point"]["drift"] == "constant"]
-moving = [e for e in book_points if e["point"]["drift"] != "constant"]
-theory_book = [e["theory"]["position"] for e in book_points]
+constant = [e for e in book_points if e.drift == "constant"]
+moving = [e for e in book_points if e.drift != "constant"]
+theory_book = [e.theory.position for e in book_points]
 prose.claim("the theory gives two blocks no headroom at any point of the map at the book's size",
             min(theory_book) > 1.0)
-flown_drifts = sorted({e["point"]["drift"] for e in book_points}, key=latent_dimension.DRIFTS.index)
-few, many = min(e["point"]["dim"] for e in book_points), max(e["point"]["dim"] for e in book_points)
+flown_drifts = sorted({e.drift for e in book_points}, key=latent_dimension.DRIFTS.index)
+few, many = min(e.dim for e in book_points), max(e.dim for e in book_points)
 more_pays = np.mean([np.log(at_dim(k, many) / at_dim(k, few)) for k in flown_drifts]) < 0.0
 prose.claim("in flight, more latent shapes give the hierarchy more headroom", more_pays)
 views.say(f"At the book's latent size the theory beside the map says two blocks lose at every "
           f"point ({min(theory_book):.3f} to {max(theory_book):.3f}). "
           + ("The flights say something else where the coefficients are constant per flight"
-             if any(e["summary"]["headroom"]["high"] < 1.0 for e in constant) else
+             if any(e.headroom["high"] < 1.0 for e in constant) else
              "In flight, where the coefficients are constant per flight")
           + f": headroom {head_range(constant)}. With "
           f"coefficients that walk or jump it is {head_range(moving)}. "
           f"At {latent_dimension.BEYOND:g} N: "
-          + ", ".join(f"$d$ = {e['point']['dim']}: {interval(e['summary']['headroom'])} "
-                      f"(theory {e['theory']['position']:.3f}), with "
+          + ", ".join(f"$d$ = {e.dim}: {interval(e.headroom)} "
+                      f"(theory {e.theory.position:.3f}), with "
                       f"{prose.count_of(crashed_seeds(e), len(dimension_config.seeds))} seeds "
                       "crashed for every structure" for e in beyond_points)
           + ". Where the theory's regime begins, this vehicle, on this path, does not "
@@ -951,7 +957,7 @@ views.say("The map's own points do not change the premise much: over 2 s $\\phi_
 # %%
 with views.open_recording("08_latent_dimension", OUT) as dimension_rec:
     drawn_dimension = regime_views.log_dimension_map(dimension_rec, dimension_rows, dimension_map)
-    flown_dims = sorted({e["point"]["dim"] for e in dimension_map["points"]})
+    flown_dims = sorted({e.dim for e in dimension_points})
     dimension_axes = {"theory_dimension": list(THEORY_DIMS), "flights_dimension": flown_dims}
     clipped = [np.clip(v, 0.3, 1.7) for v in drawn_dimension.values()]
     dimension_range = blueprints.legend_room(clipped, 10)
@@ -984,10 +990,10 @@ views.figure(dimension_rec.path, view=blueprints.regime_view_name("flights_dimen
 # %% tags=["remove-input"]
 world_latent = max(e["rms_N"] for per in premises.values() for e in per.values())
 aim = 0.85
-reaching = [(size, r["theory_point"]["latent_dim"]) for size, rows in along.items() for r in rows
-            if r["position"] <= aim]
+reaching = [(size, r.theory_point.latent_dim) for size, rows in along.items() for r in rows
+            if r.position <= aim]
 smallest_reach = min((s for s, _ in reaching), default=None)
-flown_reach = [e for e in dimension_map["points"] if e["summary"]["headroom"]["high"] <= aim]
+flown_reach = [e for e in dimension_points if e.headroom["high"] <= aim]
 physical = smallest_reach is not None and smallest_reach <= 2.0 * world_latent
 prose.claim("the theory reaches the aim only beyond twice the worlds' latent force", not physical)
 reach_text = ("nowhere in the sweep" if smallest_reach is None else
@@ -996,12 +1002,12 @@ reach_text = ("nowhere in the sweep" if smallest_reach is None else
               "worlds "
               f"({1e3 * world_latent:.0f} mN RMS on these flights) and "
               f"{100 * smallest_reach / vehicle.weight:.0f} % of the vehicle's weight")
-flown_total = len(dimension_map["points"])
+flown_total = len(dimension_points)
 flights_text = (f"none of the {flown_total} has an interval wholly at or below {aim}"
                 if not flown_reach else
                 f"{prose.count_of(len(flown_reach), flown_total)} have an interval wholly at or "
-                f"below {aim}: " + ", ".join(f"$d$ = {e['point']['dim']}, {e['point']['drift']}, "
-                                             f"{1e3 * e['point']['size']:g} mN"
+                f"below {aim}: " + ", ".join(f"$d$ = {e.dim}, {e.drift}, "
+                                             f"{1e3 * e.size:g} mN"
                                              for e in flown_reach))
 
 # %% tags=["remove-input"]
@@ -1027,11 +1033,12 @@ views.say(f"The theory reaches a ratio of {aim} {reach_text}. Of the map's point
 # %% tags=["remove-input"]
 beyond_crashed = sum(crashed_seeds(e) for e in beyond_points)
 beyond_flown = len(beyond_points) * len(dimension_config.seeds)
+crooked_mean = {p: h["geometric_mean"] for p, h in crooked_h.items()}
 views.say(f"""
 * With ideal features, HMAC-ideal over the better of NF-ideal and NF5-ideal (the headroom) is
   about 1 in every world tried, the designed crooked-plate world included (full mode:
-  {prose.number(crooked_h['figure8']['geometric_mean'])} on the figure-8,
-  {prose.number(crooked_h['wave']['geometric_mean'])} on the wave); the target, {TARGET}, is out
+  {prose.number(crooked_mean['figure8'])} on the figure-8,
+  {prose.number(crooked_mean['wave'])} on the wave); the target, {TARGET}, is out
   of reach.
 
 * The premise test says why before any controller flies: over every 2 s window the manageable
@@ -1077,12 +1084,11 @@ views.say(f"""
 RESULTS = {
     "headroom": {
         "latent_gains": {n: dataclasses.asdict(adaptive_gains(n).latent) for n in GAIN_WORLDS},
-        "frozen": {n: {p: s[p]["headroom"] for p in headroom_study.PATHS}
-                   for n, s in design.items()},
-        "better_one_block": {n: {p: s[p]["better_one_block"] for p in headroom_study.PATHS}
+        "frozen": frozen_h,
+        "better_one_block": {n: {p: s.better_one_block(p) for p in headroom_study.PATHS}
                              for n, s in design.items()},
         "reaches_target": reaches_target,
-        "frozen_mse": {n: s["figure8"]["geometric_mean_mse_m2"] for n, s in design.items()},
+        "frozen_mse": {n: s.mses("figure8") for n, s in design.items()},
         "config": dataclasses.asdict(REPRODUCE),
         "here": here["summary"], "records": here["records"],
         "frozen_checked": len(checked), "frozen_difference": frozen_difference,
@@ -1101,13 +1107,13 @@ RESULTS |= {
     "regime": {
         "json": str(regime_json), "seeds": len(regime_config.seeds),
         "duration_s": regime_config.duration, "wall_s": regime_wall_s, "axes": regime_axes,
-        "points": [{"point": e["point"],
-                    "headroom": {p: e["summary"][p]["headroom"] for p in PATHS},
-                    "better": {p: e["summary"][p]["better_one_block"] for p in PATHS},
+        "points": [{"point": e.point,
+                    "headroom": {p: e.headroom(p) for p in PATHS},
+                    "better": {p: e.summary.better_one_block(p) for p in PATHS},
                     "theory": {k: t[k] for k in ("theory_point", "errors", "position", "force")}}
-                   for e, t in zip(regime_results["points"], regime_theory_rows)],
-        "omega": [{"omega": row["theory_point"]["omega"], "position": row["position"],
-                   "force": row["force"]} for row in omega_rows],
+                   for e, t in zip(regime_points, regime_theory_rows)],
+        "omega": [{"omega": row.theory_point.omega, "position": row.position,
+                   "force": row.force} for row in omega_theory],
         "recording": str(regime_rec.path),
         "size_view": blueprints.regime_view_name("size", regime_values["size"]),
     },
@@ -1115,9 +1121,10 @@ RESULTS |= {
                          for r in dimension_rows],
     "dimension_map": {"json": str(dimension_json), "seeds": len(dimension_config.seeds),
                       "duration_s": dimension_config.duration, "wall_s": dimension_wall_s,
-                      "points": [{"point": e["point"], "summary": e["summary"],
-                                  "theory": {k: e["theory"][k] for k in ("position", "force")}}
-                                 for e in dimension_map["points"]],
+                      "points": [{"point": e.point, "summary": e.record["summary"],
+                                  "theory": {"position": e.theory.position,
+                                             "force": e.theory.force}}
+                                 for e in dimension_points],
                       "recording": str(dimension_rec.path), "axes": dimension_axes},
     "more_shapes_pay_in_flight": bool(more_pays),
     "verdict": {"world_latent_rms_N": world_latent, "smallest_size_reaching_aim": smallest_reach,

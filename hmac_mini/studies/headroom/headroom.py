@@ -34,6 +34,7 @@ from hmac_mini.paths import OutputFolderError, output_dir, prepare_folder
 from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
 from hmac_mini.studies.headroom.ideal_features import ideal_features
 from hmac_mini.studies.headroom.representation import Joined
+from hmac_mini.studies.record_fields import read_field
 from hmac_mini.studies.seed_statistics import paired_ratio
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.latent import air_plate
@@ -418,6 +419,93 @@ def summarise(records: list[dict]) -> dict:
             else {k: head[k] for k in ("geometric_mean", "low", "high", "n", "wins")},
         }
     return out
+
+
+@dataclass(frozen=True)
+class HeadroomSummary:
+    """:func:`summarise`'s per-path summary, read by name: the headroom, the better one-block
+    structure, each structure's geometric-mean MSE and the pairwise ratios. ``record`` is the
+    JSON as written (a world's file, a regime point's ``summary``)."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> HeadroomSummary:
+        """The summary of a headroom file or a regime point (its ``summary``)."""
+        return cls(record)
+
+    @property
+    def paths(self) -> list[str]:
+        """The paths it has ("figure8", "wave")."""
+        return list(self.record)
+
+    def _path(self, path: str) -> dict:
+        return read_field(self.record, path, "the headroom summary")
+
+    def headroom(self, path: str) -> dict | None:
+        """The headroom on ``path``: HMAC-ideal's MSE over the better one-block structure's, as
+        a paired ratio (``geometric_mean``, ``low``, ``high``, ``n``, ``wins``); None where the
+        one-block structures both crashed."""
+        return read_field(self._path(path), "headroom", f"the headroom summary of {path!r}")
+
+    def better_one_block(self, path: str) -> str | None:
+        """The one-block structure with the smaller geometric-mean MSE on ``path``
+        ("NF-ideal" or "NF5-ideal"); None where both crashed."""
+        return read_field(self._path(path), "better_one_block", f"the headroom summary of {path!r}")
+
+    def mses(self, path: str) -> dict[str, float | None]:
+        """Each structure's geometric-mean position MSE [m^2] over the seeds on ``path``, by
+        structure; None after a crash."""
+        return read_field(self._path(path), "geometric_mean_mse_m2", f"the summary of {path!r}")
+
+    def mse(self, path: str, structure: str) -> float | None:
+        """One structure's geometric-mean position MSE [m^2] on ``path`` (:meth:`mses`)."""
+        return read_field(self.mses(path), structure, f"the geometric-mean MSEs on {path!r}")
+
+    def ratio(self, path: str, pair: str) -> dict:
+        """The paired ratio ``pair`` ("HMAC-ideal/NF-ideal", ...) on ``path``."""
+        ratios = read_field(self._path(path), "ratios", f"the headroom summary of {path!r}")
+        return read_field(ratios, pair, f"the ratios on {path!r}")
+
+
+@dataclass(frozen=True)
+class HeadroomResults:
+    """What :func:`headroom` returns and writes (``headroom_<world>.json``), read by name."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> HeadroomResults:
+        """A world's headroom results, as :func:`headroom` wrote them."""
+        return cls(record)
+
+    @classmethod
+    def frozen(cls, world_name: str, folder: Path = FROZEN) -> HeadroomResults:
+        """A world's frozen headroom (:func:`frozen_results`, which checks its fingerprint)."""
+        return cls(frozen_results(world_name, folder))
+
+    def _get(self, key: str):
+        return read_field(self.record, key, "the headroom results")
+
+    @property
+    def summary(self) -> HeadroomSummary:
+        """The headroom per path (:func:`summarise`)."""
+        return HeadroomSummary(self._get("summary"))
+
+    @property
+    def records(self) -> list[dict]:
+        """One record per flight (:func:`flight_record`)."""
+        return self._get("records")
+
+    @property
+    def duration_s(self) -> float:
+        """Each flight's duration [s]."""
+        return self._get("duration_s")
+
+    @property
+    def transient_s(self) -> float:
+        """The start-up transient left out of every MSE [s]."""
+        return self._get("transient_s")
 
 
 def describe(results: dict) -> str:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,8 +37,9 @@ from hmac_mini.studies.headroom.headroom import (
 )
 from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
 from hmac_mini.studies.headroom.premise import premise_flights
+from hmac_mini.studies.record_fields import read_field
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint
-from hmac_mini.studies.regime.theory import dimension_row
+from hmac_mini.studies.regime.theory import TheoryRow, dimension_row
 from hmac_mini.studies.seed_statistics import paired_ratio
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapeMixture, mixture_shapes
@@ -236,6 +237,82 @@ def latent_dimension_map(config: HeadroomConfig, quick: bool, jobs: int | None =
         "time_scale_s": TIME_SCALE,
         "points": results,
     }
+
+
+@dataclass(frozen=True)
+class DimensionPoint:
+    """One point of :func:`latent_dimension_map`'s ``points``, read by name: where it lies
+    (number of shapes, drift, size, noise), its headroom and the theory beside it."""
+
+    record: dict
+
+    def _get(self, key: str):
+        return read_field(self.record, key, "a latent-dimension map's point")
+
+    def _point(self, key: str):
+        return read_field(self._get("point"), key, "a latent-dimension point's coordinates")
+
+    @property
+    def dim(self) -> int:
+        """Its number of latent shapes."""
+        return self._point("dim")
+
+    @property
+    def drift(self) -> str:
+        """How its coefficients move (``constant``, or one of :data:`DRIFTS`' others)."""
+        return self._point("drift")
+
+    @property
+    def size(self) -> float:
+        """The latent force's total size [N]."""
+        return self._point("size")
+
+    @property
+    def noise(self) -> float:
+        """The label noise as a multiple of the book's."""
+        return self._point("noise")
+
+    @property
+    def point(self) -> dict:
+        """Its coordinates as written: ``dim``, ``drift``, ``noise``, ``size``."""
+        return self._get("point")
+
+    @property
+    def headroom(self) -> dict:
+        """HMAC-ideal over the better one-block structure, a paired ratio with its interval."""
+        return read_field(self._get("summary"), "headroom", "a latent-dimension point's summary")
+
+    @property
+    def better_one_block(self) -> str:
+        """The one-block structure the headroom is taken against ("NF-ideal", "NF5-ideal")."""
+        return read_field(self._get("summary"), "better_one_block", "a latent-dimension summary")
+
+    @property
+    def records(self) -> list[dict]:
+        """One record per flight at this point."""
+        return self._get("records")
+
+    @property
+    def theory(self) -> TheoryRow:
+        """The linear-Gaussian theory at this point."""
+        return TheoryRow(self._get("theory"))
+
+
+@dataclass(frozen=True)
+class LatentDimensionMap:
+    """What :func:`latent_dimension_map` returns and writes, read by name."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> LatentDimensionMap:
+        """The map as :func:`latent_dimension_map` wrote it."""
+        return cls(record)
+
+    @property
+    def points(self) -> list[DimensionPoint]:
+        """The map's points, in :func:`points`' order."""
+        return [DimensionPoint(e) for e in read_field(self.record, "points", "the latent map")]
 
 
 def config_for(

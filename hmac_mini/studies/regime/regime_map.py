@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from hmac_mini.studies.headroom.headroom import (
     PATHS,
     STRUCTURES,
     HeadroomConfig,
+    HeadroomSummary,
     fly_records,
     frozen_results,
     ideal_recipe,
@@ -38,6 +39,7 @@ from hmac_mini.studies.headroom.headroom import (
     summarise,
 )
 from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
+from hmac_mini.studies.record_fields import read_field
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
 from hmac_mini.world.worlds import world
@@ -158,6 +160,60 @@ def regime_map(config: HeadroomConfig, quick: bool, jobs: int | None = None) -> 
         "transient_s": config.transient,
         "points": results,
     }
+
+
+@dataclass(frozen=True)
+class RegimePoint:
+    """One point of :func:`regime_map`'s ``points``, read by name: where it lies on the map and
+    its headroom per path. ``record`` is the JSON as written."""
+
+    record: dict
+
+    @property
+    def point(self) -> dict[str, float]:
+        """Its coordinates on the map: ``size``, ``beta``, ``time_scale``, ``noise``."""
+        return read_field(self.record, "point", "a regime map's point")
+
+    def coordinate(self, axis: str) -> float:
+        """Its value on one axis of the map (``size``, ``beta``, ``time_scale``, ``noise``)."""
+        return read_field(self.point, axis, "a regime map point's coordinates")
+
+    @property
+    def summary(self) -> HeadroomSummary:
+        """Its headroom summary per path (:func:`~hmac_mini.studies.headroom.headroom.summarise`
+        gives it)."""
+        return HeadroomSummary(read_field(self.record, "summary", "a regime map's point"))
+
+    def headroom(self, path: str) -> dict | None:
+        """Its headroom on ``path``, a paired ratio with its interval."""
+        return self.summary.headroom(path)
+
+
+@dataclass(frozen=True)
+class RegimeMap:
+    """What :func:`regime_map` returns and writes (``regime.json``), read by name."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> RegimeMap:
+        """The regime map as :func:`regime_map` wrote it (extra keys, e.g. the chapter's
+        ``theory``, are kept and ignored)."""
+        return cls(record)
+
+    @property
+    def points(self) -> list[RegimePoint]:
+        """The map's points, in :func:`points`' order."""
+        return [RegimePoint(e) for e in read_field(self.record, "points", "the regime map")]
+
+    @property
+    def base(self) -> dict[str, float]:
+        """The base point every axis passes through."""
+        return read_field(self.record, "base", "the regime map")
+
+    def axes(self) -> dict[str, list[int]]:
+        """Per axis, the indices of its points (:func:`axes_of`)."""
+        return axes_of(self.record)
 
 
 def axes_of(results: dict) -> dict[str, list[int]]:

@@ -16,13 +16,14 @@ hierarchy pays: the regime map'.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.parallel import run_tasks
 from hmac_mini.studies.headroom.headroom import PATHS
+from hmac_mini.studies.record_fields import read_field
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint, filter_errors
 from hmac_mini.world.shaped_force import ShapedForce, shape
 
@@ -75,6 +76,48 @@ def ratios(errors: dict) -> dict:
         "better_position": min(("NF", "NF5"), key=position.get),
         "better_force": min(("NF", "NF5"), key=force.get),
     }
+
+
+@dataclass(frozen=True)
+class TheoryRow:
+    """One row of the theory (:func:`theory_beside`, :func:`omega_sweep`,
+    :func:`dimension_sweep`), read by name: its :class:`TheoryPoint`, the filters' errors and
+    HMAC's ratios over the better one-block filter (:func:`ratios`). ``record``: the JSON."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> TheoryRow:
+        """A theory row as the functions here return it (and the chapter writes it)."""
+        return cls(record)
+
+    def _get(self, key: str):
+        return read_field(self.record, key, "a theory row")
+
+    @property
+    def theory_point(self) -> TheoryPoint:
+        """The theory's point (sigma_r, omega, latent_dim, ...)."""
+        return TheoryPoint(**self._get("theory_point"))
+
+    @property
+    def position(self) -> float:
+        """HMAC's position mean-square error over the better one-block filter's."""
+        return self._get("position")
+
+    @property
+    def force(self) -> float:
+        """HMAC's force-estimate mean-square error over the better one-block filter's."""
+        return self._get("force")
+
+    def force_rms(self, filter_name: str) -> float:
+        """A filter's ("HMAC", "NF", "NF5") RMS force-estimate error [N]."""
+        errors = read_field(self._get("errors"), filter_name, "a theory row's errors")
+        return read_field(errors, "force_rms_N", f"the errors of {filter_name}")
+
+    @property
+    def filters(self) -> list[str]:
+        """The filters whose errors it holds."""
+        return list(self._get("errors"))
 
 
 OMEGAS = (1.0, 7.0, 15.0)

@@ -1,0 +1,137 @@
+"""The typed readers of the studies' JSON records: each reads the record as written (a file of an
+earlier run loads unchanged), and a missing key is an error that names it."""
+
+import json
+
+import pytest
+
+from hmac_mini.studies.headroom import headroom
+from hmac_mini.studies.record_fields import RecordKeyError, read_field
+from hmac_mini.studies.regime import latent_dimension, regime_map, theory
+from hmac_mini.studies.regime.kalman_theory import TheoryPoint
+
+
+def _flights(path_mse):
+    """Made-up flight records: per path and structure one MSE per seed (3 seeds)."""
+    return [
+        {"controller": s, "scenario": path, "seed": seed, "mse_m2": mse * (1.0 + 0.1 * seed)}
+        for path, by_structure in path_mse.items()
+        for s, mse in by_structure.items()
+        for seed in range(3)
+    ]
+
+
+MSE = {
+    "figure8": {"NF-ideal": 2e-6, "NF5-ideal": 3e-6, "HMAC-ideal": 1e-6},
+    "wave": {"NF-ideal": 4e-6, "NF5-ideal": 2e-6, "HMAC-ideal": 3e-6},
+}
+
+
+def test_read_field_names_the_missing_key_and_what_the_record_has():
+    assert read_field({"a": 1}, "a", "a record") == 1
+    with pytest.raises(RecordKeyError, match=r"the regime map has no 'points' \(it has: 'base'\)"):
+        read_field({"base": {}}, "points", "the regime map")
+    with pytest.raises(KeyError):  # still a KeyError for code that catches those
+        read_field({}, "x", "a record")
+    with pytest.raises(RecordKeyError, match="should be a mapping with 'x', got list"):
+        read_field([1, 2], "x", "a record")
+
+
+def test_headroom_summary_reads_what_summarise_wrote():
+    record = json.loads(json.dumps(headroom.summarise(_flights(MSE))))  # as a file holds it
+    s = headroom.HeadroomSummary.from_record(record)
+    assert s.paths == ["figure8", "wave"]
+    assert s.better_one_block("figure8") == "NF-ideal" and s.better_one_block("wave") == "NF5-ideal"
+    assert s.headroom("figure8") == record["figure8"]["headroom"]
+    assert s.headroom("figure8")["geometric_mean"] == pytest.approx(0.5)
+    assert s.headroom("wave")["geometric_mean"] == pytest.approx(1.5)
+    assert s.mse("wave", "NF5-ideal") == record["wave"]["geometric_mean_mse_m2"]["NF5-ideal"]
+    assert s.mses("figure8") is record["figure8"]["geometric_mean_mse_m2"]
+    assert s.ratio("wave", "NF5-ideal/NF-ideal")["geometric_mean"] == pytest.approx(0.5)
+    with pytest.raises(RecordKeyError, match="'random'"):
+        s.headroom("random")
+    with pytest.raises(RecordKeyError, match="'HMAC'"):
+        s.mse("wave", "HMAC")
+    del record["wave"]["better_one_block"]
+    with pytest.raises(RecordKeyError, match="'better_one_block'"):
+        s.better_one_block("wave")
+
+
+def test_every_frozen_headroom_file_loads_as_it_was_written():
+    for name in headroom.frozen_worlds():
+        path = headroom.FROZEN / f"headroom_{name}.json"
+        results = headroom.HeadroomResults.frozen(name)
+        assert results.record == json.loads(path.read_text())  # the file, untouched
+        assert results.records and results.duration_s > results.transient_s
+        for p in headroom.PATHS:
+            h = results.summary.headroom(p)
+            assert h["low"] <= h["geometric_mean"] <= h["high"]
+            assert results.summary.better_one_block(p) in ("NF-ideal", "NF5-ideal")
+    with pytest.raises(RecordKeyError, match="'summary'"):
+        _ = headroom.HeadroomResults.from_record({"records": []}).summary
+
+
+def _regime_record():
+    base = dict(regime_map.BASE)
+    grid = [base, dict(base, size=0.1), dict(base, noise=3.0)]
+    entries = [
+        {
+            "point": p,
+            "latent_gains": {},
+            "records": [],
+            "summary": headroom.summarise(_flights(MSE)),
+        }
+        for p in grid
+    ]
+    return {"format": "hmac_mini.regime", "base": base, "seeds": [0, 1, 2], "points": entries}
+
+
+def test_the_regime_map_reads_its_points_by_name():
+    record = json.loads(json.dumps(_regime_record()))
+    m = regime_map.RegimeMap.from_record(record)
+    assert m.base == regime_map.BASE and len(m.points) == 3
+    assert [p.coordinate("size") for p in m.points] == [0.05, 0.1, 0.05]
+    assert m.points[2].point == record["points"][2]["point"]
+    assert m.points[1].headroom("wave") == record["points"][1]["summary"]["wave"]["headroom"]
+    assert m.points[0].summary.better_one_block("figure8") == "NF-ideal"
+    assert m.axes() == regime_map.axes_of(record)
+    assert m.axes()["size"] == [0, 1]
+    with pytest.raises(RecordKeyError, match="'omega'"):
+        m.points[0].coordinate("omega")
+    del record["points"][0]["summary"]
+    with pytest.raises(RecordKeyError, match="'summary'"):
+        m.points[0].headroom("wave")
+
+
+def test_a_theory_row_reads_the_theory_point_and_ratios():
+    row = json.loads(json.dumps(theory.dimension_row(TheoryPoint(latent_dim=2, duration=5.0))))
+    r = theory.TheoryRow.from_record(row)
+    assert r.theory_point == TheoryPoint(latent_dim=2, duration=5.0)
+    assert r.position == row["position"] and r.force == row["force"]
+    assert r.filters == list(row["errors"])
+    assert r.force_rms("NF5") == row["errors"]["NF5"]["force_rms_N"]
+    with pytest.raises(RecordKeyError, match="'NF7'"):
+        r.force_rms("NF7")
+    with pytest.raises(RecordKeyError, match="'position'"):
+        _ = theory.TheoryRow({"theory_point": {}}).position
+
+
+def test_a_latent_dimension_point_reads_its_coordinates_headroom_and_theory():
+    point = {"dim": 4, "drift": "jumps", "noise": 1.0, "size": 0.02}
+    records = [dict(r, scenario=latent_dimension.PATH) for r in _flights({"x": MSE["wave"]})]
+    summary = latent_dimension.summarise(records)
+    row = theory.dimension_row(TheoryPoint(latent_dim=4, duration=5.0))
+    record = json.loads(
+        json.dumps(
+            {"points": [{"point": point, "records": records, "summary": summary, "theory": row}]}
+        )
+    )
+    (e,) = latent_dimension.LatentDimensionMap.from_record(record).points
+    assert (e.dim, e.drift, e.noise, e.size) == (4, "jumps", 1.0, 0.02)
+    assert e.point == point and e.records == record["points"][0]["records"]
+    assert e.better_one_block == "NF5-ideal"
+    assert e.headroom["geometric_mean"] == pytest.approx(1.5)
+    assert e.theory.position == row["position"]
+    del record["points"][0]["point"]["drift"]
+    with pytest.raises(RecordKeyError, match="'drift'"):
+        _ = e.drift
