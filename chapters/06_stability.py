@@ -48,7 +48,8 @@ from filterpy.kalman import KalmanFilter
 
 from hmac_mini.studies.stability import lyapunov as st
 from hmac_mini.studies.stability import bounds, discrete
-from hmac_mini.studies.stability.analysis import analyse_flight, analyse_flights, stated_assumptions
+from hmac_mini.studies.stability.analysis import (StabilitySummary, analyse_flight, analyse_flights,
+                                                 stated_assumptions)
 from hmac_mini import views
 from hmac_mini.views import prose
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController, StartedAt
@@ -746,10 +747,11 @@ def summary(name):
 
 
 summaries = {name: summary(name) for name in ("HMAC", "NF-C")}
-for name, sm in summaries.items():
-    print(f"{name}: 6.13 to {sm['identity_error_max']:.0e}; V <= E^2 {sm['envelope_holds']}; "
-          f"a priori {sm['a_priori_holds']} (assumptions held: {sm['assumptions_held']}); "
-          f"realized rate >= {sm['realized_rate'][0]:.4f} 1/s, alpha {sm['alpha']:.4f} 1/s")
+summary_of = {name: StabilitySummary.from_record(s) for name, s in summaries.items()}
+for name, sm in summary_of.items():
+    print(f"{name}: 6.13 to {sm.identity_error_max:.0e}; V <= E^2 {sm.envelope_holds}; "
+          f"a priori {sm.a_priori_holds} (assumptions held: {sm.assumptions_held}); "
+          f"realized rate >= {sm.realized_rate.low:.4f} 1/s, alpha {sm.alpha:.4f} 1/s")
 
 # %% tags=["remove-input"]
 def span(values, fmt):
@@ -758,31 +760,31 @@ def span(values, fmt):
     return lo if lo == hi else f"{lo} to {hi}"
 
 
-nfc_s, hmac_s = summaries["NF-C"], summaries["HMAC"]
+nfc_s, hmac_s = summary_of["NF-C"], summary_of["HMAC"]
 views.say(f"""What the numbers say, from the checks of the theorem to the algebra:
 
 
 * **The realized rate is never slower than the rate from the gains** ({prose.count_of(
   sum(f['realized_rate'] >= f['alpha'] for f in flights), len(flights))} flights). For NF-C the
-  loop forgets its initial state at about $K/m$ ({span(nfc_s['realized_rate'], '.2f')} 1/s
+  loop forgets its initial state at about $K/m$ ({span(nfc_s.realized_rate, '.2f')} 1/s
   against $K/m$ = {g_nfc.K / g_nfc.mass:.1f} 1/s: the constant
   feature is excited all the time, so the estimate is fast); for HMAC it is
-  {span(np.array(hmac_s['realized_rate']) / hmac_s['alpha'], '.1f')} times $\\lambda_r$, set
+  {span(np.array(hmac_s.realized_rate) / hmac_s.alpha, '.1f')} times $\\lambda_r$, set
   by the directions the flights hardly excite.
 
 * **The filter step never exceeds its bound 6.18.** NF-C's worst step,
-  {nfc_s['contraction_max'][1]:.3f}, is far below $\\rho^2$ = {nfc_s['rho2']:.4f} (every direction
-  is measured at every tick). HMAC's worst step equals $\\rho^2$ = {hmac_s['rho2']:.6f} to
-  {abs(hmac_s['contraction_max'][1] / hmac_s['rho2'] - 1):.0e}: at the start, $P = \\bar P$ in
+  {nfc_s.contraction_max.high:.3f}, is far below $\\rho^2$ = {nfc_s.rho2:.4f} (every direction
+  is measured at every tick). HMAC's worst step equals $\\rho^2$ = {hmac_s.rho2:.6f} to
+  {abs(hmac_s.contraction_max.high / hmac_s.rho2 - 1):.0e}: at the start, $P = \\bar P$ in
   the latent directions and nothing excites them, where the bound is exact; after the first
-  second the worst step is still {hmac_s['contraction_max_after_1s'][1]:.6f}. The margin of the
+  second the worst step is still {hmac_s.contraction_max_after_1s.high:.6f}. The margin of the
   discrete bound along the book's flights is therefore zero for HMAC (the bound is tight) and
-  {100 * (1 - nfc_s['contraction_max'][1] / nfc_s['rho2']):.0f} % for NF-C.
+  {100 * (1 - nfc_s.contraction_max.high / nfc_s.rho2):.0f} % for NF-C.
 
 * **$P$ stays inside $\\bar P$**
-  (to {max(hmac_s['P_below_P_bar_max'], nfc_s['P_below_P_bar_max']):.0e})
+  (to {max(hmac_s.P_below_P_bar_max, nfc_s.P_below_P_bar_max):.0e})
   and above the discrete floor. The continuous-time $p_{{\\min}}$ of 6.9 does
-  {'not ' if nfc_s['P_min_eig_min'] < nfc_s['p_min_continuous'] else ''}hold for NF-C's $P$:
+  {'not ' if nfc_s.P_min_eig_min < nfc_s.p_min_continuous else ''}hold for NF-C's $P$:
   the discrete filter's $P$ drops at every correction, below where the continuous $P$ would
   settle: a true difference between eqs. 7-8 and their discretisation.""")
 
@@ -791,29 +793,29 @@ views.say(f"""* **The a priori envelope 6.20** holds on every flight, with bound
   stated from the other flights (the flight checked stayed within all of them on
   {prose.count_of(sum(f['assumptions_held'] for f in flights), len(flights))} flights: a bound
   stated from other flights is a forecast, and a flight may exceed it). Its largest value is
-  {nfc_s['a_priori_over_V_max'][0]:.0e} to {nfc_s['a_priori_over_V_max'][1]:.0e} times the largest
-  $V$ for NF-C and {hmac_s['a_priori_over_V_max'][0]:.0e} to {hmac_s['a_priori_over_V_max'][1]:.0e}
+  {nfc_s.a_priori_over_V_max.low:.0e} to {nfc_s.a_priori_over_V_max.high:.0e} times the largest
+  $V$ for NF-C and {hmac_s.a_priori_over_V_max.low:.0e} to {hmac_s.a_priori_over_V_max.high:.0e}
   for HMAC, yet the stated bounds could shrink only by a factor of
-  {nfc_s['a_priori_looseness'][0]:.2f} to {nfc_s['a_priori_looseness'][1]:.2f} (NF-C) and
-  {hmac_s['a_priori_looseness'][0]:.0f} to {hmac_s['a_priori_looseness'][1]:.0f} (HMAC) before
+  {nfc_s.a_priori_looseness.low:.2f} to {nfc_s.a_priori_looseness.high:.2f} (NF-C) and
+  {hmac_s.a_priori_looseness.low:.0f} to {hmac_s.a_priori_looseness.high:.0f} (HMAC) before
   it fails: it is tight at the first ticks, where one label's worst error is a large step in
   $V$, and loose later, where it lets every label's error add up in the worst direction. Its
-  matrix $N$ has spectral radius {nfc_s['a_priori_radius'][1]:.5f} for NF-C and
-  {hmac_s['a_priori_radius'][1]:.5f} for HMAC: {'only NF-C has' if hmac_s['a_priori_radius'][1] >= 1
+  matrix $N$ has spectral radius {nfc_s.a_priori_radius.high:.5f} for NF-C and
+  {hmac_s.a_priori_radius.high:.5f} for HMAC: {'only NF-C has' if hmac_s.a_priori_radius.high >= 1
   else 'both have'} an a priori ball in discrete time.
 
 * **The mean-square statement:** $\\tilde a^\\top P^{{-1}}\\tilde a$ per parameter averages
-  {nfc_s['nees_per_parameter'][0]:.1f} to {nfc_s['nees_per_parameter'][1]:.1f} for NF-C and
-  {hmac_s['nees_per_parameter'][0]:.1f} to {hmac_s['nees_per_parameter'][1]:.1f} for HMAC, of the
+  {nfc_s.nees_per_parameter.low:.1f} to {nfc_s.nees_per_parameter.high:.1f} for NF-C and
+  {hmac_s.nees_per_parameter.low:.1f} to {hmac_s.nees_per_parameter.high:.1f} for HMAC, of the
   order of 1: the filter is somewhat overconfident, because the labels' noise is low-passed
   (not white) and the true $a$ is not a random walk.""")
 
 # %% tags=["remove-input"]
-views.say(f"""* **The algebra checks** hold to rounding ({max(hmac_s['identity_error_max'],
-  nfc_s['identity_error_max']):.0e}), and with them $V \\le E^2$: NF-C's largest $V$ is
-  {nfc_s['V_max_over_envelope_max'][0]:.2f} to {nfc_s['V_max_over_envelope_max'][1]:.2f} of its
-  envelope's, HMAC's {hmac_s['V_max_over_envelope_max'][0]:.0e} to
-  {hmac_s['V_max_over_envelope_max'][1]:.0e} (the label noise enters every direction of
+views.say(f"""* **The algebra checks** hold to rounding ({max(hmac_s.identity_error_max,
+  nfc_s.identity_error_max):.0e}), and with them $V \\le E^2$: NF-C's largest $V$ is
+  {nfc_s.V_max_over_envelope_max.low:.2f} to {nfc_s.V_max_over_envelope_max.high:.2f} of its
+  envelope's, HMAC's {hmac_s.V_max_over_envelope_max.low:.0e} to
+  {hmac_s.V_max_over_envelope_max.high:.0e} (the label noise enters every direction of
   $\\tilde a$, and a norm bound lets it decay only as fast as the slowest).
 
 * **The bound on $s$ that is worth having** comes from eq. 6.3 alone: $s$ is a first-order
@@ -823,8 +825,8 @@ views.say(f"""* **The algebra checks** hold to rounding ({max(hmac_s['identity_e
   $d - \\Phi\\tilde a = f - \\Phi\\hat a$
   does not depend on how we chose the true $a$. Driven by the measured force error
   (`FlightAnalysis.cascade_bound`, an algebra check of 6.3's recursion) it lies after the
-  ramp within a factor {span(hmac_s['cascade_over_s_after_ramp']
-                              + nfc_s['cascade_over_s_after_ramp'], '.1f')} of the
+  ramp within a factor {span(hmac_s.cascade_over_s_after_ramp
+                              + nfc_s.cascade_over_s_after_ramp, '.1f')} of the
   largest $\\lVert s\\rVert$. The $V$-based bound on $s$ is useless here, for a reason of units:
   $s^\\top Ms$ is in joules, $\\tilde a^\\top P^{{-1}}\\tilde a$ a pure number of the order of the
   number of parameters, so $V$ is nearly all estimation error and $\\sqrt{{V/m}}$ says little
@@ -904,7 +906,7 @@ the wrong estimate that lies in the directions the flight hardly excites is forg
 rate, with a time constant of {1 / gain_rates['HMAC']['alpha']:.0f} s. **Here the slow rate of
 the theorem is not only a bound: one can watch it.** The vehicle hardly notices (its largest
 position error, {h_start['q_max_mm']:.0f} mm, is no larger than the start-up transient of the
-flights that begin at zero, {summaries['HMAC']['q_max_mm']:.0f} mm), because those directions are
+flights that begin at zero, {summary_of['HMAC'].q_max_mm:.0f} mm), because those directions are
 exactly the ones that change the force little along the flight.
 
 The envelopes say the same, more pessimistically: NF-C's comes down with $V$ and sits just above
@@ -1277,7 +1279,7 @@ print(f"NF-C's adaptive loop at the settled p = {p_settled:.2e}: eigenvalues "
 
 # %% tags=["remove-input"]
 views.say(f"""At the settled $p$ NF-C's adaptive loop decays at {adaptive_rate:.2f} 1/s, the rate
-the flights realized ({summaries['NF-C']['realized_rate'][0]:.2f} 1/s, from the step maps), and
+the flights realized ({summary_of['NF-C'].realized_rate.low:.2f} 1/s, from the step maps), and
 `control.lyap` certifies it up to that rate and not beyond. The certificate holds only while
 $P$ stays at $p$ (after the first fraction of a second); the guarantee for every $P$ is the
 theorem's $\\alpha$.""")
@@ -1379,8 +1381,8 @@ theorem_rows = [  # the theorem's identity and bounds along the book's flights
      "P = 4 P_bar", f"{100 * random_check['HMAC']['beyond_fails']:.0f} % of steps above"],
     ["P_min >= discrete floor (6.9)", "theorem, discrete",
      "holds" if all(f["P_min_eig"] >= f["p_min_bound"] for f in flights) else "fails",
-     "continuous floor, NF-C", "fails" if summaries["NF-C"]["P_min_eig_min"] < summaries["NF-C"][
-         "p_min_continuous"] else "holds"],
+     "continuous floor, NF-C",
+     "fails" if nfc_s.P_min_eig_min < nfc_s.p_min_continuous else "holds"],
     ["V <= a priori envelope (6.20)", "theorem, gains + stated bounds",
      "holds" if all(f["a_priori_holds"] for f in flights) else "fails",
      f"labels {counter['noisy_label_error_over_stated']:.1f} x the stated bound",

@@ -52,7 +52,7 @@ from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.views import blueprints, prose
 from hmac_mini.studies.experiment import wording
-from hmac_mini.studies.headroom.headroom import frozen_results
+from hmac_mini.studies.headroom.headroom import HeadroomResults
 from hmac_mini.studies.seed_statistics import geometric_mean
 
 QUICK = quick_mode()
@@ -126,11 +126,11 @@ for s in scenarios:
           f"NF5 / HMAC = {n5['geometric_mean']:.3f} [{n5['low']:.3f}, {n5['high']:.3f}]")
 main_mse = {c: {s: main.mse(c, s) for s in scenarios} for c in MAIN_CONTROLLERS}
 main_crashes = sum(main.crashes(c, s) for c in MAIN_CONTROLLERS for s in scenarios)
-main_oracle_best = all(main_mse["oracle"][s] == min(main_mse[c][s] for c in CONTROLLER_NAMES)
+main_oracle_best = all(main.mse("oracle", s) == min(main.mse(c, s) for c in CONTROLLER_NAMES)
                        for s in scenarios)
-main_pid_worst = all(main_mse["PID"][s] == max(main_mse[c][s] for c in CONTROLLER_NAMES)
+main_pid_worst = all(main.mse("PID", s) == max(main.mse(c, s) for c in CONTROLLER_NAMES)
                      for s in scenarios)
-main_indi_ahead = {s: main_mse["INDI"][s] < min(main_mse["NF"][s], main_mse["HMAC"][s])
+main_indi_ahead = {s: main.mse("INDI", s) < min(main.mse("NF", s), main.mse("HMAC", s))
                    for s in scenarios}
 print(f"crashes: {main_crashes}; oracle best everywhere: {main_oracle_best}; "
       f"PID worst everywhere: {main_pid_worst}")
@@ -150,15 +150,15 @@ NF crashing on the wave-transfer. NF5, five DAIML features in one fast block, ag
 NF5/HMAC {wording.value_span([r['geometric_mean'] for r in main_nf5_hmac.values()])}, NF5
 {wording.verdict(main_nf5_hmac, 'better', 'worse', 'level with HMAC')}. INDI, with no learning at
 all, has a lower mean MSE than both NF and HMAC in {wording.count_where(main_indi_ahead)}
-({prose.number(1e6 * main_mse['INDI']['figure8'], 2)} against HMAC's
-{prose.number(1e6 * main_mse['HMAC']['figure8'], 2)} mm² on the figure-8).
+({prose.number(1e6 * main.mse('INDI', 'figure8'), 2)} against HMAC's
+{prose.number(1e6 * main.mse('HMAC', 'figure8'), 2)} mm² on the figure-8).
 """)
 views.claim("nothing crashes in the crooked-plate world", main_crashes == 0)
 views.claim("the oracle is best and PID worst in every scenario of the crooked-plate world",
             main_oracle_best and main_pid_worst)
 
 # %% tags=["remove-input"]
-main_headroom = {p: frozen_results(MAIN_WORLD)["summary"][p]["headroom"]
+main_headroom = {p: HeadroomResults.frozen(MAIN_WORLD).summary.headroom(p)
                  for p in ("figure8", "wave")}
 views.say(f"""
 This world's headroom (chapter 8, frozen) is about 1:
@@ -198,11 +198,14 @@ crashes = sum(result.crashes(c, s) for c in CONTROLLERS for s in scenarios)
 ratio = {pair: {s: result.ratios(pair)[s]["geometric_mean"] for s in scenarios}
          for pair in result.pairs}
 table_rows = [c for c in CONTROLLERS if c not in experiment.DIAGNOSTIC_CONTROLLERS]
-oracle_best = all(mse["oracle"][s] == min(mse[c][s] for c in table_rows) for s in scenarios)
-pid_worst = all(mse["PID"][s] == max(mse[c][s] for c in table_rows) for s in scenarios)
-pid_factor = min(mse["PID"][s] / max(mse[c][s] for c in table_rows if c != "PID")
+oracle_best = all(result.mse("oracle", s) == min(result.mse(c, s) for c in table_rows)
+                  for s in scenarios)
+pid_worst = all(result.mse("PID", s) == max(result.mse(c, s) for c in table_rows)
+                for s in scenarios)
+pid_factor = min(result.mse("PID", s) / max(result.mse(c, s) for c in table_rows if c != "PID")
                  for s in scenarios)
-learned_beat_nfc = all(mse[c][s] < mse["NF-C"][s] for c in ("NF", "HMAC") for s in scenarios)
+learned_beat_nfc = all(result.mse(c, s) < result.mse("NF-C", s) for c in ("NF", "HMAC")
+                       for s in scenarios)
 print(f"crashes: {crashes} of {len(result.records)} flights")
 print(f"the oracle is best in every scenario: {oracle_best}; "
       f"PID is worst in every scenario: {pid_worst}, "
@@ -210,8 +213,8 @@ print(f"the oracle is best in every scenario: {oracle_best}; "
 print("NF and HMAC both beat NF-C (adaptation without learning) in every scenario: "
       f"{learned_beat_nfc}")
 for s in scenarios:
-    print(f"  {s:17s} NF / NF-C = {mse['NF'][s] / mse['NF-C'][s]:.2f}, "
-          f"HMAC / NF-C = {mse['HMAC'][s] / mse['NF-C'][s]:.2f}")
+    print(f"  {s:17s} NF / NF-C = {result.mse('NF', s) / result.mse('NF-C', s):.2f}, "
+          f"HMAC / NF-C = {result.mse('HMAC', s) / result.mse('NF-C', s):.2f}")
 views.claim("NF and HMAC beat NF-C in every scenario (learning pays)", learned_beat_nfc)
 views.claim("PID is worst in every scenario, by more than an order of magnitude in MSE",
             pid_worst and pid_factor > 10)
@@ -246,7 +249,7 @@ views.claim("nothing crashes in the benign world", crashes == 0)
 # and NF too. Paired by seed, INDI's MSE over the adaptive controllers':
 
 # %%
-indi_beats_nfc = all(mse["INDI"][s] < mse["NF-C"][s] for s in scenarios)
+indi_beats_nfc = all(result.mse("INDI", s) < result.mse("NF-C", s) for s in scenarios)
 indi_pairs = {c: {s: experiment.paired_ratio(result.records, "INDI", c, s) for s in scenarios}
               for c in ("NF-C", "NF", "HMAC")}
 for s in scenarios:
@@ -533,10 +536,11 @@ seed_results = training_seeds.training_seed_study(seed_settings, OUT, jobs=JOBS)
 # the records, for your own analysis
 seed_json = output_dir("07_training_seeds") / "training_seeds.json"
 seed_json.write_text(json.dumps(seed_results, indent=1) + "\n")
-print(f"this study ran on {describe(seed_results['machine'])} (its records say so: `machine`)")
-print(f"{len(seed_results['training_seeds'])} training seeds "
-      f"x {len(seed_results['flight_seeds'])} flight seeds "
-      f"x {seed_results['duration_s']:g} s per world")
+seed_study = training_seeds.TrainingSeedStudy.from_record(seed_results)
+print(f"this study ran on {describe(seed_study.machine)} (its records say so: `machine`)")
+print(f"{len(seed_study.training_seeds)} training seeds "
+      f"x {len(seed_study.flight_seeds)} flight seeds "
+      f"x {seed_study.duration_s:g} s per world")
 
 
 def interval(r):
@@ -549,24 +553,27 @@ def interval(r):
 
 # %%
 seed_rows = []
-for w in seed_results["worlds"]:
-    for path, entry in seed_results["summary"][w].items():
+for w in seed_study.worlds:
+    summary = seed_study.summary(w)
+    for path in summary.paths:
         for pair in ("HMAC/NF", "NF5/NF", "HMAC/NF5"):
-            over_seeds = entry[pair]["training_seeds"]
+            over_seeds = summary.over_training_seeds(path, pair)
             seed_rows.append([w, path, pair, interval(over_seeds),
                               f"{over_seeds['wins']}/{over_seeds['n']}",
-                              interval(entry[pair]["flight_seeds_book_model"])])
+                              interval(summary.book_model(path, pair))])
 views.show_table(seed_rows, ["world", "path", "ratio", "over training seeds", "seeds below 1",
                              "flight seeds, book model"],
                  caption="Paired MSE ratios with both intervals (95 %, geometric means).")
 
 ideal_rows = []
-for w in seed_results["worlds"]:
-    for path, entry in seed_results["summary"][w].items():
-        ideal_rows.append([w, path] + [interval(entry[f"{c}/{c}-ideal"]["training_seeds"])
-                                       for c in training_seeds.CONTROLLERS]
-                          + [interval(entry["HMAC-ideal/NF-ideal"]),
-                             interval(entry["HMAC-ideal/NF5-ideal"])])
+for w in seed_study.worlds:
+    summary = seed_study.summary(w)
+    for path in summary.paths:
+        ideal_rows.append([w, path]
+                          + [interval(summary.over_training_seeds(path, f"{c}/{c}-ideal"))
+                             for c in training_seeds.CONTROLLERS]
+                          + [interval(summary.ideal(path, "HMAC-ideal/NF-ideal")),
+                             interval(summary.ideal(path, "HMAC-ideal/NF5-ideal"))])
 views.show_table(ideal_rows, ["world", "path", "NF / NF-ideal", "NF5 / NF5-ideal",
                               "HMAC / HMAC-ideal", "HMAC-ideal / NF-ideal",
                               "HMAC-ideal / NF5-ideal"],
@@ -575,36 +582,34 @@ views.show_table(ideal_rows, ["world", "path", "NF / NF-ideal", "NF5 / NF5-ideal
 
 # %%
 rep_rows = []
-for w in seed_results["worlds"]:
-    rep = seed_results["representation"][w]
-    per_seed = list(rep["per_training_seed"].values())
-    for name in per_seed[0]:
-        values = [row[name]["flight"]["latent"] for row in per_seed]
-        manageable = [row[name]["flight"]["manageable"] for row in per_seed]
+for w in seed_study.worlds:
+    rep = seed_study.representation(w)
+    for name in rep.learned_names:
+        values, manageable = rep.learned_r2(name, "latent"), rep.learned_r2(name, "manageable")
         rep_rows.append([w, name,
                          f"{np.mean(manageable):.2f} ({min(manageable):.2f}-{max(manageable):.2f})",
                          f"{np.mean(values):.2f} ({min(values):.2f}-{max(values):.2f})"])
-    for name, v in rep["ideal"].items():
-        rep_rows.append([w, name, f"{v['flight']['manageable']:.2f}",
-                         f"{v['flight']['latent']:.2f}"])
+    for name in rep.ideal_names:
+        rep_rows.append([w, name, f"{rep.ideal_r2(name, 'manageable'):.2f}",
+                         f"{rep.ideal_r2(name, 'latent'):.2f}"])
 views.show_table(rep_rows, ["world", "features", "R² manageable", "R² latent"],
                  caption="Whole-flight R² of the true forces by each feature set on the world's "
                          "held-out flights (chapter 4): mean over training seeds (range).")
 
 # %%
 with views.open_recording("07_training_seeds", OUT) as seeds_rec:
-    for w in seed_results["worlds"]:
+    for w in seed_study.worlds:
         for i, other in enumerate(("NF", "NF5")):  # one bar per path and training seed
             changes, labels = [], []
             for path in training_seeds.PATHS:
-                over_seeds = seed_results["summary"][w][path][f"HMAC/{other}"]["training_seeds"]
+                over_seeds = seed_study.summary(w).over_training_seeds(path, f"HMAC/{other}")
                 per_seed = over_seeds["per_training_seed"]
                 changes += [100.0 * (r - 1.0) for r in per_seed]
                 labels += [f"{path}, training seed {k}"
-                           for k in seed_results["training_seeds"][:len(per_seed)]]
+                           for k in seed_study.training_seeds[:len(per_seed)]]
             views.log_bars(seeds_rec, f"seeds/{w}/HMAC_{other}", changes, labels=labels,
                            color=views.flight_colors(other, i), value_format="{:+.1f} %")
-    seeds_rec.blueprint(blueprints.training_seeds(seed_results["worlds"]))
+    seeds_rec.blueprint(blueprints.training_seeds(seed_study.worlds))
 print(f"Recording saved: {seeds_rec.path}")
 
 # %% tags=["remove-input"]
@@ -674,15 +679,14 @@ views.show_markdown(
 # %% tags=["remove-input"]
 def mean_r2(world, name, force):
     """A learned feature set's whole-flight R² of a true force, mean over the training seeds."""
-    rows = seed_results["representation"][world]["per_training_seed"].values()
-    return float(np.mean([row[name]["flight"][force] for row in rows]))
+    return float(np.mean(seed_study.representation(world).learned_r2(name, force)))
 
 
 def ideal_r2(world, name, force):
-    return seed_results["representation"][world]["ideal"][name]["flight"][force]
+    return seed_study.representation(world).ideal_r2(name, force)
 
 
-worlds = seed_results["worlds"]
+worlds = seed_study.worlds
 
 
 def both(value):
@@ -771,13 +775,13 @@ views.figure(result.paths["recording:" + scenarios[0]], view="paths of every con
 from hmac_mini.studies.regime import regime_map as regime
 
 PATHS = ("figure8", "wave")
-learned_points = {w: {"ideal": regime.frozen_headroom(w),
-                      "learned": regime.learned_headroom(seed_results["summary"][w])}
+ideal_points = {w: regime.frozen_headroom(w) for w in training_seeds.WORLD_NAMES}
+learned_points = {w: regime.learned_headroom(seed_study.summary(w).record)
                   for w in training_seeds.WORLD_NAMES}
 learned_rows = []
-for w, point in learned_points.items():
+for w, learned_at in learned_points.items():
     for p in PATHS:
-        ideal, learned = point["ideal"][p], point["learned"][p]
+        ideal, learned = ideal_points[w][p], learned_at[p]
         learned_rows.append([w, p, f"{interval(ideal)} vs {ideal['better']}",
                              f"{interval(learned)} vs {learned['better']}",
                              interval(learned["hmac_over_ideal"])])
@@ -787,7 +791,6 @@ views.show_table(learned_rows, ["world", "path", "ideal headroom (frozen)",
                          "(intervals over training seeds)")
 
 # %% tags=["remove-input"]
-ideal_points = {w: point["ideal"] for w, point in learned_points.items()}
 ideal_values = " and ".join(
     " and ".join(prose.number(per[p]["geometric_mean"], 2) for p in PATHS) + f" ({w})"
     for w, per in ideal_points.items())
@@ -810,8 +813,7 @@ views.claim("no interval of the worlds' frozen ideal headroom lies below 1",
 # %% tags=["remove-input"]
 def learned_point(world_name, path):
     """One learned point, against the world's ideal headroom, as text."""
-    point = learned_points[world_name]
-    learned, ideal = point["learned"][path], point["ideal"][path]
+    learned, ideal = learned_points[world_name][path], ideal_points[world_name][path]
     side = "above" if learned["geometric_mean"] > ideal["geometric_mean"] else "below"
     return (f"{world_name} {path}: {interval(learned)} against learned {learned['better']}, {side} "
             f"the ideal headroom {ideal['geometric_mean']:.2f}")
@@ -836,7 +838,8 @@ views.show_markdown("The learned HMAC over the better learned one-block network:
 #   a real Crazyflie, so compare orderings and ratios, not values.
 
 # %% tags=["remove-input"]
-benign_indi_ahead = {s: mse["INDI"][s] < min(mse[c][s] for c in ("NF-C", "NF", "HMAC"))
+benign_indi_ahead = {s: result.mse("INDI", s)
+                     < min(result.mse(c, s) for c in ("NF-C", "NF", "HMAC"))
                      for s in scenarios}
 views.say(f"""
 * INDI does well here, unlike in the paper (in the benign world better than NF-C, NF and HMAC
@@ -926,7 +929,7 @@ RESULTS.update({  # the benign world: Table I, INDI and the noise study
     "pid_factor": pid_factor,
     "learned_beat_nfc": learned_beat_nfc,
     "indi_beats_nfc": indi_beats_nfc,
-    "indi_over_nf": {s: mse["INDI"][s] / mse["NF"][s] for s in scenarios},
+    "indi_over_nf": {s: result.mse("INDI", s) / result.mse("NF", s) for s in scenarios},
     "indi_paired": {c: {s: {k: r[s][k] for k in ("geometric_mean", "low", "high")}
                         for s in scenarios}
                     for c, r in indi_pairs.items()},
@@ -952,6 +955,7 @@ RESULTS.update({  # the benign world: HMAC against NF taken apart, the transfer,
     "recordings": [str(result.paths["recording:" + s]) for s in scenarios] + [str(rec.path)],
     "wall_s": result.wall_s,
     "regime": {
-        "learned": learned_points,
+        "learned": {w: {"ideal": ideal_points[w], "learned": learned_points[w]}
+                    for w in learned_points},
     },
 })

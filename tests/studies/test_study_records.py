@@ -135,3 +135,114 @@ def test_a_latent_dimension_point_reads_its_coordinates_headroom_and_theory():
     del record["points"][0]["point"]["drift"]
     with pytest.raises(RecordKeyError, match="'drift'"):
         _ = e.drift
+
+
+def _seed_flights():
+    """Made-up training-seed flights in one world: the learned controllers per training seed
+    (0, 1) and the ideal ones, 3 flight seeds, both paths."""
+    from hmac_mini.studies.experiment import training_seeds as ts
+
+    scale = {"NF": 2.0, "NF5": 1.5, "HMAC": 1.0}
+    rows = []
+    for path in ts.PATHS:
+        for trained in (0, 1, ts.IDEAL):
+            for c, k in scale.items():
+                for seed in range(3):
+                    mse = 1e-6 * k * (1.0 + 0.1 * seed) * (1.2 if trained == 1 else 1.0)
+                    rows.append(
+                        {
+                            "world": "benign",
+                            "scenario": path,
+                            "seed": seed,
+                            "mse_m2": mse,
+                            "controller": c,
+                            "training_seed": trained,
+                        }
+                    )
+    return rows
+
+
+def _table(value):
+    return {"flight": {"manageable": value, "latent": value / 2}}
+
+
+def test_the_training_seed_study_reads_its_summary_and_representation_by_name():
+    from hmac_mini.studies.experiment import training_seeds as ts
+
+    record = json.loads(
+        json.dumps(
+            {
+                "worlds": ["benign"],
+                "training_seeds": [0, 1],
+                "flight_seeds": [0, 1, 2],
+                "duration_s": 12.0,
+                "machine": {"cpu": "made up"},
+                "summary": {"benign": ts.summarise(_seed_flights(), [0, 1])},
+                "representation": {
+                    "benign": {
+                        "ideal": {"phi_m*": _table(0.9), "phi_r*": _table(0.5)},
+                        "per_training_seed": {
+                            "0": {"NF phi_m": _table(0.8)},
+                            "1": {"NF phi_m": _table(0.6)},
+                        },
+                    }
+                },
+            }
+        )
+    )
+    study = ts.TrainingSeedStudy.from_record(record)
+    assert study.worlds == ["benign"] and study.training_seeds == [0, 1]
+    assert study.flight_seeds == [0, 1, 2] and study.duration_s == 12.0
+    assert study.machine == {"cpu": "made up"}
+    s = study.summary("benign")
+    assert s.paths == ["figure8", "wave"] and s.record is record["summary"]["benign"]
+    over = s.over_training_seeds("wave", "HMAC/NF")
+    assert over == record["summary"]["benign"]["wave"]["HMAC/NF"]["training_seeds"]
+    assert over["per_training_seed"] == pytest.approx([0.5, 0.5]) and over["n"] == 2
+    book = s.book_model("figure8", "NF5/NF")
+    assert book["geometric_mean"] == pytest.approx(0.75) and book["n"] == 3
+    assert s.over_training_seeds("figure8", "HMAC/HMAC-ideal")["per_training_seed"] == (
+        pytest.approx([1.0, 1.2])
+    )
+    assert s.ideal("figure8", "HMAC-ideal/NF5-ideal")["geometric_mean"] == pytest.approx(2 / 3)
+    rep = study.representation("benign")
+    assert rep.learned_names == ["NF phi_m"] and rep.ideal_names == ["phi_m*", "phi_r*"]
+    assert rep.learned_r2("NF phi_m", "manageable") == [0.8, 0.6]
+    assert rep.ideal_r2("phi_r*", "latent") == 0.25
+    with pytest.raises(RecordKeyError, match="'crooked-plate'"):
+        study.summary("crooked-plate")
+    with pytest.raises(RecordKeyError, match="'HMAC/NF7'"):
+        s.over_training_seeds("wave", "HMAC/NF7")
+    with pytest.raises(RecordKeyError, match="'flight_seeds_book_model'"):
+        s.book_model("wave", "HMAC/HMAC-ideal")  # learned over ideal has no book-model interval
+    with pytest.raises(RecordKeyError, match="'latent_force'"):
+        rep.ideal_r2("phi_m*", "latent_force")
+
+
+def _stability_record():
+    from hmac_mini.studies.stability.analysis import StabilitySummary
+
+    spreads = {f for f, t in StabilitySummary.__annotations__.items() if t == "Spread"}
+    return {
+        name: [0.1 * i, 0.1 * i + 1.0] if name in spreads else 0.5 * i
+        for i, name in enumerate(StabilitySummary.__annotations__)
+    }
+
+
+def test_a_stability_summary_reads_its_spreads_and_round_trips():
+    from hmac_mini.studies.stability.analysis import Spread, StabilitySummary
+
+    record = _stability_record()
+    s = StabilitySummary.from_record(record)
+    assert s.to_record() == record
+    assert json.loads(json.dumps(s.to_record())) == record
+    assert s.contraction_max == Spread(record["contraction_max"][0], record["contraction_max"][1])
+    assert s.realized_rate.low == record["realized_rate"][0]
+    assert s.realized_rate.high == record["realized_rate"][1]
+    assert s.rho2 == record["rho2"] and s.q_max_mm == record["q_max_mm"]
+    assert min(s.cascade_over_s_after_ramp + s.a_priori_radius) == min(
+        record["cascade_over_s_after_ramp"] + record["a_priori_radius"]
+    )
+    del record["rho2"], record["realized_rate"]
+    with pytest.raises(RecordKeyError, match="no 'realized_rate', 'rho2'"):
+        StabilitySummary.from_record(record)

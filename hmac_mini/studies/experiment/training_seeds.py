@@ -21,6 +21,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,7 @@ from hmac_mini.studies.experiment.protocol import (
     fly_experiment_plans,
 )
 from hmac_mini.studies.headroom.representation import WINDOWS, Joined, representation_table
+from hmac_mini.studies.record_fields import read_field
 from hmac_mini.studies.seed_statistics import paired_ratio, t_interval
 from hmac_mini.world.worlds import WORLDS
 
@@ -274,6 +276,125 @@ def training_seed_study(
         "summary": {w: summarise([r for r in records if r["world"] == w], seeds) for w in worlds},
         "representation": {w: _representation(w, models[w], quick, models_dir) for w in worlds},
     }
+
+
+@dataclass(frozen=True)
+class SeedSummary:
+    """One world's :func:`summarise` (per path, every ratio), read by name. ``record``: the
+    JSON as written (what :func:`hmac_mini.studies.regime.regime_map.learned_headroom` reads)."""
+
+    record: dict
+
+    @property
+    def paths(self) -> list[str]:
+        """The paths it has ("figure8", "wave")."""
+        return list(self.record)
+
+    def _ratio(self, path: str, pair: str) -> dict:
+        entry = read_field(self.record, path, "the training-seed summary")
+        return read_field(entry, pair, f"the training-seed summary of {path!r}")
+
+    def over_training_seeds(self, path: str, pair: str) -> dict:
+        """A learned ratio ("HMAC/NF", "NF/NF-ideal", ...) over the training seeds: its geometric
+        mean and interval, ``wins``, ``n`` and ``per_training_seed`` (the geometric mean over
+        flight seeds of each training seed's ratio)."""
+        return read_field(self._ratio(path, pair), "training_seeds", f"the ratio {pair}")
+
+    def book_model(self, path: str, pair: str) -> dict:
+        """A learned ratio ("HMAC/NF", "NF5/NF", "HMAC/NF5") of the book's models (training seed
+        0) alone, with its interval over flight seeds, as Table I has it."""
+        return read_field(self._ratio(path, pair), "flight_seeds_book_model", f"the ratio {pair}")
+
+    def ideal(self, path: str, pair: str) -> dict:
+        """A ratio of the ideal structures ("HMAC-ideal/NF-ideal", ...), over flight seeds."""
+        return self._ratio(path, pair)
+
+
+@dataclass(frozen=True)
+class RepresentationTables:
+    """One world's representation check (:func:`_representation`), read by name: the
+    whole-flight R² of the true forces by each learned feature set, per training seed, and by
+    the ideal features."""
+
+    record: dict
+
+    def _tables(self, key: str) -> dict:
+        return read_field(self.record, key, "the representation check")
+
+    @property
+    def learned_names(self) -> list[str]:
+        """The learned feature sets ("NF phi_m", ..., "HMAC phi_r", ...)."""
+        return list(next(iter(self._tables("per_training_seed").values())))
+
+    @property
+    def ideal_names(self) -> list[str]:
+        """The ideal feature sets ("phi_m*", "phi_r*", "[phi_m*, phi_r*]")."""
+        return list(self._tables("ideal"))
+
+    @staticmethod
+    def _flight(table: dict, name: str, force: str) -> float:
+        row = read_field(read_field(table, name, "a representation table"), "flight", name)
+        return read_field(row, force, f"the whole-flight R² of {name}")
+
+    def learned_r2(self, name: str, force: str) -> list[float]:
+        """Per training seed, a learned feature set's whole-flight R² of the true ``force``
+        ("manageable" or "latent")."""
+        tables = self._tables("per_training_seed").values()
+        return [self._flight(table, name, force) for table in tables]
+
+    def ideal_r2(self, name: str, force: str) -> float:
+        """An ideal feature set's whole-flight R² of the true ``force``."""
+        return self._flight(self._tables("ideal"), name, force)
+
+
+@dataclass(frozen=True)
+class TrainingSeedStudy:
+    """What :func:`training_seed_study` returns (and chapter 7 writes as
+    ``training_seeds.json``), read by name."""
+
+    record: dict
+
+    @classmethod
+    def from_record(cls, record: dict) -> TrainingSeedStudy:
+        """The study as :func:`training_seed_study` returned it, or as its file holds it."""
+        return cls(record)
+
+    def _get(self, key: str):
+        return read_field(self.record, key, "the training-seed study")
+
+    @property
+    def worlds(self) -> list[str]:
+        """The worlds it flew in."""
+        return self._get("worlds")
+
+    @property
+    def training_seeds(self) -> list[int]:
+        """The training seeds (0: the book's models)."""
+        return self._get("training_seeds")
+
+    @property
+    def flight_seeds(self) -> list[int]:
+        """The flight seeds every trained set flew."""
+        return self._get("flight_seeds")
+
+    @property
+    def duration_s(self) -> float:
+        """Each flight's duration [s]."""
+        return self._get("duration_s")
+
+    @property
+    def machine(self) -> dict:
+        """The machine it ran on (:func:`hmac_mini.machine.machine_record`)."""
+        return self._get("machine")
+
+    def summary(self, world_name: str) -> SeedSummary:
+        """One world's ratios per path."""
+        return SeedSummary(read_field(self._get("summary"), world_name, "the study's summary"))
+
+    def representation(self, world_name: str) -> RepresentationTables:
+        """One world's representation check."""
+        tables = read_field(self._get("representation"), world_name, "the representation")
+        return RepresentationTables(tables)
 
 
 def findings(results: dict) -> dict:

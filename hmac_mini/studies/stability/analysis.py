@@ -6,13 +6,15 @@ checked against (:mod:`hmac_mini.studies.stability.lyapunov` holds each equation
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
 from hmac_mini.control.adaptive_controller import CompositeAdaptiveController
 from hmac_mini.control.gains import ADAPTIVE_GAINS, AdaptiveGains
 from hmac_mini.flight.records import FlightLog
+from hmac_mini.studies.record_fields import read_fields
 from hmac_mini.studies.stability.bounds import LoopGains, loop_gains
 from hmac_mini.studies.stability.discrete import Assumptions, filter_contraction
 from hmac_mini.studies.stability.lyapunov import (
@@ -171,3 +173,62 @@ def _analysis(
         maps,
         np.linalg.norm(blocks, axis=1),
     )
+
+
+class Spread(NamedTuple):
+    """The smallest and the largest value of one number over a set of flights (not an
+    interval over seeds: every flight is checked, and the spread is what they gave)."""
+
+    low: float
+    high: float
+
+
+@dataclass(frozen=True)
+class StabilitySummary:
+    """One controller's checks over all its analysed flights (chapter 6's ``summary``), read by
+    name. Made from the record the chapter keeps (:meth:`from_record`), whose spreads are
+    [smallest, largest] lists; the names are those of the per-flight checks."""
+
+    flights: int
+    crashed: int
+    envelope_holds: bool  # V <= E^2 on every flight
+    a_priori_holds: bool
+    cascade_holds: bool
+    assumptions_held: bool
+    V_max_over_envelope_max: Spread
+    nees_per_parameter: Spread
+    cascade_over_s_after_ramp: Spread
+    a_priori_looseness: Spread
+    a_priori_over_V_max: Spread
+    realized_rate: Spread  # [1/s]
+    contraction_max: Spread  # the worst filter step (eq. 6.18's left side)
+    contraction_max_after_1s: Spread
+    a_priori_radius: Spread  # spectral radius of the a-priori recursion's matrix N
+    identity_error_max: float
+    V_max: float
+    alpha: float  # [1/s] the rate from the gains
+    rho2: float  # eq. 6.18's bound on a filter step
+    P_below_P_bar_max: float
+    P_min_eig_min: float
+    p_min_bound: float
+    p_min_continuous: float
+    s_max: float  # [m/s]
+    q_max_mm: float  # [mm]
+
+    @classmethod
+    def from_record(cls, record: dict) -> StabilitySummary:
+        """The summary from its record; a :class:`RecordKeyError` names every missing key."""
+        values = read_fields(record, [f.name for f in fields(cls)], "the stability summary")
+        return cls(
+            **{
+                f.name: Spread(*values[f.name]) if f.type == "Spread" else values[f.name]
+                for f in fields(cls)
+            }
+        )
+
+    def to_record(self) -> dict:
+        """The record it was made from: spreads as [smallest, largest] lists."""
+        return {
+            f.name: list(v) if isinstance(v := getattr(self, f.name), Spread) else v
+            for f in fields(self)
+        }
