@@ -36,6 +36,7 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.book import models as bm
+from hmac_mini.studies.book.recipe import read_daiml_history
 from hmac_mini.learning.daiml import DAIMLConfig, daiml_step, train_daiml
 from hmac_mini.learning.discriminator_probe import discriminator_on_frozen_features
 from hmac_mini.learning.evaluation import FeatureModel, evaluate
@@ -239,7 +240,8 @@ print(f"probe on the raw input x: {synth_probe['input x']:.2f}   "
       f"(chance 0.33; label noise {SYNTH_SPEC.noise_std})")
 
 # %% tags=["remove-input"]
-s = synth_table
+pooled_row, meta_row, adversary_row = (synth_table[name]
+                                       for name in ("pooled", "alpha=0", "alpha=0.1"))
 views.say(f"""
 Read the table by columns.
 
@@ -252,31 +254,31 @@ Read the table by columns.
   forces into its weights.
 
 * **Meta-learning** alone ($\\alpha = 0$) is what fixes the errors, on the seen conditions
-  ({prose.number(s['alpha=0']['rmse_seen'], 3)} against the pooled
-  {prose.number(s['pooled']['rmse_seen'], 3)}) and on the unseen condition 3
-  ({prose.number(s['alpha=0']['rmse_unseen'], 3)} against
-  {prose.number(s['pooled']['rmse_unseen'], 3)}):
+  ({prose.number(meta_row['rmse_seen'], 3)} against the pooled
+  {prose.number(pooled_row['rmse_seen'], 3)}) and on the unseen condition 3
+  ({prose.number(meta_row['rmse_unseen'], 3)} against
+  {prose.number(pooled_row['rmse_unseen'], 3)}):
   the per-condition $a$ gives the condition a place to go. Its features still hold some of the
   condition (probe {prose.number(synth_probe['alpha=0'], 2)}, chance 0.33): nothing forbids it.
 
 * The **discriminator** ($\\alpha = 0.1$) does what eq. (3) asks: the accuracy of $h$ during
-  training is held down towards chance ({prose.number(s['alpha=0.1']['discriminator_accuracy'], 2)}
-  over the last 50 epochs, against {prose.number(s['alpha=0']['discriminator_accuracy'], 2)}
+  training is held down towards chance ({prose.number(adversary_row['discriminator_accuracy'], 2)}
+  over the last 50 epochs, against {prose.number(meta_row['discriminator_accuracy'], 2)}
   without the adversary), and the probe finds {'less' if synth_probe['alpha=0.1']
   < synth_probe['alpha=0'] else 'no less'} of the condition. But it does *not* lower the error on
-  the unseen condition: {prose.number(s['alpha=0.1']['rmse_unseen'], 2)} against
-  {prose.number(s['alpha=0']['rmse_unseen'], 2)}. Invariance is a means, not the goal: a feature
+  the unseen condition: {prose.number(adversary_row['rmse_unseen'], 2)} against
+  {prose.number(meta_row['rmse_unseen'], 2)}. Invariance is a means, not the goal: a feature
   that happens to correlate with the condition can still be a useful feature.
 """)
 
 # %% tags=["remove-input"]
 views.claim("meta-learning (alpha = 0) beats the pooled network on the seen and the unseen "
-            "conditions", s["alpha=0"]["rmse_seen"] < s["pooled"]["rmse_seen"]
-            and s["alpha=0"]["rmse_unseen"] < s["pooled"]["rmse_unseen"])
+            "conditions", meta_row["rmse_seen"] < pooled_row["rmse_seen"]
+            and meta_row["rmse_unseen"] < pooled_row["rmse_unseen"])
 views.claim("the adversary holds the discriminator's accuracy below its accuracy without it",
-            s["alpha=0.1"]["discriminator_accuracy"] < s["alpha=0"]["discriminator_accuracy"])
+            adversary_row["discriminator_accuracy"] < meta_row["discriminator_accuracy"])
 views.claim("the adversary does not lower the error on the unseen condition",
-            s["alpha=0.1"]["rmse_unseen"] >= s["alpha=0"]["rmse_unseen"])
+            adversary_row["rmse_unseen"] >= meta_row["rmse_unseen"])
 
 # %% [markdown]
 # ## The book's flights
@@ -339,7 +341,7 @@ heldout = book_data.book_dataset("heldout", QUICK, OUT)
 fit_flights, validation_flights = bm.validation_split(training)  # what book_models trains on
 models = bm.book_models(QUICK, OUT, jobs=2)  # trains the three side by side, in two processes
 nf = models["NF"]
-daiml_history = nf.history["daiml"]
+daiml_history = read_daiml_history(nf.history["daiml"])
 print(f"{len(training)} training flights, {sum(len(d) for d in training)} samples: "
       f"{len(fit_flights)} train, {len(validation_flights)} validate (the last of each condition); "
       f"{len(heldout)} held-out test flights in {sorted({d.condition for d in heldout})}")
@@ -350,31 +352,31 @@ print(f"{len(training)} training flights, {sum(len(d) for d in training)} sample
 # learned.
 
 # %%
-nf_epochs = len(daiml_history["loss_f"])
+nf_epochs = len(daiml_history.loss_f)
 print(f"NF model: ran {nf_epochs} epochs ({nf_epochs * len(fit_flights)} steps of phi), "
-      f"kept epoch {daiml_history['best_epoch']} (lowest validation loss); training loss "
-      f"{np.mean(daiml_history['loss_f'][-20:]):.3f} (relative to the labels' mean square)")
-best_check_index = int(np.argmin(daiml_history["validation_loss"]))
+      f"kept epoch {daiml_history.best_epoch} (lowest validation loss); training loss "
+      f"{np.mean(daiml_history.loss_f[-20:]):.3f} (relative to the labels' mean square)")
+best_check_index = int(np.argmin(daiml_history.validation_loss))
 print("validation loss (the loop's loss, phi frozen, relative): "
-      f"first check {daiml_history['validation_loss'][0]:.4f}, "
-      f"best {min(daiml_history['validation_loss']):.4f}; the same on the training flights "
-      f"{daiml_history['train_check_loss'][0]:.4f} -> "
-      f"{daiml_history['train_check_loss'][best_check_index]:.4f}")
+      f"first check {daiml_history.validation_loss[0]:.4f}, "
+      f"best {min(daiml_history.validation_loss):.4f}; the same on the training flights "
+      f"{daiml_history.train_check_loss[0]:.4f} -> "
+      f"{daiml_history.train_check_loss[best_check_index]:.4f}")
 label_noise_square = np.concatenate([(d.y - d.truth_m - d.truth_r) ** 2 for d in training])
 label_square = np.concatenate([d.y**2 for d in training])
 label_noise_share = np.mean(label_noise_square) / np.mean(label_square)
 print(f"share of the labels' mean square that is label noise: {label_noise_share:.3f} "
       "(a floor for that loss)")
-ce = np.asarray(daiml_history["discriminator_ce"])
+ce = np.asarray(daiml_history.discriminator_ce)
 print(f"discriminator cross-entropy: first 10 epochs {ce[:10].mean():.4f}, "
       f"last 50 {ce[-50:].mean():.4f}; ln 3 = {np.log(3):.4f} (a uniform guess)")
-print(f"discriminator accuracy: mean {np.mean(daiml_history['discriminator_accuracy']):.3f} "
+print(f"discriminator accuracy: mean {np.mean(daiml_history.discriminator_accuracy):.3f} "
       "over all epochs")
 
 # %% tags=["remove-input"]
-v_loss, train_loss = daiml_history["validation_loss"], daiml_history["train_check_loss"]
+v_loss, train_loss = daiml_history.validation_loss, daiml_history.train_check_loss
 best_check = int(np.argmin(v_loss))
-epochs_run, cap = len(daiml_history["loss_f"]), BOOK.daiml_epochs
+epochs_run, cap = len(daiml_history.loss_f), BOOK.daiml_epochs
 views.say(f"""
 Training is slow but steady. The validation loss falls from {prose.number(v_loss[0], 2)} at the
 first check to {prose.number(min(v_loss), 2)}, above the floor of
@@ -383,14 +385,14 @@ everything: chapter 4 is about what is left);
 {f"the cap of {cap} epochs ended the run" if epochs_run >= cap
  else f"the run stopped after {epochs_run} of at most {cap} epochs"}
 ({epochs_run * len(fit_flights):,} steps of $\\phi$), and the best check is epoch
-{daiml_history['best_epoch']}. The training flights' curve follows the validation curve
+{daiml_history.best_epoch}. The training flights' curve follows the validation curve
 ({prose.number(train_loss[0], 2)} to {prose.number(train_loss[best_check], 2)} at the best
 check): {'no sign of overfitting' if train_loss[best_check] > 0.8 * min(v_loss)
  else 'the training loss ends well below the validation loss'}; the recording shows both.
 """)
 views.claim("training lowers the validation loss", min(v_loss) < 0.9 * v_loss[0])
 views.claim("the discriminator's accuracy stays at 1/3 and its cross-entropy at ln 3",
-            abs(np.mean(daiml_history["discriminator_accuracy"]) - 1 / 3) < 0.01
+            abs(np.mean(daiml_history.discriminator_accuracy) - 1 / 3) < 0.01
             and abs(ce[:10].mean() - np.log(3)) < 0.01 and abs(ce[-50:].mean() - np.log(3)) < 0.01)
 
 # %% [markdown]
@@ -482,7 +484,7 @@ for name, accuracy in probe.items():
     print(f"probe accuracy from {name:16s}: {accuracy:.2f}")
 print(f"pooled: kept epoch {pooled_run.history.best_epoch}, best validation loss "
       f"{min(pooled_run.history.validation_loss):.4f}; "
-      f"NF: {min(daiml_history['validation_loss']):.4f}")
+      f"NF: {min(daiml_history.validation_loss):.4f}")
 for name, run in alpha_runs.items():
     print(f"{name}: discriminator accuracy during training "
           f"{np.mean(run.history.discriminator_accuracy):.3f}, "
@@ -675,6 +677,7 @@ def best_window(method, key):
 
 e = heldout_errors
 nf_best = {k: best_window("NF, streaming", k) for k in ("train", "test")}
+(nf_train, nf_window), (nf_test, _) = nf_best["train"], nf_best["test"]
 rivals = {k: min(min(window_sweep[m][k]) for m in ("constant, streaming", "linear x, streaming"))
           for k in ("train", "test")}
 margin = {k: 1 - nf_best[k][0] / rivals[k] for k in rivals}
@@ -709,9 +712,9 @@ views.say(f"""
   {mN(e['NF, streaming']['test_truth'])} against {mN(e['linear x, streaming']['test_truth'])} mN
   (wind3).
 
-* Only at its best window does $\\phi_m$ win: refitted over {prose.number(nf_best['train'][1], 1)}
-  s it predicts the force to {mN(nf_best['train'][0])} mN on the training conditions and
-  {mN(nf_best['test'][0])} mN on wind3, below the best a streaming constant or the streaming raw
+* Only at its best window does $\\phi_m$ win: refitted over {prose.number(nf_window, 1)}
+  s it predicts the force to {mN(nf_train)} mN on the training conditions and
+  {mN(nf_test)} mN on wind3, below the best a streaming constant or the streaming raw
   inputs reach at any window ({mN(rivals['train'])} / {mN(rivals['test'])} mN). The margin is
   {wording.value_span([100 * m for m in margin.values()], 0)} %, and it needs the window tuned
   for it; the wind met by the vehicle changes within a second (chapter 2), and three
@@ -724,7 +727,7 @@ views.say(f"""
 * The pooled network predicts nearly as well as DAIML's on our flights
   ({mN(min(window_sweep['pooled, streaming']['train']))} /
   {mN(min(window_sweep['pooled, streaming']['test']))} mN at its best window, against
-  {mN(nf_best['train'][0])} / {mN(nf_best['test'][0])} mN): the per-condition fits of
+  {mN(nf_train)} / {mN(nf_test)} mN): the per-condition fits of
   meta-learning buy little here, unlike on the synthetic problem, where the conditions differ
   much more in their coefficients.
 
@@ -766,9 +769,9 @@ with views.open_recording("03_daiml", OUT) as rec:
                            names=[f"h accuracy, {name}"])
     views.log_sequence(rec, "synthetic/chance", np.full(SYNTH_DAIML.epochs, 1 / 3), "epoch",
                        names=["chance"])
-    views.log_sequence(rec, "daiml/loss_f", daiml_history["loss_f"], "epoch",
+    views.log_sequence(rec, "daiml/loss_f", daiml_history.loss_f, "epoch",
                        names=["force loss (relative)"])
-    views.log_sequence(rec, "daiml/discriminator_ce", daiml_history["discriminator_ce"], "epoch",
+    views.log_sequence(rec, "daiml/discriminator_ce", daiml_history.discriminator_ce, "epoch",
                        names=["h cross-entropy"])
     views.log_sequence(rec, "daiml/ln3", np.full(len(ce), np.log(3)), "epoch",
                        names=["ln 3 (uniform guess)"])
@@ -778,10 +781,10 @@ with views.open_recording("03_daiml", OUT) as rec:
                        labels=BAR_METHODS)
     # Learning curves of the NF model: the adapt-then-predict loss on the training flights
     # and on the validation flights, at every check.
-    views.log_sequence(rec, "learning/train", daiml_history["train_check_loss"], "epoch",
-                       steps=daiml_history["check_epochs"], names=["training flights"])
-    views.log_sequence(rec, "learning/validation", daiml_history["validation_loss"], "epoch",
-                       steps=daiml_history["check_epochs"], names=["validation flights"])
+    views.log_sequence(rec, "learning/train", daiml_history.train_check_loss, "epoch",
+                       steps=daiml_history.check_epochs, names=["training flights"])
+    views.log_sequence(rec, "learning/validation", daiml_history.validation_loss, "epoch",
+                       steps=daiml_history.check_epochs, names=["validation flights"])
     rec.blueprint(blueprints.chapter3())
 print("probe bars:", "; ".join(probe))
 print("error bars:", "; ".join(BAR_METHODS))
@@ -916,7 +919,7 @@ RESULTS = {
     "probe": probe,
     "discriminator_ce": {"first10": float(ce[:10].mean()), "last50": float(ce[-50:].mean()),
                          "ln3": float(np.log(3))},
-    "discriminator_accuracy_mean": float(np.mean(daiml_history["discriminator_accuracy"])),
+    "discriminator_accuracy_mean": float(np.mean(daiml_history.discriminator_accuracy)),
     "alpha_runs_accuracy": {k: float(np.mean(r.history.discriminator_accuracy))
                             for k, r in alpha_runs.items()},
     "heldout_errors": heldout_errors,
@@ -924,11 +927,11 @@ RESULTS = {
     "eval_window": EVAL_WINDOW,
     "windows": list(WINDOWS),
     "window_sweep": window_sweep,
-    "nf_epochs": len(daiml_history["loss_f"]),
-    "nf_best_epoch": daiml_history["best_epoch"],
-    "nf_validation": {"epochs": daiml_history["check_epochs"],
-                      "validation": daiml_history["validation_loss"],
-                      "train": daiml_history["train_check_loss"]},
+    "nf_epochs": len(daiml_history.loss_f),
+    "nf_best_epoch": daiml_history.best_epoch,
+    "nf_validation": {"epochs": daiml_history.check_epochs,
+                      "validation": daiml_history.validation_loss,
+                      "train": daiml_history.train_check_loss},
     "frozen_discriminator": {k: float(np.mean(v[-50:])) for k, v in frozen_accuracy.items()},
     "probe_names": list(probe),
     "bar_methods": BAR_METHODS,

@@ -38,6 +38,7 @@ import torch
 from hmac_mini import views
 from hmac_mini.studies.book import datasets as book_data
 from hmac_mini.studies.book import models as bm
+from hmac_mini.studies.book.recipe import read_round_histories
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import latent_parts, latent_residuals
 from hmac_mini.learning.lstsq import fit_coefficients, rolling_fits
@@ -307,7 +308,8 @@ for label, weight in (("W = 0", 0.0), ("schedule", SSML.movement_weight)):
         record["segments"].append([windowed_loss(phi, training, y_r, s) for s in range(3)])
     movement_runs[label] = record
 
-print(f"{PASSES} passes at stride {STRIDE}; w per pass: {movement_runs['schedule']['pass_weight']}")
+free, held = movement_runs["W = 0"], movement_runs["schedule"]
+print(f"{PASSES} passes at stride {STRIDE}; w per pass: {held['pass_weight']}")
 for label, record in movement_runs.items():
     steps = np.asarray(record["step_loss"])
     jitter = np.std(np.diff(steps[len(steps) // PASSES:]))  # after the first pass
@@ -315,7 +317,6 @@ for label, record in movement_runs.items():
           f"step-to-step change of the loss (passes 2+) {jitter:.4f}")
     for p, seg in enumerate(record["segments"]):
         print(f"           after pass {p + 1}: windowed loss early/middle/late {np.round(seg, 4)}")
-free, held = movement_runs["W = 0"], movement_runs["schedule"]
 views.claim("from the second pass on, the movement cost shrinks how far each pass moves phi_r",
             all(h < f for h, f in zip(held["pass_movement"][1:], free["pass_movement"][1:])))
 views.claim("the movement cost changes forgetting by no more than a few per cent", all(
@@ -379,17 +380,17 @@ print(f"held-out flights: y_r RMS {1000 * rms(y_r_held):.1f} mN; phi_r a_r (RMS 
 # The book's HMAC model kept its record of every round:
 
 # %%
-rounds = hmac.history["rounds"]
+rounds = read_round_histories(hmac.history)
 for r, record in enumerate(rounds):
-    ssml = record["ssml"]
-    print(f"round {r + 1}: RMS of y_r {1000 * record['residual_rms_before']:5.1f} mN -> "
-          f"after phi_r a_r {1000 * record['residual_rms_after']:5.1f} mN "
+    ssml = record.ssml
+    print(f"round {r + 1}: RMS of y_r {1000 * record.residual_rms_before:5.1f} mN -> "
+          f"after phi_r a_r {1000 * record.residual_rms_after:5.1f} mN "
           f"(label noise {1000 * label_noise:.1f}); "
-          f"SSML loss {ssml['pass_loss'][0]:.3f}, movement {ssml['pass_movement'][0]:.3f} "
-          f"at w = {ssml['pass_weight'][0]:.3f}; "
-          f"DAIML loss {np.mean(record['daiml']['loss_f'][-10:]):.3f}")
-excess = [np.sqrt(max(r[k] ** 2 - label_noise**2, 0.0))
-          for r in rounds for k in ("residual_rms_before", "residual_rms_after")]
+          f"SSML loss {ssml.pass_loss[0]:.3f}, movement {ssml.pass_movement[0]:.3f} "
+          f"at w = {ssml.pass_weight[0]:.3f}; "
+          f"DAIML loss {np.mean(record.daiml.loss_f[-10:]):.3f}")
+excess = [np.sqrt(max(value**2 - label_noise**2, 0.0))
+          for r in rounds for value in (r.residual_rms_before, r.residual_rms_after)]
 print("above the noise (sqrt(RMS^2 - label noise^2)): "
       f"y_r {1000 * excess[0]:.1f} mN -> {1000 * excess[1]:.1f} mN in round 1, "
       f"{1000 * excess[-2]:.1f} -> {1000 * excess[-1]:.1f} mN in the last")
@@ -489,7 +490,8 @@ HELD = "HMAC, streaming"
 nf_best = {g: best(NF_S, g) for g in ("train", "wind3")}
 hmac_best = {g: best(HMAC_S, g) for g in ("train", "wind3")}
 daiml_ahead = all(nf_best[g][0] < hmac_best[g][0] for g in nf_best)
-w_nf = nf_best["train"][1]
+(_, w_nf), (nf_wind3, _) = nf_best["train"], nf_best["wind3"]
+(hmac_train, _), (hmac_wind3, _) = hmac_best["train"], hmac_best["wind3"]
 views.say(f"""
 The held-out errors, in this run:
 
@@ -497,9 +499,9 @@ The held-out errors, in this run:
   {'beats' if daiml_ahead else 'does not beat'} HMAC in total.** NF refitted over
   {prose.number(w_nf / bm.SAMPLE_RATE_HZ, 1)} s predicts the held-out force to
   {err(NF_S, 'train', w_nf)} mN on the training conditions and
-  {prose.number(1e3 * nf_best['wind3'][0], 1)} mN on wind3; HMAC with all five coefficients
-  refitted reaches {prose.number(1e3 * hmac_best['train'][0], 1)} and
-  {prose.number(1e3 * hmac_best['wind3'][0], 1)} mN at its best windows. At
+  {prose.number(1e3 * nf_wind3, 1)} mN on wind3; HMAC with all five coefficients
+  refitted reaches {prose.number(1e3 * hmac_train, 1)} and
+  {prose.number(1e3 * hmac_wind3, 1)} mN at its best windows. At
   {prose.number(w_nf / bm.SAMPLE_RATE_HZ, 1)} s on the training conditions HMAC's error is
   {err(HMAC_S, 'train', w_nf, 'x')} against NF's {err(NF_S, 'train', w_nf, 'x')} mN on **x** and
   {err(HMAC_S, 'train', w_nf, 'z')} against {err(NF_S, 'train', w_nf, 'z')} on z.
@@ -823,11 +825,12 @@ with views.open_recording("04_ssml", OUT) as rec:
     log_residual_histograms(rec)
     for side, (label, key, color) in enumerate((("W = 0", "W0", ORANGE),
                                                 ("schedule", "schedule", GREEN))):
-        steps = np.asarray(movement_runs[label]["step_loss"])
+        run_record = movement_runs[label]
+        steps = np.asarray(run_record["step_loss"])
         views.log_sequence(rec, f"ssml/{key}", steps, "ssml_step", names=[f"data loss, {label}"],
                            colors=[color])
         # One bar per flight segment (early, middle, late), the two runs side by side at each.
-        views.log_bars(rec, f"forgetting/{key}", movement_runs[label]["segments"][-1],
+        views.log_bars(rec, f"forgetting/{key}", run_record["segments"][-1],
                        abscissa=np.arange(3) - 0.4 + 0.4 * side, widths=np.full(3, 0.4),
                        color=color, labels=[f"{label}, {segment} third"
                                             for segment in ("early", "middle", "late")])
@@ -897,7 +900,8 @@ RESULTS = {
     "movement": {label: {"pass_movement": r["pass_movement"], "pass_weight": r["pass_weight"],
                          "segments": r["segments"], "n_steps": len(r["step_loss"])}
                  for label, r in movement_runs.items()},
-    "rounds": [{k: r[k] for k in ("residual_rms_before", "residual_rms_after")} for r in rounds],
+    "rounds": [{"residual_rms_before": r.residual_rms_before,
+                "residual_rms_after": r.residual_rms_after} for r in rounds],
     "label_noise": label_noise,
     "y_r_rms": scale,
     "final": final,

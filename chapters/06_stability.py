@@ -160,8 +160,9 @@ closed_loop = {name: (1000 * rms(x, axis=0)).round(2).tolist() for name, x in
 for name, value in closed_loop.items():
     print(f"RMS of {name:6s} (x, z): {value} mN")
 print(f"n_u predicted from the sensor noise: {1000 * n_u_predicted:.2f} mN per axis")
+e_u_rms, d_rms = closed_loop["e_u"], closed_loop["d"]  # (x, z) [mN]
 views.claim("on the horizontal axis the inner loop's error is larger than the representation error",
-            closed_loop["e_u"][0] > closed_loop["d"][0])
+            e_u_rms[0] > d_rms[0])
 
 # %% [markdown]
 # The three parts add up to $\bar d$ up to a rest of a few tenths of a millinewton (the

@@ -4,8 +4,10 @@ The configurations :data:`FULL` and :data:`QUICK` with their reasons, the valida
 training of one model by name (:func:`train_model`), the output normalisation
 (:func:`normalised`), the configuration stored beside the weights and the digest of the
 training data, and the training of several of one model at once (:func:`train_models_lockstep`,
-the same weights). Caching and loading the trained models is :mod:`hmac_mini.studies.book.models`;
-training many in worker processes, :mod:`hmac_mini.studies.book.training`.
+the same weights), and the training histories read back from a model's file
+(:func:`read_daiml_history`, :func:`read_round_histories`). Caching and loading the trained
+models is :mod:`hmac_mini.studies.book.models`; training many in worker processes,
+:mod:`hmac_mini.studies.book.training`.
 """
 
 from __future__ import annotations
@@ -22,16 +24,18 @@ import numpy as np
 import torch
 
 from hmac_mini.data.subdataset import SubDataset
-from hmac_mini.learning.daiml import DAIMLConfig, train_daiml
+from hmac_mini.learning.daiml import DAIMLConfig, DAIMLHistory, train_daiml
 from hmac_mini.learning.features import FeatureNet
 from hmac_mini.learning.hierarchical import (
     HierarchicalConfig,
     HierarchicalTask,
+    RoundHistory,
     train_hierarchical,
     train_hierarchical_lockstep,
 )
 from hmac_mini.learning.lockstep import DAIMLTask, train_daiml_lockstep
-from hmac_mini.learning.ssml import SSMLConfig
+from hmac_mini.learning.ssml import SSMLConfig, SSMLHistory
+from hmac_mini.studies.record_fields import read_field, read_fields
 
 MODEL_NAMES = ("NF", "HMAC", "NF5")
 """The models :func:`book_models` trains (see the module docstring)."""
@@ -202,6 +206,37 @@ def _hierarchical_history(run) -> dict:
             for r in run.rounds
         ],
     }
+
+
+def read_daiml_history(record: dict) -> DAIMLHistory:
+    """A DAIML history read back from its record (what a model's ``history`` keeps under
+    ``"daiml"``, and each round under ``"daiml"``); a missing key is a
+    :class:`~hmac_mini.studies.record_fields.RecordKeyError` that names it."""
+    return DAIMLHistory(**read_fields(record, DAIMLHistory.__dataclass_fields__, "a DAIML history"))
+
+
+def read_ssml_history(record: dict) -> SSMLHistory:
+    """An SSML history read back from its record (a round's ``"ssml"``)."""
+    return SSMLHistory(**read_fields(record, SSMLHistory.__dataclass_fields__, "an SSML history"))
+
+
+def read_round_histories(history: dict) -> list[RoundHistory]:
+    """HMAC's rounds read back from its model's ``history`` (:func:`_hierarchical_history`
+    wrote it), one :class:`~hmac_mini.learning.hierarchical.RoundHistory` per round."""
+    rounds = read_field(history, "rounds", "a hierarchical model's history")
+    out = []
+    for i, record in enumerate(rounds):
+        what = f"round {i + 1} of a hierarchical model's history"
+        values = read_fields(record, RoundHistory.__dataclass_fields__, what)
+        out.append(
+            RoundHistory(
+                read_ssml_history(values["ssml"]),
+                read_daiml_history(values["daiml"]),
+                values["residual_rms_before"],
+                values["residual_rms_after"],
+            )
+        )
+    return out
 
 
 def _daiml_config(name: str, config: BookModelsConfig) -> DAIMLConfig:
