@@ -255,7 +255,8 @@ crooked = world("crooked-plate")
 here = headroom_study.headroom(crooked.name, REPRODUCE, jobs=1)
 print(f"crooked-plate, {len(REPRODUCE.seeds)} seeds x {REPRODUCE.duration:.0f} s; "
       f"MSE [mm^2] NF-ideal / NF5-ideal / HMAC-ideal, then the headroom:")
-here_summary = headroom_study.HeadroomResults.from_record(here).summary
+here_results = headroom_study.HeadroomResults.from_record(here)
+here_summary = here_results.summary
 for path in here_summary.paths:
     h, mse = here_summary.headroom(path), here_summary.mses(path)
     print(f"  {path:7s}: " + " / ".join(f"{1e6 * mse[k]:.3f}" for k in headroom_study.STRUCTURES)
@@ -274,7 +275,7 @@ if QUICK:  # one frozen flight: HMAC-ideal, figure-8, seed 0, 60 s
     spot_config = headroom_study.HeadroomConfig.make(quick=False, n_seeds=2)
     checked = [headroom_study.fly_ideal("HMAC-ideal", crooked, "figure8", 0, spot_config)]
 else:
-    checked = here["records"]
+    checked = here_results.records
 frozen_difference = max(abs(r["mse_m2"] / frozen_mse[key(r)] - 1.0) for r in checked)
 summed = round((frozen_crooked.duration_s - frozen_crooked.transient_s) / dt)  # ticks per MSE
 frozen_tolerance = summed * np.finfo(float).eps  # what rounding a sum of that many squares can do
@@ -326,7 +327,7 @@ error_flights = {s: Flight(headroom_study.ideal_controller(s, crooked_features, 
 results = Simulator().fly_batch(error_flights.values(), transient=REPRODUCE.transient)
 error_logs = {s: result.log for s, result in zip(error_flights, results)}
 flown_mse = {s: result.summary.mse for s, result in zip(error_flights, results)}
-run_mse = {r["controller"]: r["mse_m2"] for r in here["records"]
+run_mse = {r["controller"]: r["mse_m2"] for r in here_results.records
            if r["scenario"] == "figure8" and r["seed"] == REPRODUCE.seeds[0]}
 assert flown_mse == run_mse, "the logged flights are the run's flights"
 print("figure-8, seed 0, MSE [mm^2]: "
@@ -1090,7 +1091,7 @@ RESULTS = {
         "reaches_target": reaches_target,
         "frozen_mse": {n: s.mses("figure8") for n, s in design.items()},
         "config": dataclasses.asdict(REPRODUCE),
-        "here": here["summary"], "records": here["records"],
+        "here": here_summary.record, "records": here_results.records,
         "frozen_checked": len(checked), "frozen_difference": frozen_difference,
         "frozen_tolerance": frozen_tolerance,
         "flown_mse": flown_mse,
