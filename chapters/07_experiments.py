@@ -52,7 +52,7 @@ from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import output_dir, quick_mode
 from hmac_mini.views import blueprints, prose
 from hmac_mini.studies.experiment import wording
-from hmac_mini.studies.headroom.headroom import HeadroomResults
+from hmac_mini.studies.headroom.results import HeadroomResults
 from hmac_mini.studies.seed_statistics import geometric_mean
 
 QUICK = quick_mode()

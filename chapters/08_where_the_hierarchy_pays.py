@@ -91,7 +91,7 @@ def interval(r):
 #        \frac{\mathrm{MSE}_i(\text{HMAC-ideal})}{\mathrm{MSE}_i(B)}\Big), $$
 #
 # $B$ the one of NF-ideal and NF5-ideal with the smaller geometric-mean MSE, with the
-# t-interval of the log-ratios (`hmac_mini/studies/headroom/headroom.py`). Below 1 the
+# t-interval of the log-ratios (`hmac_mini/studies/headroom/results.py`). Below 1 the
 # structure alone pays; about 1, no learning of $\phi_r$ could make HMAC beat Neural-Fly in
 # that world. The
 # comparison includes NF5-ideal on purpose: a slow block must beat the same shapes adapted

@@ -43,7 +43,7 @@ from hmac_mini.studies.experiment.protocol import (
     TABLE_I_WORLD,
     default_config,
 )
-from hmac_mini.studies.headroom.headroom import PATHS as HEADROOM_PATHS
+from hmac_mini.studies.headroom.results import PATHS as HEADROOM_PATHS
 from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig
 from hmac_mini.studies.regime import regime_map as regime
 

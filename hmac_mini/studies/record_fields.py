@@ -3,7 +3,7 @@ what is missing.
 
 The studies write plain JSON (dicts of lists and numbers), and files written by earlier runs
 must still load. The typed readers beside each study (:class:`~hmac_mini.studies.headroom.
-headroom.HeadroomSummary`, :class:`~hmac_mini.studies.regime.regime_map.RegimeMap`,
+results.HeadroomSummary`, :class:`~hmac_mini.studies.regime.regime_map.RegimeMap`,
 :func:`~hmac_mini.studies.book.recipe.read_daiml_history`, ...) read that JSON as it is,
 through these two: a key the record lacks is a :class:`RecordKeyError` that names the key, the
 record and the keys it has.

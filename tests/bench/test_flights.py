@@ -10,7 +10,7 @@ from hmac_mini.bench import flights
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.data.residual import D_IN
 from hmac_mini.studies.book.models import FULL
-from hmac_mini.studies.headroom.headroom import STRUCTURES
+from hmac_mini.studies.headroom.results import STRUCTURES
 
 TINY = (
     flights.Column(flights.PER_FLIGHT, 2, 0.3, True),

@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from hmac_mini.studies.headroom import headroom
+from hmac_mini.studies.headroom import fingerprint, headroom
+from hmac_mini.studies.headroom import results as headroom_results
 from hmac_mini.world.worlds import WORLDS
 
 
@@ -57,39 +58,40 @@ def test_frozen_headroom_files_belong_to_todays_worlds():
     # or gain changed afterwards no longer matches the fingerprint its numbers were flown with.
     from hmac_mini.world.worlds import world_names
 
-    files = sorted(headroom.FROZEN.glob("headroom_*.json"))
+    files = sorted(headroom_results.FROZEN.glob("headroom_*.json"))
     assert (
         {f.stem.removeprefix("headroom_") for f in files}
         == set(world_names())
-        == set(headroom.frozen_worlds())
+        == set(headroom_results.frozen_worlds())
     )
     for file in files:
         name = file.stem.removeprefix("headroom_")
-        results = headroom.frozen_results(name)  # the one reader: it checks the fingerprint itself
+        # the one reader: it checks the fingerprint itself
+        results = headroom_results.frozen_results(name)
         assert results == json.loads(file.read_text()) and results["world"] == name
-        assert results["world_fingerprint"] == headroom.world_fingerprint(results["world"])
+        assert results["world_fingerprint"] == fingerprint.world_fingerprint(results["world"])
         assert (
             len(results["seeds"]) >= 10
             and results["duration_s"] == 60.0
             and results["transient_s"] == 5.0
         )
-        assert results["summary"] == headroom.summarise(results["records"])
+        assert results["summary"] == headroom_results.summarise(results["records"])
 
 
 def test_a_frozen_file_of_another_world_is_refused_with_what_to_do(tmp_path):
-    frozen = json.loads((headroom.FROZEN / "headroom_benign.json").read_text())
+    frozen = json.loads((headroom_results.FROZEN / "headroom_benign.json").read_text())
     (tmp_path / "headroom_benign.json").write_text(
         json.dumps({**frozen, "world_fingerprint": "0123456789abcdef"})
     )
-    with pytest.raises(headroom.FrozenHeadroomError) as refused:
-        headroom.frozen_results("benign", tmp_path)
+    with pytest.raises(headroom_results.FrozenHeadroomError) as refused:
+        headroom_results.frozen_results("benign", tmp_path)
     message = str(refused.value)
-    assert "0123456789abcdef" in message and headroom.world_fingerprint("benign") in message
+    assert "0123456789abcdef" in message and fingerprint.world_fingerprint("benign") in message
     assert "python -m hmac_mini.studies.headroom --world benign" in message and "README" in message
     with pytest.raises(
-        headroom.FrozenHeadroomError, match="no frozen headroom for world 'crooked-plate'"
+        headroom_results.FrozenHeadroomError, match="no frozen headroom for world 'crooked-plate'"
     ):
-        headroom.frozen_results("crooked-plate", tmp_path)
+        headroom_results.frozen_results("crooked-plate", tmp_path)
 
 
 def test_the_study_flies_lockstep_batches_whose_records_do_not_depend_on_jobs():
@@ -110,11 +112,11 @@ def test_the_study_flies_lockstep_batches_whose_records_do_not_depend_on_jobs():
 
 
 def _copy_force_laws(root):
-    """A copy of the sources :func:`headroom.force_law_digest` reads, under ``root``."""
+    """A copy of the sources :func:`fingerprint.force_law_digest` reads, under ``root``."""
     import shutil
 
-    for entry in headroom.FORCE_LAW_SOURCES:
-        source, target = headroom.PACKAGE / entry, root / entry
+    for entry in fingerprint.FORCE_LAW_SOURCES:
+        source, target = fingerprint.PACKAGE / entry, root / entry
         if source.is_dir():
             shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__"))
         else:
@@ -137,9 +139,9 @@ def test_the_fingerprint_sees_the_force_laws_and_not_their_wording(tmp_path):
     from hmac_mini.world.worlds import world_names
 
     names = world_names()
-    today = {name: headroom.world_fingerprint(name) for name in names}
+    today = {name: fingerprint.world_fingerprint(name) for name in names}
     package = _copy_force_laws(tmp_path / "hmac_mini")
-    assert {name: headroom.world_fingerprint(name, package) for name in names} == today
+    assert {name: fingerprint.world_fingerprint(name, package) for name in names} == today
     params = package / "world" / "params.py"
     _edited(
         params,
@@ -149,7 +151,7 @@ def test_the_fingerprint_sees_the_force_laws_and_not_their_wording(tmp_path):
     _edited(
         params, '"""The numbers that define the vehicle', '"""The values that define the vehicle'
     )
-    assert {name: headroom.world_fingerprint(name, package) for name in names} == today
+    assert {name: fingerprint.world_fingerprint(name, package) for name in names} == today
     _edited(params, "AIR_DENSITY = 1.2  #", "AIR_DENSITY = (\n    1.2\n)  #")
     latent = package / "world" / "latent.py"
     _edited(
@@ -162,7 +164,7 @@ def test_the_fingerprint_sees_the_force_laws_and_not_their_wording(tmp_path):
         'AirPlate("type1", area=0.0064, normal_cd=1.2,',
         "AirPlate('type1',\n                area=0.0064, normal_cd=1.2,",
     )
-    assert {name: headroom.world_fingerprint(name, package) for name in names} == today
+    assert {name: fingerprint.world_fingerprint(name, package) for name in names} == today
     for module, old, new in (
         ("world/params.py", "AIR_DENSITY = 1.2 ", "AIR_DENSITY = 1.3 "),
         ("world/aerodynamics.py", "BODY_AREA = 0.003 ", "BODY_AREA = 0.004 "),
@@ -172,6 +174,6 @@ def test_the_fingerprint_sees_the_force_laws_and_not_their_wording(tmp_path):
         changed = _copy_force_laws(tmp_path / module.replace("/", "_") / "hmac_mini")
         _edited(changed / module, old, new)
         for name in names:
-            assert headroom.world_fingerprint(name, changed) != today[name], (module, name)
+            assert fingerprint.world_fingerprint(name, changed) != today[name], (module, name)
     (package / "world" / "new_effect.py").write_text("GUST_FACTOR = 1.1\n")  # a module added later
-    assert headroom.world_fingerprint("benign", package) != today["benign"]
+    assert fingerprint.world_fingerprint("benign", package) != today["benign"]

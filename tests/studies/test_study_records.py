@@ -6,6 +6,7 @@ import json
 import pytest
 
 from hmac_mini.studies.headroom import headroom
+from hmac_mini.studies.headroom import results as headroom_results
 from hmac_mini.studies.record_fields import RecordKeyError, read_field
 from hmac_mini.studies.regime import latent_dimension, regime_map, theory
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint
@@ -38,8 +39,8 @@ def test_read_field_names_the_missing_key_and_what_the_record_has():
 
 
 def test_headroom_summary_reads_what_summarise_wrote():
-    record = json.loads(json.dumps(headroom.summarise(_flights(MSE))))  # as a file holds it
-    s = headroom.HeadroomSummary.from_record(record)
+    record = json.loads(json.dumps(headroom_results.summarise(_flights(MSE))))  # as a file holds it
+    s = headroom_results.HeadroomSummary.from_record(record)
     assert s.paths == ["figure8", "wave"]
     assert s.better_one_block("figure8") == "NF-ideal" and s.better_one_block("wave") == "NF5-ideal"
     assert s.headroom("figure8") == record["figure8"]["headroom"]
@@ -58,9 +59,9 @@ def test_headroom_summary_reads_what_summarise_wrote():
 
 
 def test_every_frozen_headroom_file_loads_as_it_was_written():
-    for name in headroom.frozen_worlds():
-        path = headroom.FROZEN / f"headroom_{name}.json"
-        results = headroom.HeadroomResults.frozen(name)
+    for name in headroom_results.frozen_worlds():
+        path = headroom_results.FROZEN / f"headroom_{name}.json"
+        results = headroom_results.HeadroomResults.frozen(name)
         assert results.record == json.loads(path.read_text())  # the file, untouched
         assert results.records and results.duration_s > results.transient_s
         for p in headroom.PATHS:
@@ -68,7 +69,7 @@ def test_every_frozen_headroom_file_loads_as_it_was_written():
             assert h["low"] <= h["geometric_mean"] <= h["high"]
             assert results.summary.better_one_block(p) in ("NF-ideal", "NF5-ideal")
     with pytest.raises(RecordKeyError, match="'summary'"):
-        _ = headroom.HeadroomResults.from_record({"records": []}).summary
+        _ = headroom_results.HeadroomResults.from_record({"records": []}).summary
 
 
 def _regime_record():
@@ -79,7 +80,7 @@ def _regime_record():
             "point": p,
             "latent_gains": {},
             "records": [],
-            "summary": headroom.summarise(_flights(MSE)),
+            "summary": headroom_results.summarise(_flights(MSE)),
         }
         for p in grid
     ]

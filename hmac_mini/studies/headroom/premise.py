@@ -18,13 +18,9 @@ import numpy as np
 
 from hmac_mini.data.residual import network_input
 from hmac_mini.studies.fleet import ControllerRecipe, Plan, fly_plans
-from hmac_mini.studies.headroom.headroom import (
-    PATHS,
-    FrozenHeadroomError,
-    frozen_results,
-    world_recipes,
-)
+from hmac_mini.studies.headroom.headroom import world_recipes
 from hmac_mini.studies.headroom.ideal_features import ideal_features
+from hmac_mini.studies.headroom.results import PATHS, FrozenHeadroomError, frozen_results
 from hmac_mini.world.environment import Scenario
 from hmac_mini.world.params import RateParams, SensorParams
 from hmac_mini.world.wind import TEST_CONDITION

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from hmac_mini import views
-from hmac_mini.studies.headroom.headroom import PATHS
+from hmac_mini.studies.headroom.results import PATHS
 from hmac_mini.studies.regime.regime_map import axes_of
 from hmac_mini.views import palette
 

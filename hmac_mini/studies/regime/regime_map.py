@@ -28,17 +28,19 @@ from hmac_mini.control.gains import ADAPTIVE_GAINS, LATENT, AdaptiveGains, Block
 from hmac_mini.machine import machine_record
 from hmac_mini.studies.fleet import Plan
 from hmac_mini.studies.headroom.headroom import (
-    PATHS,
-    STRUCTURES,
     HeadroomConfig,
-    HeadroomSummary,
     fly_records,
-    frozen_results,
     ideal_recipe,
     prepare_study,
-    summarise,
 )
 from hmac_mini.studies.headroom.ideal_features import LatentFeatures, ManageableFeatures
+from hmac_mini.studies.headroom.results import (
+    PATHS,
+    STRUCTURES,
+    HeadroomSummary,
+    frozen_results,
+    summarise,
+)
 from hmac_mini.studies.record_fields import read_field
 from hmac_mini.world.params import SensorParams
 from hmac_mini.world.shaped_force import ShapedForce, shape
@@ -180,7 +182,7 @@ class RegimePoint:
 
     @property
     def summary(self) -> HeadroomSummary:
-        """Its headroom summary per path (:func:`~hmac_mini.studies.headroom.headroom.summarise`
+        """Its headroom summary per path (:func:`~hmac_mini.studies.headroom.results.summarise`
         gives it)."""
         return HeadroomSummary(read_field(self.record, "summary", "a regime map's point"))
 
@@ -233,7 +235,7 @@ def axes_of(results: dict) -> dict[str, list[int]]:
 
 def frozen_headroom(world_name: str) -> dict:
     """Per path, a world's frozen ideal-feature headroom: the ratio with its interval and the
-    better one-block structure (read by :func:`~hmac_mini.studies.headroom.headroom.frozen_results`,
+    better one-block structure (read by :func:`~hmac_mini.studies.headroom.results.frozen_results`,
     which checks that the file belongs to today's world and gains)."""
     summary = frozen_results(world_name)["summary"]
     return {

@@ -22,7 +22,7 @@ import numpy as np
 
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.parallel import run_tasks
-from hmac_mini.studies.headroom.headroom import PATHS
+from hmac_mini.studies.headroom.results import PATHS
 from hmac_mini.studies.record_fields import read_field
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint, filter_errors
 from hmac_mini.world.shaped_force import ShapedForce, shape
