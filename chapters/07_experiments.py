@@ -50,7 +50,7 @@ from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
 from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.views import blueprints, prose
+from hmac_mini.views import prose, study_blueprints
 from hmac_mini.studies.experiment import wording
 from hmac_mini.studies.headroom.results import HeadroomResults
 from hmac_mini.studies.seed_statistics import geometric_mean
@@ -609,11 +609,11 @@ with views.open_recording("07_training_seeds", OUT) as seeds_rec:
                            for k in seed_study.training_seeds[:len(per_seed)]]
             views.log_bars(seeds_rec, f"seeds/{w}/HMAC_{other}", changes, labels=labels,
                            color=views.flight_colors(other, i), value_format="{:+.1f} %")
-    seeds_rec.blueprint(blueprints.training_seeds(seed_study.worlds))
+    seeds_rec.blueprint(study_blueprints.training_seeds(seed_study.worlds))
 print(f"Recording saved: {seeds_rec.path}")
 
 # %% tags=["remove-input"]
-views.figure(seeds_rec.path, view=blueprints.training_seeds_view("crooked-plate", "NF"),
+views.figure(seeds_rec.path, view=study_blueprints.training_seeds_view("crooked-plate", "NF"),
              caption="Crooked-plate world: HMAC's MSE against NF's for each training seed, the "
                      "figure-8's from the top, then the wave's (per-cent change; below zero HMAC "
                      "is better).",
@@ -741,10 +741,10 @@ with views.open_recording("07_experiments_summary", OUT) as rec:
                        abscissa=left_edges,
                        widths=np.full(len(NOISE_FACTORS), width), color=views.flight_colors(c, i),
                        labels=[f"{c}, noise x{f}" for f in NOISE_FACTORS], value_format="{:.2f}")
-    mse_range = blueprints.legend_room(log_mse.values(), len(CONTROLLERS))
-    ratio_range = blueprints.legend_room([hmac_nf[s]["per_seed"] for s in scenarios],
+    mse_range = study_blueprints.legend_room(log_mse.values(), len(CONTROLLERS))
+    ratio_range = study_blueprints.legend_room([hmac_nf[s]["per_seed"] for s in scenarios],
                                          len(scenarios))
-    rec.blueprint(blueprints.chapter7(mse_range=mse_range, ratio_range=ratio_range),
+    rec.blueprint(study_blueprints.chapter7(mse_range=mse_range, ratio_range=ratio_range),
                   timeline="seed")
 print(f"Recording saved: {rec.path}")
 

@@ -42,7 +42,7 @@ from hmac_mini.flight.simulator import Flight, Simulator
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.parallel import default_jobs
 from hmac_mini.paths import output_dir, quick_mode
-from hmac_mini.views import blueprints, prose
+from hmac_mini.views import blueprints, prose, study_blueprints
 from hmac_mini.world.params import RateParams, VehicleParams
 
 QUICK = quick_mode()
@@ -709,16 +709,16 @@ with views.open_recording("08_regime", OUT) as regime_rec:
                                         theory_only={"omega": omega_rows})
     # y from everything drawn, clipped to [0.5, 1.5] (quick mode's intervals are far wider);
     # 9 legend rows: both paths' three lines, the theory's two, the line at 1
-    y_range = blueprints.legend_room([np.clip(v, 0.5, 1.5) for v in drawn.values()], 9)
+    y_range = study_blueprints.legend_room([np.clip(v, 0.5, 1.5) for v in drawn.values()], 9)
     omegas = [row.theory_point.omega for row in omega_theory]
-    layout = blueprints.regime_map({**regime_views.axis_values(regime_results), "omega": omegas},
-                                   y_range)
+    map_axes = {**regime_views.axis_values(regime_results), "omega": omegas}
+    layout = study_blueprints.regime_map(map_axes, y_range)
     regime_rec.blueprint(layout, timeline=regime_views.TIMELINE)
 print(f"Recording saved: {regime_rec.path}")
 
 # %% tags=["remove-input"]
 regime_values = regime_views.axis_values(regime_results)
-views.figure(regime_rec.path, view=blueprints.regime_view_name("size", regime_values["size"]),
+views.figure(regime_rec.path, view=study_blueprints.regime_view_name("size", regime_values["size"]),
              caption="The regime map along the latent force's size: the headroom on both "
                      "paths with its interval, the theory's position and force ratios, and the "
                      "line at 1.",
@@ -961,19 +961,20 @@ with views.open_recording("08_latent_dimension", OUT) as dimension_rec:
     flown_dims = sorted({e.dim for e in dimension_points})
     dimension_axes = {"theory_dimension": list(THEORY_DIMS), "flights_dimension": flown_dims}
     clipped = [np.clip(v, 0.3, 1.7) for v in drawn_dimension.values()]
-    dimension_range = blueprints.legend_room(clipped, 10)
-    dimension_rec.blueprint(blueprints.regime_map(dimension_axes, dimension_range),
+    dimension_range = study_blueprints.legend_room(clipped, 10)
+    dimension_rec.blueprint(study_blueprints.regime_map(dimension_axes, dimension_range),
                             timeline=regime_views.TIMELINE)
 print(f"Recording saved: {dimension_rec.path}")
 
 # %% tags=["remove-input"]
-theory_view = blueprints.regime_view_name("theory_dimension", list(THEORY_DIMS))
+theory_view = study_blueprints.regime_view_name("theory_dimension", list(THEORY_DIMS))
 views.figure(dimension_rec.path, view=theory_view,
              caption="The theory along the latent dimension: HMAC's position MSE over the better "
                      "one-block filter's against the number of latent shapes, one line per total "
                      "latent size; only the largest sizes fall below 1.",
              alt="Ratio curves against the number of latent shapes, one per latent size.")
-views.figure(dimension_rec.path, view=blueprints.regime_view_name("flights_dimension", flown_dims),
+flights_view = study_blueprints.regime_view_name("flights_dimension", flown_dims)
+views.figure(dimension_rec.path, view=flights_view,
              caption="The flights along the latent dimension at the book's latent size: the "
                      "headroom per drift with its interval, and the theory at the same points.",
              alt="Headroom curves with interval bands against the number of latent shapes.")
@@ -1116,7 +1117,7 @@ RESULTS |= {
         "omega": [{"omega": row.theory_point.omega, "position": row.position,
                    "force": row.force} for row in omega_theory],
         "recording": str(regime_rec.path),
-        "size_view": blueprints.regime_view_name("size", regime_values["size"]),
+        "size_view": study_blueprints.regime_view_name("size", regime_values["size"]),
     },
     "dimension_theory": [{k: r[k] for k in ("theory_point", "errors", "position", "force")}
                          for r in dimension_rows],

@@ -43,8 +43,8 @@ from hmac_mini.studies.experiment.protocol import (
     TABLE_I_WORLD,
     default_config,
 )
-from hmac_mini.studies.headroom.results import PATHS as HEADROOM_PATHS
 from hmac_mini.studies.headroom.headroom import STRUCTURES, HeadroomConfig
+from hmac_mini.studies.headroom.results import PATHS as HEADROOM_PATHS
 from hmac_mini.studies.regime import regime_map as regime
 
 TABLE_I_PLAN = {"benign": ALL_CONTROLLERS, TABLE_I_WORLD: CONTROLLER_NAMES + ("NF5",)}

@@ -11,7 +11,7 @@ from hmac_mini.studies.regime import picture as regime_views
 from hmac_mini.studies.regime import regime_map as regime
 from hmac_mini.studies.regime import theory as regime_theory
 from hmac_mini.studies.regime.kalman_theory import TheoryPoint
-from hmac_mini.views import blueprints
+from hmac_mini.views import study_blueprints
 from hmac_mini.world.shaped_force import shape
 
 
@@ -66,9 +66,9 @@ def test_the_drawn_map_is_the_given_map(tmp_path):
     }
     with views.open_recording("regime", tmp_path) as rec:
         drawn = regime_views.log_regime_map(rec, results, theory, learned)
-        layout = blueprints.regime_map(
+        layout = study_blueprints.regime_map(
             regime_views.axis_values(results),
-            blueprints.legend_room(drawn.values(), 7),
+            study_blueprints.legend_room(drawn.values(), 7),
             learned=True,
         )
         rec.blueprint(layout, timeline=regime_views.TIMELINE)

@@ -93,7 +93,7 @@ def test_bars_are_centred_on_the_number_their_table_gives_them(tmp_path):
 
 
 def test_chapter_layouts_show_what_the_chapters_now_write():
-    from hmac_mini.views import blueprints
+    from hmac_mini.views import blueprints, study_blueprints
 
     # Chapter 3: the learning curves, and every categorical bar chart drawn with its names.
     ch3 = {(v.class_identifier, v.origin) for v in _views_of(blueprints.chapter3())}
@@ -118,15 +118,15 @@ def test_chapter_layouts_show_what_the_chapters_now_write():
     for layout in (
         blueprints.chapter3(),
         blueprints.chapter5_headroom(),
-        blueprints.chapter7(),
-        blueprints.training_seeds(["benign"]),
-        blueprints.regime_map({"size": [1.0]}, learned=True),
+        study_blueprints.chapter7(),
+        study_blueprints.training_seeds(["benign"]),
+        study_blueprints.regime_map({"size": [1.0]}, learned=True),
     ):
         assert not [v.origin for v in _views_of(layout) if v.class_identifier == "BarChart"]
 
 
 def test_legend_room_keeps_the_data_below_the_legend():
-    from hmac_mini.views.blueprints import legend_room
+    from hmac_mini.views.study_blueprints import legend_room
 
     lo, hi = legend_room([np.array([1.0, 2.0]), np.array([3.0])], legend_rows=8)
     data_top = (3.0 - lo) / (hi - lo)  # where the highest value sits, as a share of the height
@@ -143,14 +143,16 @@ def test_second_world_and_headroom_layouts_show_what_chapters_2_and_5_write():
 
 
 def test_training_seed_layout_shows_what_chapter_7_writes():
-    from hmac_mini.views import blueprints
+    from hmac_mini.views import study_blueprints
 
-    views = _views_of(blueprints.training_seeds(["benign", "crooked-plate"]))
+    views = _views_of(study_blueprints.training_seeds(["benign", "crooked-plate"]))
     shown = {(v.class_identifier, v.origin) for v in views}
     for w in ("benign", "crooked-plate"):
         for other in ("NF", "NF5"):
             assert ("2D", f"/plots/seeds/{w}/HMAC_{other}/labelled") in shown
-    assert blueprints.training_seeds_view("crooked-plate", "NF") in {str(v.name) for v in views}
+    assert study_blueprints.training_seeds_view("crooked-plate", "NF") in {
+        str(v.name) for v in views
+    }
 
 
 def _labels(path, entity):

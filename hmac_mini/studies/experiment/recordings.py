@@ -11,7 +11,7 @@ import numpy as np
 from hmac_mini import views
 from hmac_mini.flight.trajectories import make_trajectory
 from hmac_mini.studies.experiment.scenarios import ExperimentConfig, ExperimentScenario
-from hmac_mini.views import blueprints
+from hmac_mini.views import study_blueprints
 from hmac_mini.world.wind import wind_condition
 
 MAGNIFY = 50
@@ -118,5 +118,5 @@ def write_recording(
             names=[f"true ({truth_from} flight)"],
             colors=[grey],
         )
-        rec.blueprint(blueprints.experiment(MAGNIFIED_GROUP))
+        rec.blueprint(study_blueprints.experiment(MAGNIFIED_GROUP))
     return rec.path

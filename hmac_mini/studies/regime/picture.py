@@ -83,7 +83,7 @@ def log_regime_map(
     Returns every finite value drawn per axis (for the plots' ranges); a crashed point is a gap.
 
     Per axis, on :data:`TIMELINE` (a sequence timeline counts in integers; the axis's values
-    are in the plot's name, :func:`hmac_mini.views.blueprints.regime_map`):
+    are in the plot's name, :func:`hmac_mini.views.study_blueprints.regime_map`):
 
     * ``/plots/regime/<axis>/<path>``: the headroom on the path (HMAC-ideal over the better of
       NF-ideal and NF5-ideal, MSE) and its 95 % interval's ends, three lines;
