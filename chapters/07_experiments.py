@@ -45,7 +45,7 @@ import numpy as np
 from hmac_mini.machine import describe
 from hmac_mini import views
 from hmac_mini.studies.experiment import protocol as experiment
-from hmac_mini.studies.experiment import training_seeds
+from hmac_mini.studies.experiment import training_seed_results, training_seeds
 from hmac_mini.control.factory import CONTROLLER_NAMES
 from hmac_mini.world.params import SensorParams
 from hmac_mini.parallel import default_jobs
@@ -536,7 +536,7 @@ seed_results = training_seeds.training_seed_study(seed_settings, OUT, jobs=JOBS)
 # the records, for your own analysis
 seed_json = output_dir("07_training_seeds") / "training_seeds.json"
 seed_json.write_text(json.dumps(seed_results, indent=1) + "\n")
-seed_study = training_seeds.TrainingSeedStudy.from_record(seed_results)
+seed_study = training_seed_results.TrainingSeedStudy.from_record(seed_results)
 print(f"this study ran on {describe(seed_study.machine)} (its records say so: `machine`)")
 print(f"{len(seed_study.training_seeds)} training seeds "
       f"x {len(seed_study.flight_seeds)} flight seeds "
@@ -623,7 +623,7 @@ views.figure(seeds_rec.path, view=study_blueprints.training_seeds_view("crooked-
 # What the study found, read off the tables above (the numbers are this run's):
 
 # %% tags=["remove-input"]
-found = training_seeds.findings(seed_results)
+found = training_seed_results.findings(seed_results)
 n_seeds, cells = found["training_seeds"], found["cells"]
 
 

@@ -492,10 +492,10 @@ def test_chapter7_training_seed_recording(chapter7):
 
 def test_chapter7_quotes_what_its_training_seed_tables_hold(chapter7):
     """The training-seed findings the chapter's text quotes are the study's own numbers."""
-    from hmac_mini.studies.experiment import training_seeds
+    from hmac_mini.studies.experiment import training_seed_results, training_seeds
 
     results = json.loads(Path(chapter7["seed_results_json"]).read_text())
-    found = training_seeds.findings(results)
+    found = training_seed_results.findings(results)
     cells = [results["summary"][w][p] for w in results["worlds"] for p in training_seeds.PATHS]
     assert found["cells"] == len(cells) == 4 and found["training_seeds"] == len(
         results["training_seeds"]

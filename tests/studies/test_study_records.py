@@ -141,7 +141,7 @@ def test_a_latent_dimension_point_reads_its_coordinates_headroom_and_theory():
 def _seed_flights():
     """Made-up training-seed flights in one world: the learned controllers per training seed
     (0, 1) and the ideal ones, 3 flight seeds, both paths."""
-    from hmac_mini.studies.experiment import training_seeds as ts
+    from hmac_mini.studies.experiment import training_seed_results as ts
 
     scale = {"NF": 2.0, "NF5": 1.5, "HMAC": 1.0}
     rows = []
@@ -168,7 +168,7 @@ def _table(value):
 
 
 def test_the_training_seed_study_reads_its_summary_and_representation_by_name():
-    from hmac_mini.studies.experiment import training_seeds as ts
+    from hmac_mini.studies.experiment import training_seed_results as ts
 
     record = json.loads(
         json.dumps(
