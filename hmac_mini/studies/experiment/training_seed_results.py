@@ -25,7 +25,6 @@ IDEAL = "ideal"
 """The training-seed entry of the ideal features' flights."""
 
 
-
 def _ratio_over_training_seeds(
     records: list[dict],
     numerator: tuple,
