@@ -109,6 +109,7 @@ def interval(r):
 # %%
 from hmac_mini.control.gains import adaptive_gains
 from hmac_mini.studies.headroom import headroom as headroom_study
+from hmac_mini.studies.headroom.results import HeadroomResults
 from hmac_mini.studies.headroom.ideal_features import ideal_features
 from hmac_mini.world.latent import LatentParams, air_plate
 from hmac_mini.world.worlds import world, world_names
@@ -166,7 +167,7 @@ def cell(summary, path):
     return f"{h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}] vs {better}"
 
 
-design = {name: headroom_study.HeadroomResults.frozen(name).summary for name in world_names()}
+design = {name: HeadroomResults.frozen(name).summary for name in world_names()}
 reaches_target = {name: all(s.headroom(p)["high"] <= TARGET for p in headroom_study.PATHS)
                   for name, s in design.items()}
 views.show_table([[name, ROLES.get(name, "candidate"), cell(s, "figure8"), cell(s, "wave"),
@@ -255,7 +256,7 @@ crooked = world("crooked-plate")
 here = headroom_study.headroom(crooked.name, REPRODUCE, jobs=1)
 print(f"crooked-plate, {len(REPRODUCE.seeds)} seeds x {REPRODUCE.duration:.0f} s; "
       f"MSE [mm^2] NF-ideal / NF5-ideal / HMAC-ideal, then the headroom:")
-here_results = headroom_study.HeadroomResults.from_record(here)
+here_results = HeadroomResults.from_record(here)
 here_summary = here_results.summary
 for path in here_summary.paths:
     h, mse = here_summary.headroom(path), here_summary.mses(path)
@@ -263,7 +264,7 @@ for path in here_summary.paths:
           + f"; headroom {h['geometric_mean']:.3f} [{h['low']:.3f}, {h['high']:.3f}]"
           + f" vs {here_summary.better_one_block(path)}")
 
-frozen_crooked = headroom_study.HeadroomResults.frozen(crooked.name)
+frozen_crooked = HeadroomResults.frozen(crooked.name)
 
 
 def key(record):

@@ -132,17 +132,17 @@ def test_chapter2_second_world_claims(chapter2):
 def test_chapter2_mount_angle_is_the_simulators(chapter2, monkeypatch):
     """The chapter reads each flight's angle off the flight seed; the simulator flies that angle."""
     from hmac_mini.control.pid import PID
-    from hmac_mini.flight import simulator
+    from hmac_mini.flight import lockstep, simulator
     from hmac_mini.flight.trajectories import make_trajectory
 
     environments = []  # every environment the simulator builds for its flights
 
-    class Kept(simulator.Environment):
+    class Kept(lockstep.Environment):
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
             environments.append(self)
 
-    monkeypatch.setattr(simulator, "Environment", Kept)
+    monkeypatch.setattr(lockstep, "Environment", Kept)
     crooked = chapter2["crooked"]
     for d, angle in list(
         zip(chapter2["crooked_training"], chapter2["RESULTS"]["mount_angles_deg"])
