@@ -88,6 +88,28 @@ def test_a_flight_gives_the_same_log_in_a_batch_of_a_hundred():
     assert [r.status.crashed for r in results[len(same_vehicle) :]] == [False] * len(fillers)
 
 
+def test_a_flight_that_stops_early_sums_only_its_own_ticks():
+    """A flight that crashes, meets a NaN from its controller or ends sooner than the flights
+    beside it stops adding to its summary when it stops: in a batch with a longer flight, each
+    summary is its own log reduced (ticks, counted ticks, MSE, largest error), as alone."""
+    sim = Simulator()
+    stopping = [f for f in golden.FLIGHTS if f.name in ("pid-crash", "nan-controller")]
+    longer = golden.GoldenFlight("longer", "PID", seed=40, duration=6.0)
+    shorter = golden.GoldenFlight("shorter", "PID", seed=41, duration=2.0)
+    flights = [*stopping, shorter, longer]
+    results = sim.fly_batch(
+        [replace(golden.build(f, sim)[1], keep_log=True) for f in flights], transient=0.5
+    )
+    assert [r.status.crashed for r in results] == [True, True, False, False]
+    for flight, result in zip(flights, results):
+        log, summary = result.log, result.summary
+        keep = log.t >= 0.5
+        squared = ((log.p - log.p_d)[keep] ** 2).sum(axis=1)
+        assert summary.ticks == len(log) and summary.counted == keep.sum(), flight.name
+        assert summary.mse == pytest.approx(float(squared.mean()), rel=1e-12), flight.name
+        assert summary.max_squared_error == pytest.approx(float(squared.max()), rel=1e-12)
+
+
 class _SharedPID(BatchController):
     """A vectorised PID law (the library's, re-written here so that this test does not depend on
     how the library's controllers are built): one object flies every flight of its group."""
