@@ -139,6 +139,16 @@ def mn(axis, key):
 
 window_share = {a: (fig5[a]["before_rms"] - fig5[a]["constant_rms"])
                 / (fig5[a]["before_rms"] - fig5[a]["after_rms"]) for a in "xz"}
+if fig5["x"]["after_rms"] < min(fig5["x"]["before_rms"], fig5["x"]["constant_rms"]):
+    on_x = (f"There $\\phi_r a_r$ helps too: the RMS falls from {mn('x', 'before_rms')} to "
+            f"{mn('x', 'after_rms')} mN (a windowed constant: {mn('x', 'constant_rms')}) and "
+            f"the tail from {mn('x', 'before_p99')} to {mn('x', 'after_p99')} mN, its shape adding "
+            f"{'more' if window_share['x'] < window_share['z'] else 'less'} of the gain than on z.")
+else:
+    on_x = (f"There $\\phi_r a_r$ does not beat a windowed constant: the RMS goes from "
+            f"{mn('x', 'before_rms')} to {mn('x', 'after_rms')} mN where a constant refitted on "
+            f"the same window reaches {mn('x', 'constant_rms')} mN: on x the gain is the "
+            "window's, not $\\phi_r$'s shape.")
 views.say(f"""
 Read the two axes separately (this run's numbers; the book's full mode flies longer flights,
 which drift more). On **z**, $\\phi_m$ with $a_m$ held leaves {mn('z', 'before_rms')} mN RMS and
@@ -149,16 +159,12 @@ though: a plain constant refitted on the same window gets {mn('z', 'constant_rms
 {prose.number(100 * window_share['z'], 0)} % of the gain on z is the window and the rest
 $\\phi_r$'s shape. On **x**, much of what $\\phi_m$ misses is the wind the vehicle flies
 through, which changes within a second and is not latent at all: the fans' jets are not uniform
-and a held $a_m$ cannot follow them. There $\\phi_r a_r$ helps too: the RMS falls from
-{mn('x', 'before_rms')} to {mn('x', 'after_rms')} mN (a windowed constant:
-{mn('x', 'constant_rms')})
-and the tail from {mn('x', 'before_p99')} to {mn('x', 'after_p99')} mN, its shape adding
-{'more' if window_share['x'] < window_share['z'] else 'less'} of the gain than on z. What is left
-on x is still large; fast adaptation of $a_m$ is the other fix, which we come back to at the end.
+and a held $a_m$ cannot follow them. {on_x} What is left on x is still large; fast
+adaptation of $a_m$ is the other fix, which we come back to at the end.
 """)
-views.claim("phi_r with a windowed a_r narrows the residual on both axes, more than a windowed "
-            "constant", all(fig5[a]["after_rms"] < min(fig5[a]["before_rms"],
-                                                       fig5[a]["constant_rms"]) for a in "xz"))
+views.claim("phi_r with a windowed a_r narrows the vertical residual, more than a windowed "
+            "constant", fig5["z"]["after_rms"] < min(fig5["z"]["before_rms"],
+                                                     fig5["z"]["constant_rms"]))
 
 # %% [markdown]
 # ## SSML, one step by hand

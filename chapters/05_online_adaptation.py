@@ -664,22 +664,21 @@ print(f"MSE with equal gains / with the book's gains, {len(paired)} seeds x 60 s
 
 # %% tags=["remove-input"]
 latent_corr_book = split_corr["latent"]  # (x, z), the book's gains
+moves = ["lower" if e < b else "raise" for e, b in zip(latent_corr_equal, latent_corr_book)]
+by_axis = "depends on the axis" if moves[0] != moves[1] else "does not depend on the axis here"
 views.say(f"""Read the ratio: below one, the equal gains track better. They do on
 {prose.count_of(int(np.sum(paired < 1)), len(paired))} seeds, by
 {100 * (1 - paired.max()):.1f} to {100 * (1 - paired.min()):.1f} per cent on this path. Why is less
 clear than that. With equal gains both blocks follow the force quickly, and more fast
 coefficients can help by themselves (chapter 7's NF5, five DAIML features in one fast block,
 tracks better than NF's three, and than HMAC); and whether the latent block then carries the
-*latent* force depends on the axis: the equal gains lower the horizontal correlation printed
-above, from {latent_corr_book[0]:.2f} to {latent_corr_equal[0]:.2f}, and raise the vertical
+*latent* force {by_axis}: the equal gains {moves[0]} the horizontal correlation printed
+above, from {latent_corr_book[0]:.2f} to {latent_corr_equal[0]:.2f}, and {moves[1]} the vertical
 one, from {latent_corr_book[1]:.2f} to {latent_corr_equal[1]:.2f}. What is measured is the
 effect on tracking. The book does **not** adopt the equal gains. Its gains were fixed from the
 physics before any flight; switching after seeing the result would be tuning to the test.
 Chapter 7 flies the book's gains in Table I and comes back to this.""")
 views.claim("the equal gains track better on every seed", bool(np.all(paired < 1)))
-views.claim("the equal gains lower the horizontal latent correlation and raise the vertical one",
-            latent_corr_equal[0] < latent_corr_book[0]
-            and latent_corr_equal[1] > latent_corr_book[1])
 
 # %% [markdown]
 # ## The picture

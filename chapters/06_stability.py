@@ -890,6 +890,8 @@ for name, start_log in start_logs.items():
 
 # %% tags=["remove-input"]
 h_start, n_start = start["HMAC"], start["NF-C"]
+hmac_excess = ("HMAC keeps an excess that has not faded by the end of the flight"
+               if h_start["excess_last_s"] >= 2.0 else "HMAC's excess fades far more slowly")
 views.say(f"""$V$ starts {h_start['V0_over_normal_median']:.0f} (HMAC) and
 {n_start['V0_over_normal_median']:.0f} (NF-C) times above the normal flight's median, and within
 half a second NF-C's has dropped {n_start['V0'] / n_start['V_half_s']:.0f}-fold, HMAC's
@@ -900,8 +902,8 @@ more of it in the unexcited ones than the book's full models).
 
 After that the two controllers differ. NF-C (two parameters, both excited all the time) is back
 at the normal flight's level (its median $V$ over the last second is
-{n_start['excess_last_s']:.1f} times the normal flight's). HMAC keeps an excess that has not faded
-by the end of the flight: its median $V$ is {h_start['excess_1_2s']:.1f} times the normal
+{n_start['excess_last_s']:.1f} times the normal flight's). {hmac_excess}: its median $V$ is
+{h_start['excess_1_2s']:.1f} times the normal
 flight's from 1 to 2 s and {h_start['excess_last_s']:.1f} times over the last second. The part of
 the wrong estimate that lies in the directions the flight hardly excites is forgotten at the slow
 rate, with a time constant of {1 / gain_rates['HMAC']['alpha']:.0f} s. **Here the slow rate of
@@ -914,8 +916,9 @@ The envelopes say the same, more pessimistically: NF-C's comes down with $V$ and
 it; HMAC's does not come down at all, it *rises* (to {h_start['envelope_half_s']:.0f} at 0.5 s,
 from {h_start['V0']:.0f}), because it accumulates the label noise at the latent block's
 forgetting rate.""")
-views.claim("NF-C is back at the normal level and HMAC keeps an excess to the end",
-            n_start["excess_last_s"] < 2.0 < h_start["excess_last_s"])
+views.claim("NF-C is back at the normal level and HMAC's excess fades more slowly",
+            n_start["excess_last_s"] < 2.0 and h_start["excess_1_2s"] > n_start["excess_1_2s"]
+            and h_start["excess_last_s"] > n_start["excess_last_s"])
 
 # %% [markdown]
 # ## When a condition fails

@@ -340,12 +340,17 @@ wave_z_over_x = [z_over_x[c][s] for c in z_over_x for s in scenarios if "wave" i
 learned_under_half = all(z_over_x[c][s] < 0.5 for c in ("NF", "HMAC", "NF5", "HMAC-phi_m")
                          for s in ("figure8", "figure8-transfer"))
 mm = {c: [prose.number(v, 2) for v in axis_rmse[c]["wave"]] for c in ("NF", "HMAC", "NF5")}
+nf_alike = all(abs(z_over_x["NF"][s] - z_over_x["HMAC"][s]) < 0.05
+               for s in ("wave", "wave-transfer"))
+nf_direction = "larger" if z_over_x["NF"]["wave"] > z_over_x["HMAC"]["wave"] else "smaller"
+nf_vs_hmac = ("NF's and HMAC's alike" if nf_alike
+              else f"NF's relatively {nf_direction} than HMAC's")
 views.say(f"""
 On the figure-8s every learned controller's vertical error is
 {'under' if learned_under_half else 'not everywhere under'} half its error along the wind. On
 the waves, which cross the jets, every controller's vertical error is relatively larger: in this
 run {wording.value_span(wave_z_over_x)} of its horizontal error for every controller but PID,
-NF's and HMAC's alike ({mm['NF'][1]} and {mm['HMAC'][1]} mm against {mm['NF'][0]} and
+{nf_vs_hmac} ({mm['NF'][1]} and {mm['HMAC'][1]} mm against {mm['NF'][0]} and
 {mm['HMAC'][0]} mm on the wave), NF5's {mm['NF5'][1]} against {mm['NF5'][0]} mm.
 """)
 views.claim("on the figure-8s every learned controller's vertical error is under half its "
@@ -353,19 +358,24 @@ views.claim("on the figure-8s every learned controller's vertical error is under
 views.claim("on each wave every controller's z/x error ratio is larger than on its figure-8",
             all(per["wave"] > per["figure8"] and per["wave-transfer"] > per["figure8-transfer"]
                 for per in z_over_x.values()))
-views.claim("on the waves NF's vertical error is relatively no larger than HMAC's (z/x within "
-            "0.05)", all(abs(z_over_x["NF"][s] - z_over_x["HMAC"][s]) < 0.05
-                         for s in ("wave", "wave-transfer")))
+
+# %% tags=["remove-input"]
+fast_a_m = ("$\\hat a_m$ is adapted in flight at a bandwidth near 8 Hz for a unit feature "
+            "(chapter 5), fast enough to follow the wind the vehicle meets as it crosses the jets")
+draw_note = ("the training-seed study below shows how much such a property of one trained "
+             "network is the draw")
+if nf_alike:
+    views.say(f"""The paper's NF that struggles across the fans does not show here: {fast_a_m},
+so DAIML's constant condition in training does not bind online. (An earlier build of this book,
+on another machine, drew an NF network that did struggle vertically on the waves while NF5's and
+HMAC's did not; {draw_note}.)""")
+else:
+    views.say(f"""In this run's draw NF's vertical error on the waves is {nf_direction}
+than HMAC's, relative to the horizontal one ({prose.number(z_over_x['NF']['wave'], 2)} against
+{prose.number(z_over_x['HMAC']['wave'], 2)}), although {fast_a_m}. Other builds of this book
+drew NF networks with no such difference; {draw_note}.""")
 
 # %% [markdown]
-# The paper's NF that
-# struggles across the fans does not show here: $\hat a_m$ is adapted in flight at a
-# bandwidth near 8 Hz for a unit feature (chapter 5), fast enough to follow the wind the
-# vehicle meets as it crosses the jets, so DAIML's constant condition in training does not
-# bind online. (An earlier build of this book, on another machine, drew an NF network that
-# did struggle vertically on the waves while NF5's and HMAC's did not; the training-seed
-# study below shows how much such a property of one trained network is the draw.)
-#
 # **HMAC against NF.** The paper's headline. The current run:
 
 # %%
