@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> None:
         assemble_source(args.chapters, chapters, args.executed and Path(args.executed))
         report_renderer()
         sys.path.insert(0, str(REPO))
-        from hmac_mini.views.stills import shared_viewer
+        from hmac_mini.views.headless_viewer import shared_viewer
 
         with shared_viewer():  # one headless viewer renders every chapter's stills
             run_jupyter_book()

@@ -403,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
             print(note)
         return 0
     if has_display():
-        from hmac_mini.views.stills import rerun_executable
+        from hmac_mini.views.headless_viewer import rerun_executable
 
         subprocess.Popen([str(rerun_executable()), str(path)], start_new_session=True)
         print(f"Opened the viewer on {display_path(path)}")

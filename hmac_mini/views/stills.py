@@ -15,172 +15,30 @@ figure keeps its caption and viewer link.
 
 from __future__ import annotations
 
-import atexit
 import contextlib
 import io
 import os
 import re
-import socket
-import subprocess
 import time
 import urllib.parse
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hmac_mini.views.captions import drawn_by, figure_html
+from hmac_mini.views.headless_viewer import (
+    NOTIFICATIONS_S,
+    UI_ZOOM,
+    StillsUnavailable,
+    stop_viewer,
+    viewer_client,
+    viewer_started_at,
+)
 from hmac_mini.views.tables import in_notebook
 
-# The viewer starts at 1120 x 760 pixels and zooms its interface to UI_ZOOM: a still is
-# rendered at twice the width a page shows it (about 560 points of rerun's interface in a
-# column of about 660 px), so its text is sharp and a little larger than rerun's own.
-WINDOW_SIZE = "1120x760"
-UI_ZOOM = 2.0
-_ZOOM_STEP = 0.1  # what one "zoom in" command adds to the interface's scale
-START_TIMEOUT_S = 30.0
 DRAW_ATTEMPTS = 4  # tries at a still whose view shows nothing yet
 BLANK_COLOURS = 8  # a screenshot with this few colours shows an empty view
 LOAD_TIMEOUT_S = 30.0
-# The viewer's start-up notifications (software renderer, adapter) cover the window's top right
-# for its first seconds; the first still waits until they are gone.
-NOTIFICATIONS_S = 4.0
-
-_viewer = None  # the one headless viewer of this process (client, process, start time)
-SHARED_VIEWER = "HMAC_STILLS_VIEWER"
-"""Environment variable: the port of a headless viewer that another process started for this
-one to use (:func:`shared_viewer`; the book build starts one for all its chapters)."""
 _unavailable: str | None = None  # why stills cannot be rendered here, once found out
-
-
-_viewer_port: int | None = None  # the port of the viewer this process started last
-
-
-class StillsUnavailable(RuntimeError):
-    """Rerun's headless viewer cannot render in this environment (the reason is the message)."""
-
-
-def rerun_executable() -> Path:
-    """The ``rerun`` binary shipped inside the rerun-sdk wheel."""
-    import rerun_cli
-
-    binary = Path(rerun_cli.__file__).parent / "rerun"
-    if not binary.is_file():
-        raise StillsUnavailable(f"the rerun binary is missing from rerun-sdk ({binary.name})")
-    return binary
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _start_viewer():
-    """Start ``rerun --headless`` on a free port and connect a ViewerClient to it."""
-    from rerun.experimental import ViewerClient
-
-    global _viewer_port
-    port = _viewer_port = _free_port()
-    env = dict(os.environ)
-    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
-    process = subprocess.Popen(
-        [
-            str(rerun_executable()),
-            "--headless",
-            "--window-size",
-            WINDOW_SIZE,
-            "--port",
-            str(port),
-            "--hide-welcome-screen",
-            "--memory-limit",
-            "25%",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
-    )
-    deadline = time.monotonic() + START_TIMEOUT_S
-    last_error: Exception | None = None
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            err = process.stderr.read().decode(errors="replace") if process.stderr else ""
-            hint = (
-                "no Vulkan driver: install Debian's mesa-vulkan-drivers (`make deps`)"
-                if re.search(r"adapter|vulkan|wgpu", err, re.I)
-                else err.strip()[-300:]
-            )
-            raise StillsUnavailable(f"rerun's headless viewer exited ({hint})")
-        try:
-            client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
-            client.get_state()
-            break
-        except Exception as error:  # not listening yet
-            last_error = error
-            time.sleep(0.2)
-    else:
-        process.kill()
-        raise StillsUnavailable(f"rerun's headless viewer did not answer ({last_error})")
-    if process.stderr:
-        process.stderr.close()  # nothing reads it from here on; the viewer must not block on it
-    for _ in range(round((UI_ZOOM - 1.0) / _ZOOM_STEP)):
-        client.run_command("ui.zoom_in_ui")
-    atexit.register(_stop_viewer)
-    return client, process, time.monotonic()
-
-
-def _stop_viewer() -> None:
-    global _viewer
-    if _viewer is None:
-        return
-    client, process, _ = _viewer
-    _viewer = None
-    del client  # a connected (not spawned) client cannot quit the viewer: end the process
-    if process is not None and process.poll() is None:  # None: another process's viewer
-        process.terminate()
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
-def _client():
-    global _viewer
-    if _viewer is None or (_viewer[1] is not None and _viewer[1].poll() is not None):
-        port = os.environ.get(SHARED_VIEWER)
-        if port:  # a viewer another process started (and waited out the notifications of)
-            from rerun.experimental import ViewerClient
-
-            _viewer = (ViewerClient.connect(f"rerun+http://127.0.0.1:{int(port)}/proxy"), None, 0.0)
-        else:
-            _viewer = _start_viewer()
-    return _viewer[0]
-
-
-@contextlib.contextmanager
-def shared_viewer() -> Iterator[str | None]:
-    """Start one headless viewer for this process and the processes it starts meanwhile (their
-    figures connect to it through :data:`SHARED_VIEWER`): the book build's chapters, which
-    would otherwise each start a viewer and wait out its start-up notices. Yields the port,
-    or None where stills cannot be rendered here."""
-    global _viewer
-    try:
-        _viewer = _start_viewer()
-    except StillsUnavailable:
-        yield None
-        return
-    time.sleep(NOTIFICATIONS_S)
-    port = _viewer_port
-    previous = os.environ.get(SHARED_VIEWER)
-    os.environ[SHARED_VIEWER] = str(port)
-    try:
-        yield str(port)
-    finally:
-        if previous is None:
-            os.environ.pop(SHARED_VIEWER, None)
-        else:
-            os.environ[SHARED_VIEWER] = previous
-        _stop_viewer()
 
 
 def _open(client, recording: Path):
@@ -332,7 +190,7 @@ def render_view(recording: str | Path, view: str, out_png: str | Path | None = N
         if out_png is not None
         else recording.parent / "figures" / f"{recording.stem}--{slug(view)}.png"
     )
-    client = _client()
+    client = viewer_client()
     state = _open(client, recording)
     matches = [v for v in state.views if v.name == view]
     if not matches:
@@ -347,7 +205,7 @@ def render_view(recording: str | Path, view: str, out_png: str | Path | None = N
     elif target.origin.endswith("/labelled"):
         with contextlib.suppress(KeyError):
             still.bars = readback.read_text(recording, f"{target.origin}/summary")
-    time.sleep(max(0.0, _viewer[2] + NOTIFICATIONS_S - time.monotonic()))
+    time.sleep(max(0.0, viewer_started_at() + NOTIFICATIONS_S - time.monotonic()))
     # Under load the viewer can still be settling the recording's own blueprint (or draw an
     # empty frame) when the first still of a recording is taken: a frame of a few colours is
     # taken again, after the layout and the time are set once more.
@@ -419,7 +277,7 @@ def figure(
                 if isinstance(why, StillsUnavailable)
                 else f"rerun's viewer stopped answering ({why})"
             )
-            _stop_viewer()
+            stop_viewer()
             print(f"Figures are not rendered here: {why}. The book keeps the viewer links.")
     if still is None:
         note = f"(Figure not rendered in this build: {_unavailable}.)"
@@ -452,7 +310,7 @@ def render_no_stills(reason: str) -> None:
     ``reason`` once."""
     global _unavailable
     _unavailable = reason
-    _stop_viewer()
+    stop_viewer()
 
 
 def allow_stills() -> None:
@@ -464,9 +322,9 @@ def allow_stills() -> None:
 def renderer_problem() -> str | None:
     """None if headless stills work here, else why not (used by book/build.py to say it once)."""
     try:
-        _client()
+        viewer_client()
     except StillsUnavailable as why:
         return str(why)
     finally:
-        _stop_viewer()
+        stop_viewer()
     return None

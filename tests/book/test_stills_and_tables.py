@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import rerun.blueprint as rrb
 
-from hmac_mini.views import blueprints, captions, stills, tables
+from hmac_mini.views import blueprints, captions, headless_viewer, stills, tables
 from hmac_mini.views.recording import Recording
 
 
@@ -49,7 +49,7 @@ def test_a_view_of_a_recording_becomes_a_png_with_its_curves(recording, tmp_path
     # The view maximized, at twice the width a page column (about 660 px) shows it: sharp text
     # at about 1.2 times rerun's own size (560 points of interface in 660 px).
     assert image.width >= 1000 and image.height >= 500
-    assert 1.5 <= stills.UI_ZOOM and image.width / stills.UI_ZOOM <= 660
+    assert 1.5 <= headless_viewer.UI_ZOOM and image.width / headless_viewer.UI_ZOOM <= 660
     # Drawn curves: many distinct colours, and more in the wave view than in the ramp's.
     ramp = Image.open(stills.render_still(recording, "a ramp", tmp_path / "ramp.png")).convert(
         "RGB"
@@ -141,8 +141,8 @@ def test_show_table_as_text_outside_a_notebook(capsys):
 def test_without_a_renderer_the_figure_says_so_once_and_keeps_going(recording, monkeypatch, capsys):
     from pathlib import Path
 
-    stills._stop_viewer()
-    monkeypatch.setattr(stills, "rerun_executable", lambda: Path("/bin/false"))
+    headless_viewer.stop_viewer()
+    monkeypatch.setattr(headless_viewer, "rerun_executable", lambda: Path("/bin/false"))
     monkeypatch.setattr(stills, "_unavailable", None)
     assert stills.renderer_problem() is not None
     stills.figure(recording, view="a ramp", caption="A ramp.", alt="a rising line")

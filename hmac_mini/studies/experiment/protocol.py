@@ -7,9 +7,10 @@
 
 Every controller of :mod:`hmac_mini.control.factory` flies the scenarios of :mod:`.scenarios`
 in the unseen wind3 of one named world, over common seeds. Here: :func:`run_experiment` (the
-protocol, what is measured, reproducibility, the outputs), :func:`fly` (one flight) and
-:class:`ExperimentResult`. The pieces live beside it: the flights' plans in :mod:`.plans`, the
-feature sources in :mod:`.features`, the per-flight numbers and the summary in :mod:`.metrics`,
+protocol, what is measured, reproducibility, the outputs) and :func:`fly` (one flight).
+The pieces live beside it: what it returns in :mod:`.result`, the flights' plans in
+:mod:`.plans`, the feature sources in :mod:`.features`, the per-flight numbers and the summary
+in :mod:`.metrics`,
 ``table.md`` in :mod:`.report`, the recordings in :mod:`.recordings`, the command line in
 :mod:`.command`; their public names are importable from here too. Derived in chapter 7,
 'The protocol'.
@@ -22,13 +23,10 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
 from hmac_mini.control.factory import CONTROLLER_NAMES
-from hmac_mini.flight.records import FlightLog
 from hmac_mini.machine import machine_record
 from hmac_mini.parallel import check_jobs
 from hmac_mini.paths import OutputFolderError, prepare_folder
@@ -67,6 +65,7 @@ from hmac_mini.studies.experiment.recordings import (
     write_recording,
 )
 from hmac_mini.studies.experiment.report import markdown_table
+from hmac_mini.studies.experiment.result import ExperimentResult, FlightOutcome
 from hmac_mini.studies.experiment.scenarios import (
     ADAPTIVE,
     ALL_CONTROLLERS,
@@ -143,22 +142,6 @@ SCHEMA_VERSION = 2  # 2: the world and the plate flown are in the configuration
 
 
 # --- the flights ---------------------------------------------------------------------------------
-@dataclass
-class FlightOutcome:
-    """One flight's outcome: its record, and its log for the showcase seed's flights only."""
-
-    record: dict
-    log: FlightLog | None = None
-
-    @property
-    def estimate(self) -> np.ndarray | None:
-        """Phi a^ per tick (N, 2) [N], the force an adaptive controller cancelled (from the log);
-        None for the other controllers and for flights that kept no log."""
-        if self.log is None or self.record["controller"] not in ADAPTIVE:
-            return None
-        return self.log.estimate
-
-
 def fly(
     controller: str,
     spec: ExperimentScenario,
@@ -180,50 +163,6 @@ def fly(
 
 
 # --- the experiment ------------------------------------------------------------------------------
-@dataclass
-class ExperimentResult:
-    """What :func:`run_experiment` returns: the JSON content, the showcase flights, the files."""
-
-    results: dict
-    showcase: dict[str, dict[str, FlightOutcome]]
-    table: str
-    paths: dict[str, Path] = field(default_factory=dict)
-    wall_s: float = float("nan")
-    model_s: float = float("nan")
-
-    @property
-    def records(self) -> list[dict]:
-        return self.results["records"]
-
-    @property
-    def summary(self) -> dict:
-        return self.results["summary"]
-
-    def mean(self, controller: str, scenario: str, metric: str = "mse_m2") -> float:
-        """The mean over flight seeds of one metric of a cell (:mod:`.metrics`): the position
-        MSE [m^2] by default (Table I's number), or e.g. ``rmse_x_m``, ``rmse_z_m``,
-        ``estimate_error_effect_m``."""
-        return self.summary["cells"][controller][scenario][metric]["mean"]
-
-    def mse(self, controller: str, scenario: str) -> float:
-        """Table I's number: the mean position MSE [m^2] of a controller in a scenario."""
-        return self.mean(controller, scenario)
-
-    def crashes(self, controller: str, scenario: str) -> int:
-        """How many of a cell's flights crashed."""
-        return self.summary["cells"][controller][scenario]["crashes"]
-
-    def ratios(self, pair: str) -> dict[str, dict]:
-        """The paired MSE ratio ``pair`` ("HMAC/NF") per scenario: its geometric mean, 95 %
-        interval (``low``, ``high``), wins and per-seed values (:mod:`.metrics`)."""
-        return self.summary["ratios"][pair]
-
-    @property
-    def pairs(self) -> list[str]:
-        """The ratios the summary holds ("HMAC/NF", ...)."""
-        return list(self.summary["ratios"])
-
-
 def _check_names(controllers, scenarios) -> tuple[list[str], list[ExperimentScenario]]:
     controllers = list(controllers)
     unknown = [c for c in controllers if c not in ALL_CONTROLLERS]

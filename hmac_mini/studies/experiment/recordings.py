@@ -30,7 +30,7 @@ def write_recording(
 ) -> Path:
     """One scenario, every controller's flight of the showcase seed, side by side.
 
-    ``flights``: controller -> :class:`hmac_mini.studies.experiment.protocol.FlightOutcome` with its
+    ``flights``: controller -> :class:`hmac_mini.studies.experiment.result.FlightOutcome` with its
     log; an adaptive controller's estimate is the log's (``log.estimate``, the force it cancelled).
 
     Entities: ``/world/reference/<trajectory>``, ``/world/flights/<controller>/path`` and
