@@ -260,6 +260,10 @@ def test_chapter7_axis_claims(chapter7):
     for c in ("INDI", "NF-C", "NF", "NF5", "oracle"):
         for s in ("wave", "wave-transfer"):
             assert 0.45 < ratio[c][s] < 0.75, (c, s)
+    # "NF's and HMAC's alike" on the waves only where their z/x are within 0.05 (a draw of the
+    # networks can part them: the sentence then says which is relatively larger)
+    alike = all(abs(ratio["NF"][s] - ratio["HMAC"][s]) < 0.05 for s in ("wave", "wave-transfer"))
+    assert (chapter7["nf_vs_hmac"] == "NF's and HMAC's alike") == alike
 
 
 def test_chapter7_noise_study_claims(chapter7):

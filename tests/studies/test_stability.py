@@ -509,10 +509,15 @@ def test_chapter6_flight_claims(chapter6):
     # 30 s flights), so in quick mode the test can check only "a few-fold".
     assert hmac["V_half_s"] < (0.1 if not r["quick"] else 0.35) * hmac["V0"]
     assert nfc["excess_1_2s"] < 2.0 < hmac["excess_1_2s"]  # NF-C back at normal, HMAC not
-    # "NF-C is back at the normal level and HMAC's excess fades more slowly" (whether HMAC's is
-    # still above twice the normal level at the end depends on the models: the prose says which)
+    # "NF-C is back at the normal level and HMAC's excess fades more slowly"
     assert nfc["excess_last_s"] < 2.0 < hmac["excess_1_2s"]
     assert hmac["excess_last_s"] > nfc["excess_last_s"]
+    # whether HMAC's is still above twice the normal level at the end depends on the models (the
+    # full models can bring it under): quick mode's still are, and the prose says which it is
+    if r["quick"]:
+        assert 2.0 < hmac["excess_last_s"]
+    said = "keeps an excess" if hmac["excess_last_s"] >= 2.0 else "fades far more slowly"
+    assert said in chapter6["hmac_excess"]
     assert nfc["envelope_half_s"] < 0.01 * nfc["V0"]  # NF-C's envelope comes down with V
     assert hmac["envelope_half_s"] > hmac["V0"]  # HMAC's rises
 
