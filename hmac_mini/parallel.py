@@ -6,7 +6,9 @@ standard library's spawn context): nothing is inherited from the caller, so a wo
 starts inside a half-held OpenMP thread pool (a process forked after torch has run a parallel
 region can deadlock in its first matrix product), and it works the same on Linux and macOS.
 The results never depend on ``jobs``: each task carries everything it needs (seeds
-included) and the results come back in order.
+included) and the results come back in order. The workers are kept from one call to the next
+while nothing they inherit (environment, import path, folder, command line) has changed, so a
+chapter that calls the runner a dozen times starts its interpreters once.
 
 A spawned worker would also run the caller's ``__main__`` *script* again, top to bottom, before
 its first task (that is how spawn finds functions defined in it): a chapter run as
@@ -53,15 +55,53 @@ def run_tasks(
     """
     tasks = list(tasks)
     jobs = default_jobs() if jobs is None else check_jobs(jobs)
-    jobs = min(jobs, len(tasks))
-    if jobs <= 1:
+    if min(jobs, len(tasks)) <= 1:
         return [function(task) for task in tasks]
-    with ProcessPoolExecutor(
-        max_workers=jobs, mp_context=multiprocessing.get_context("spawn")
-    ) as pool:
+    if getattr(function, "__module__", None) == "__main__":  # workers must run the script
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_SPAWN) as pool:
+            return list(pool.map(function, tasks))
+    pool = _workers(jobs)
+    try:
         with _main_script_hidden(function):
-            results = pool.map(function, tasks)  # submits every task: every worker starts here
+            results = pool.map(function, tasks)  # submits every task: workers start here
         return list(results)
+    except BaseException:  # a task that raised, a worker that died, an interrupt: start afresh
+        _close_workers(wait=False)
+        raise
+
+
+_SPAWN = multiprocessing.get_context("spawn")
+_WORKERS: tuple[tuple, ProcessPoolExecutor] | None = None
+"""The pool the last call used, with what its workers were started from (:func:`_birth`)."""
+
+
+def _birth(jobs: int) -> tuple:
+    """What a spawned worker inherits from this process when it starts: the pool's size, the
+    environment, the import path, the working folder and the command line. A pool is reused
+    only while all of them are unchanged, so a reused worker is the one a new pool would start."""
+    return (jobs, tuple(sorted(os.environ.items())), tuple(sys.path), os.getcwd(), tuple(sys.argv))
+
+
+def _workers(jobs: int) -> ProcessPoolExecutor:
+    """A pool of up to ``jobs`` spawned workers (each started when a task first needs it), kept
+    from one call to the next: starting a fresh interpreter and importing the package costs
+    more than many a study's flights (a chapter calls the runner a dozen times), so the workers
+    start once per process. Changing the environment, the path, the folder or the number of
+    jobs starts new ones."""
+    global _WORKERS
+    birth = _birth(jobs)
+    if _WORKERS is not None and _WORKERS[0] != birth:
+        _close_workers(wait=True)
+    if _WORKERS is None:
+        _WORKERS = (birth, ProcessPoolExecutor(max_workers=jobs, mp_context=_SPAWN))
+    return _WORKERS[1]
+
+
+def _close_workers(wait: bool) -> None:
+    global _WORKERS
+    if _WORKERS is not None:
+        _WORKERS[1].shutdown(wait=wait, cancel_futures=True)
+        _WORKERS = None
 
 
 @contextlib.contextmanager

@@ -1,7 +1,9 @@
 """hmac_mini.parallel.run_tasks: results in order, and a calling script is never run again."""
 
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -50,3 +52,32 @@ def test_one_job_runs_here_in_order_and_jobs_are_checked():
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="jobs"):
             check_jobs(bad)
+
+
+def _pid_after(seconds: float) -> int:
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def _variable(name: str) -> str | None:
+    return os.environ.get(name)
+
+
+def _fails(message: str) -> None:
+    raise ValueError(message)
+
+
+def test_workers_are_kept_between_calls_until_what_they_inherit_changes(monkeypatch):
+    first = set(run_tasks(_pid_after, [0.3] * 4, jobs=2))
+    assert len(first) == 2 and os.getpid() not in first  # two spawned workers did the work
+    again = set(run_tasks(_pid_after, [0.3] * 4, jobs=2))
+    assert again <= first  # the same workers: no interpreter started again
+    monkeypatch.setenv("HMAC_TEST_PARALLEL", "changed")
+    assert run_tasks(_variable, ["HMAC_TEST_PARALLEL"] * 2, jobs=2) == ["changed"] * 2
+    assert not set(run_tasks(_pid_after, [0.3] * 4, jobs=2)) & first  # new workers saw it
+
+
+def test_a_task_that_raises_ends_the_call_and_the_next_call_works():
+    with pytest.raises(ValueError, match="on purpose"):
+        run_tasks(_fails, ["on purpose", "on purpose"], jobs=2)
+    assert run_tasks(abs, [-1, -2, -3], jobs=2) == [1, 2, 3]
