@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
 
 
 def t_interval(values: Sequence[float], level: float = 0.95) -> dict:
@@ -27,6 +26,10 @@ def t_interval(values: Sequence[float], level: float = 0.95) -> dict:
     if n == 1:
         return {"n": 1, "mean": mean, "low": None, "high": None, "std": None}
     std = float(x.std(ddof=1))
+    # scipy.stats is imported here, where the quantile is needed: it is slow to import, and
+    # every command and worker process imports this module, most of them never for an interval.
+    from scipy import stats
+
     half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * std / math.sqrt(n)
     return {"n": n, "mean": mean, "low": mean - half, "high": mean + half, "std": std}
 
