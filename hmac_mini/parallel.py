@@ -7,8 +7,9 @@ starts inside a half-held OpenMP thread pool (a process forked after torch has r
 region can deadlock in its first matrix product), and it works the same on Linux and macOS.
 The results never depend on ``jobs``: each task carries everything it needs (seeds
 included) and the results come back in order. The workers are kept from one call to the next
-while nothing they inherit (environment, import path, folder, command line) has changed, so a
-chapter that calls the runner a dozen times starts its interpreters once.
+while nothing they inherit (environment, import path, folder, command line) has changed and
+the calls come less than :data:`IDLE_S` apart, so a chapter that calls the runner a dozen
+times starts its interpreters about once, and idle ones give their memory back.
 
 A spawned worker would also run the caller's ``__main__`` *script* again, top to bottom, before
 its first task (that is how spawn finds functions defined in it): a chapter run as
@@ -23,6 +24,7 @@ import contextlib
 import multiprocessing
 import os
 import sys
+import threading
 import types
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -60,19 +62,30 @@ def run_tasks(
     if getattr(function, "__module__", None) == "__main__":  # workers must run the script
         with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_SPAWN) as pool:
             return list(pool.map(function, tasks))
-    pool = _workers(jobs)
-    try:
-        with _main_script_hidden(function):
-            results = pool.map(function, tasks)  # submits every task: workers start here
-        return list(results)
-    except BaseException:  # a task that raised, a worker that died, an interrupt: start afresh
-        _close_workers(wait=False)
-        raise
+    with _LOCK:  # one call at a time uses the kept pool
+        pool = _workers(jobs)
+        try:
+            with _main_script_hidden(function):
+                results = pool.map(function, tasks)  # submits every task: workers start here
+            return list(results)
+        except BaseException:  # a task that raised, a worker died, an interrupt: start afresh
+            _close_workers(wait=False)
+            raise
+        finally:
+            _release_when_idle()
 
+
+IDLE_S = 30.0
+"""Kept workers that no call has used for this long exit, giving their memory back: a chapter's
+study calls come seconds apart, while between chapters, or while a chapter draws its figures,
+idle interpreters would only hold memory."""
 
 _SPAWN = multiprocessing.get_context("spawn")
+_LOCK = threading.RLock()
 _WORKERS: tuple[tuple, ProcessPoolExecutor] | None = None
 """The pool the last call used, with what its workers were started from (:func:`_birth`)."""
+_LAST_USE = 0
+"""Counts the calls that used the kept pool: an idle timer only closes the pool it was set for."""
 
 
 def _birth(jobs: int) -> tuple:
@@ -84,17 +97,32 @@ def _birth(jobs: int) -> tuple:
 
 def _workers(jobs: int) -> ProcessPoolExecutor:
     """A pool of up to ``jobs`` spawned workers (each started when a task first needs it), kept
-    from one call to the next: starting a fresh interpreter and importing the package costs
-    more than many a study's flights (a chapter calls the runner a dozen times), so the workers
-    start once per process. Changing the environment, the path, the folder or the number of
-    jobs starts new ones."""
-    global _WORKERS
+    from one call to the next while calls come less than :data:`IDLE_S` apart: starting a fresh
+    interpreter and importing the package costs more than many a study's flights (a chapter
+    calls the runner a dozen times). Changing the environment, the path, the folder or the
+    number of jobs starts new ones."""
+    global _WORKERS, _LAST_USE
+    _LAST_USE += 1
     birth = _birth(jobs)
     if _WORKERS is not None and _WORKERS[0] != birth:
         _close_workers(wait=True)
     if _WORKERS is None:
         _WORKERS = (birth, ProcessPoolExecutor(max_workers=jobs, mp_context=_SPAWN))
     return _WORKERS[1]
+
+
+def _release_when_idle() -> None:
+    """Close the kept pool if no call uses it within :data:`IDLE_S` (a daemon timer)."""
+    use = _LAST_USE
+
+    def close_if_unused() -> None:
+        with _LOCK:
+            if _LAST_USE == use:
+                _close_workers(wait=True)
+
+    timer = threading.Timer(IDLE_S, close_if_unused)
+    timer.daemon = True
+    timer.start()
 
 
 def _close_workers(wait: bool) -> None:

@@ -81,3 +81,21 @@ def test_a_task_that_raises_ends_the_call_and_the_next_call_works():
     with pytest.raises(ValueError, match="on purpose"):
         run_tasks(_fails, ["on purpose", "on purpose"], jobs=2)
     assert run_tasks(abs, [-1, -2, -3], jobs=2) == [1, 2, 3]
+
+
+def test_idle_workers_exit_and_give_their_memory_back(monkeypatch):
+    import hmac_mini.parallel as parallel
+
+    monkeypatch.setattr(parallel, "IDLE_S", 0.5)
+    first = set(run_tasks(_pid_after, [0.3] * 4, jobs=2))
+    time.sleep(2.0)  # idle for longer than IDLE_S: the workers have exited
+    assert not any(_alive(pid) for pid in first)
+    assert not set(run_tasks(_pid_after, [0.3] * 4, jobs=2)) & first
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)  # the pool joins its workers as it closes: an exited one is gone
+    except ProcessLookupError:
+        return False
+    return True
