@@ -125,6 +125,13 @@ def _release_when_idle() -> None:
     timer.start()
 
 
+def release_idle_workers() -> None:
+    """Let the kept workers exit now (waiting for a call in progress to end): for a caller
+    about to need its memory for something else, such as rerun's viewer drawing a figure."""
+    with _LOCK:
+        _close_workers(wait=True)
+
+
 def _close_workers(wait: bool) -> None:
     global _WORKERS
     if _WORKERS is not None:

@@ -24,6 +24,7 @@ import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hmac_mini.parallel import release_idle_workers
 from hmac_mini.views.captions import drawn_by, figure_html
 from hmac_mini.views.headless_viewer import (
     NOTIFICATIONS_S,
@@ -180,6 +181,7 @@ def render_view(recording: str | Path, view: str, out_png: str | Path | None = N
     picture (it would cover the data) and shown beside it by the page (:mod:`.captions`), with
     the axis titles and the alt text computed from what the recording draws.
     """
+    release_idle_workers()  # the viewer needs its memory while it draws, not idle workers
     from hmac_mini.views import readback
 
     recording = Path(recording)

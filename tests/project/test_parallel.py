@@ -99,3 +99,12 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def test_released_workers_exit_at_once():
+    from hmac_mini.parallel import release_idle_workers
+
+    first = set(run_tasks(_pid_after, [0.3] * 4, jobs=2))
+    release_idle_workers()  # what the stills call before rerun's viewer draws
+    assert not any(_alive(pid) for pid in first)
+    assert not set(run_tasks(_pid_after, [0.3] * 4, jobs=2)) & first
