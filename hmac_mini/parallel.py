@@ -86,6 +86,8 @@ _WORKERS: tuple[tuple, ProcessPoolExecutor] | None = None
 """The pool the last call used, with what its workers were started from (:func:`_birth`)."""
 _LAST_USE = 0
 """Counts the calls that used the kept pool: an idle timer only closes the pool it was set for."""
+_IDLE_TIMER: threading.Timer | None = None
+"""The timer set after the last call (:func:`_release_when_idle`)."""
 
 
 def _birth(jobs: int) -> tuple:
@@ -112,17 +114,21 @@ def _workers(jobs: int) -> ProcessPoolExecutor:
 
 
 def _release_when_idle() -> None:
-    """Close the kept pool if no call uses it within :data:`IDLE_S` (a daemon timer)."""
+    """Close the kept pool if no call uses it within :data:`IDLE_S` (a daemon timer, which
+    replaces the previous call's)."""
+    global _IDLE_TIMER
     use = _LAST_USE
 
     def close_if_unused() -> None:
         with _LOCK:
-            if _LAST_USE == use:
+            if _LAST_USE == use:  # a call that came meanwhile keeps the pool
                 _close_workers(wait=True)
 
-    timer = threading.Timer(IDLE_S, close_if_unused)
-    timer.daemon = True
-    timer.start()
+    if _IDLE_TIMER is not None:
+        _IDLE_TIMER.cancel()
+    _IDLE_TIMER = threading.Timer(IDLE_S, close_if_unused)
+    _IDLE_TIMER.daemon = True
+    _IDLE_TIMER.start()
 
 
 def release_idle_workers() -> None:
